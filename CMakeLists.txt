@@ -1,0 +1,62 @@
+cmake_minimum_required(VERSION 3.25)
+project(cdacn VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(CDACN_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(CDACN_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
+
+# All dependencies are Debian packages installed by scripts/setup.sh.
+find_package(Torch REQUIRED)            # libtorch-dev
+find_package(CLI11 REQUIRED)            # libcli11-dev
+find_package(tomlplusplus REQUIRED)     # libtomlplusplus-dev
+find_package(nlohmann_json REQUIRED)    # nlohmann-json3-dev
+find_package(PNG REQUIRED)              # libpng-dev
+find_package(GIF REQUIRED)              # libgif-dev
+
+# -Wno-restrict: GCC 12 false positive in std::string concatenation (GCC bug 105329).
+add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
+
+# The engine: everything but the command-line front end.
+file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS
+  src/core/*.cpp src/env/*.cpp src/render/*.cpp)
+add_library(cdacn_engine ${CDACN_ENGINE_SOURCES})
+target_include_directories(cdacn_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(cdacn_engine PUBLIC
+  ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus
+  PNG::PNG GIF::GIF)
+
+file(GLOB CDACN_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
+add_executable(cdacn ${CDACN_CLI_SOURCES})
+target_link_libraries(cdacn PRIVATE cdacn_engine CLI11::CLI11)
+
+if(CDACN_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)          # libgtest-dev
+  include(GoogleTest)
+  # One executable per tests/<name>_test.cpp, so a broken area does not hide the others.
+  file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
+  foreach(src ${CDACN_TEST_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE cdacn_engine GTest::gtest GTest::gtest_main)
+    target_compile_definitions(${name} PRIVATE
+      CDACN_BINARY="$<TARGET_FILE:cdacn>"
+      CDACN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+    add_dependencies(${name} cdacn)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endforeach()
+endif()
+
+if(CDACN_BUILD_BENCH)
+  find_package(benchmark REQUIRED)      # libbenchmark-dev
+  file(GLOB CDACN_BENCH_SOURCES CONFIGURE_DEPENDS bench/*_bench.cpp)
+  add_executable(cdacn_bench ${CDACN_BENCH_SOURCES})
+  target_link_libraries(cdacn_bench PRIVATE cdacn_engine benchmark::benchmark benchmark::benchmark_main)
+endif()

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Installs what is missing (Debian 12 packages, by name) and builds cdacn into build/.
+# Safe to run again: apt is skipped when every package is present, cmake rebuilds incrementally.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=(
+  g++ cmake make pkg-config
+  libtorch-dev          # neural-network engine (LibTorch 1.13, CPU)
+  libopenblas0-openmp   # fast BLAS for libtorch (otherwise reference BLAS, ~4x slower)
+  libcli11-dev          # command-line parsing
+  libtomlplusplus-dev   # config files (TOML)
+  nlohmann-json3-dev    # JSON
+  libpng-dev libgif-dev # images: PNG frames, GIF videos
+  libgtest-dev          # tests
+  libbenchmark-dev      # micro-benchmarks
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}" >&2
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2
+fi
+
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+if ! cmake --build build -j "$(nproc)" >build/build.log 2>&1; then
+  grep -E 'error|Error' build/build.log | head -40 >&2
+  echo "setup: build failed (full log: build/build.log)" >&2
+  exit 1
+fi

@@ -1,0 +1,61 @@
+#pragma once
+// A table of named, typed, range-checked settings bound to the fields of a config struct.
+// Every configurable value in cdacn (environment constants now, agent hyper-parameters later)
+// is declared once in such a table, which gives `--set key=value` parsing, validation with a
+// one-line error, documentation (`cdacn envs`) and JSON export from the same declaration.
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace cdacn {
+
+// key=value pairs in the order given on the command line.
+using Overrides = std::vector<std::pair<std::string, std::string>>;
+
+// Parses "key=value" (as given to --set); throws Error when there is no '=' or no key.
+std::pair<std::string, std::string> parse_override(std::string_view text);
+
+class ParamSet {
+ public:
+  using Target = std::variant<double*, std::int64_t*, bool*, std::string*>;
+  struct Param {
+    std::string name;
+    std::string doc;
+    Target target;
+    double min = 0, max = 0;           // inclusive bounds for Real and Integer
+    std::vector<std::string> choices;  // for Choice
+  };
+
+  explicit ParamSet(std::string owner) : owner_(std::move(owner)) {}
+
+  ParamSet& real(std::string name, double& field, double min, double max, std::string doc);
+  ParamSet& integer(std::string name, std::int64_t& field, std::int64_t min, std::int64_t max,
+                    std::string doc);
+  ParamSet& boolean(std::string name, bool& field, std::string doc);
+  ParamSet& choice(std::string name, std::string& field, std::vector<std::string> choices,
+                   std::string doc);
+
+  // Parses and assigns; throws Error naming the key for an unknown key (listing the known
+  // ones), an unparsable value, NaN/inf, or a value out of range.
+  void set(std::string_view key, std::string_view value);
+  void apply(const Overrides& overrides);
+
+  bool has(std::string_view key) const;
+  std::string get(std::string_view key) const;  // value as text
+  nlohmann::json to_json() const;               // {"key": value, ...}
+  const std::vector<Param>& params() const { return params_; }
+  // "name (range, default): doc" lines, for help output.
+  std::vector<std::string> describe() const;
+
+ private:
+  const Param& find(std::string_view key) const;
+  std::string owner_;
+  std::vector<Param> params_;
+};
+
+}  // namespace cdacn
