@@ -23,14 +23,21 @@ find_package(GIF REQUIRED)              # libgif-dev
 # -Wno-restrict: GCC 12 false positive in std::string concatenation (GCC bug 105329).
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 
-# The engine: everything but the command-line front end.
-file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/env/*.cpp src/render/*.cpp)
+# Two libraries, so code that needs no neural network (environments, rendering, replay)
+# builds, links and starts without LibTorch (a libtorch-linked test binary takes ~1-2 s to load).
+#   cdacn_core:   core/, env/, render/, agent/replay_memory  (no LibTorch)
+#   cdacn_engine: nn/, agent/ (learner, rules), train/       (LibTorch)
+file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
+  src/core/*.cpp src/env/*.cpp src/render/*.cpp src/agent/replay_memory.cpp)
+add_library(cdacn_core ${CDACN_CORE_SOURCES})
+target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(cdacn_core PUBLIC
+  nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus PNG::PNG GIF::GIF)
+
+file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp src/train/*.cpp)
+list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/replay_memory.cpp)
 add_library(cdacn_engine ${CDACN_ENGINE_SOURCES})
-target_include_directories(cdacn_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(cdacn_engine PUBLIC
-  ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus
-  PNG::PNG GIF::GIF)
+target_link_libraries(cdacn_engine PUBLIC cdacn_core ${TORCH_LIBRARIES})
 
 file(GLOB CDACN_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(cdacn ${CDACN_CLI_SOURCES})
@@ -42,10 +49,16 @@ if(CDACN_BUILD_TESTS)
   include(GoogleTest)
   # One executable per tests/<name>_test.cpp, so a broken area does not hide the others.
   file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
+  # Tests of the learning system link LibTorch; the others only the core library.
+  set(CDACN_TORCH_TESTS actor_rules_test learner_test train_test)
   foreach(src ${CDACN_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE cdacn_engine GTest::gtest GTest::gtest_main)
+    if(name IN_LIST CDACN_TORCH_TESTS)
+      target_link_libraries(${name} PRIVATE cdacn_engine GTest::gtest GTest::gtest_main)
+    else()
+      target_link_libraries(${name} PRIVATE cdacn_core GTest::gtest GTest::gtest_main)
+    endif()
     target_compile_definitions(${name} PRIVATE
       CDACN_BINARY="$<TARGET_FILE:cdacn>"
       CDACN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
@@ -58,5 +71,5 @@ if(CDACN_BUILD_BENCH)
   find_package(benchmark REQUIRED)      # libbenchmark-dev
   file(GLOB CDACN_BENCH_SOURCES CONFIGURE_DEPENDS bench/*_bench.cpp)
   add_executable(cdacn_bench ${CDACN_BENCH_SOURCES})
-  target_link_libraries(cdacn_bench PRIVATE cdacn_engine benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(cdacn_bench PRIVATE cdacn_core benchmark::benchmark benchmark::benchmark_main)
 endif()

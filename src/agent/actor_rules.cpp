@@ -1,0 +1,67 @@
+#include "agent/actor_rules.hpp"
+
+#include "core/error.hpp"
+
+namespace cdacn::agent {
+
+ActorRule parse_actor_rule(std::string_view name) {
+  if (name == "S") return ActorRule::Sample;
+  if (name == "TD") return ActorRule::TemporalDifference;
+  if (name == "G") return ActorRule::Gradient;
+  if (name == "H") return ActorRule::Hybrid;
+  throw Error("unknown actor rule '" + std::string(name) + "' (known: S, TD, G, H)");
+}
+
+std::string to_string(ActorRule rule) {
+  switch (rule) {
+    case ActorRule::Sample: return "S";
+    case ActorRule::TemporalDifference: return "TD";
+    case ActorRule::Gradient: return "G";
+    case ActorRule::Hybrid: return "H";
+  }
+  return "?";
+}
+
+torch::Tensor delta_sample(const torch::Tensor& q_a, const torch::Tensor& q_pi,
+                           const torch::Tensor& a, const torch::Tensor& pi, double min_step) {
+  const torch::Tensor d = a - pi;
+  const torch::Tensor run = torch::sign(d) * torch::clamp_min(d.abs(), min_step);
+  const torch::Tensor rise = (q_a - q_pi) * (q_a > q_pi);  // [B, 1], zero where not better
+  // Where d == 0 the run is 0 too: 0 / 0 would be NaN, so those dimensions are set to 0.
+  return torch::where(d == 0, torch::zeros_like(d), rise / run);
+}
+
+torch::Tensor delta_td(const torch::Tensor& delta_c, const torch::Tensor& a,
+                       const torch::Tensor& pi, double min_norm) {
+  const torch::Tensor d = a - pi;
+  const torch::Tensor norm = d.norm(2, /*dim=*/1, /*keepdim=*/true);
+  const torch::Tensor gain = torch::where((delta_c > 0) & (norm > min_norm),
+                                          delta_c / torch::clamp_min(norm, min_norm),
+                                          torch::zeros_like(delta_c));
+  return gain * d;
+}
+
+torch::Tensor delta_gradient(const torch::Tensor& dq_da) { return dq_da; }
+
+torch::Tensor delta_hybrid(const torch::Tensor& q_a, const torch::Tensor& q_pi,
+                           const torch::Tensor& dq_da, const torch::Tensor& a,
+                           const torch::Tensor& pi, double min_step) {
+  return torch::where(q_a > q_pi, delta_sample(q_a, q_pi, a, pi, min_step), dq_da);
+}
+
+bool needs_action_gradient(ActorRule rule) {
+  return rule == ActorRule::Gradient || rule == ActorRule::Hybrid;
+}
+
+torch::Tensor actor_direction(ActorRule rule, const RuleInputs& in, const RuleGuards& g) {
+  switch (rule) {
+    case ActorRule::Sample: return delta_sample(in.q_a, in.q_pi, in.a, in.pi, g.secant_min_step);
+    case ActorRule::TemporalDifference: return delta_td(in.delta_c, in.a, in.pi, g.td_min_norm);
+    case ActorRule::Gradient: return delta_gradient(in.dq_da);
+    case ActorRule::Hybrid:
+      return delta_hybrid(in.q_a, in.q_pi, in.dq_da, in.a, in.pi, g.secant_min_step);
+  }
+  throw Error("unknown actor rule");
+}
+
+}  // namespace cdacn::agent

@@ -1,0 +1,51 @@
+#pragma once
+// The thesis's four actor update directions (section VII.A-D, SPEC section 2), as pure
+// functions of per-sample tensors. Shapes: q_a, q_pi, delta_c are [B, 1]; a, pi, dq_da are
+// [B, N]; every result is deltaA, [B, N]. None of them needs gradients: the learner passes
+// detached values and uses the result as a constant target shift (SPEC section 1 step 6).
+#include <string>
+#include <string_view>
+
+#include <torch/torch.h>
+
+namespace cdacn::agent {
+
+enum class ActorRule { Sample, TemporalDifference, Gradient, Hybrid };
+
+ActorRule parse_actor_rule(std::string_view name);  // "S", "TD", "G", "H"; Error otherwise
+std::string to_string(ActorRule rule);
+
+// Eq. (2), S: 1[q_a > q_pi] * (q_a - q_pi) / (a - pi), elementwise over action dimensions.
+// Guard: the secant's run d_i = a_i - pi_i is taken as sign(d_i) * max(|d_i|, min_step), so
+// the slope is at most (q_a - q_pi) / min_step; a dimension with d_i == 0 exactly gets 0
+// (no direction to move in).
+torch::Tensor delta_sample(const torch::Tensor& q_a, const torch::Tensor& q_pi,
+                           const torch::Tensor& a, const torch::Tensor& pi, double min_step);
+
+// Eq. (3), TD: 1[delta_c > 0] * delta_c * (a - pi) / ||a - pi||_2.
+// Guard: samples with ||a - pi|| <= min_norm give 0 (the replayed action is the policy's own:
+// there is no direction).
+torch::Tensor delta_td(const torch::Tensor& delta_c, const torch::Tensor& a,
+                       const torch::Tensor& pi, double min_norm);
+
+// Eq. (4), G: dQ(s, a)/da at a = pi(s) (ADHDP / deterministic policy gradient); the learner
+// computes the gradient, this rule passes it through.
+torch::Tensor delta_gradient(const torch::Tensor& dq_da);
+
+// Eq. (5), H: the S direction for samples with q_a > q_pi, the G direction for the others.
+torch::Tensor delta_hybrid(const torch::Tensor& q_a, const torch::Tensor& q_pi,
+                           const torch::Tensor& dq_da, const torch::Tensor& a,
+                           const torch::Tensor& pi, double min_step);
+
+struct RuleInputs {
+  torch::Tensor q_a, q_pi, dq_da, delta_c, a, pi;  // dq_da may be undefined for S and TD
+};
+struct RuleGuards {
+  double secant_min_step = 1e-2;
+  double td_min_norm = 1e-6;
+};
+torch::Tensor actor_direction(ActorRule rule, const RuleInputs& in, const RuleGuards& guards);
+// Whether the rule needs dQ/da at pi (G and H do).
+bool needs_action_gradient(ActorRule rule);
+
+}  // namespace cdacn::agent

@@ -1,0 +1,108 @@
+#pragma once
+// The actor-critic networks of thesis Figures 4 and 5 (SPEC section 3).
+//   pixel torso:  4x84x84 -conv 8x8/4-> 64x20x20 -conv 4x4/2-> 64x9x9 -conv 3x3/1-> 64x7x7
+//                 -fc-> 256, leaky ReLU after every layer;
+//   state torso:  obs -fc-> ... -fc-> 256 (leaky ReLU), replacing the conv stack;
+//   actor head:   256 -> 128 -> N, tanh (actions bounded to [-1, 1]);
+//   critic head:  (256 + N) -> 128 -> 1, linear.
+// Consolidated (C-DACN): one torso feeds both heads; separate (DACN): each head has its own.
+// Both are this one module with a switch.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+namespace cdacn::nn {
+
+// Which losses train a shared torso (consolidated networks only).
+enum class TorsoRouting { Both, CriticOnly, ActorOnly };
+TorsoRouting parse_routing(const std::string& name);  // "both", "critic", "actor"
+
+struct NetConfig {
+  bool pixels = false;            // 4x84x84 uint8 frames (true) or a state vector (false)
+  std::int64_t frames = 4;        // stacked frames (pixels)
+  std::int64_t obs_dim = 0;       // state vector length (state)
+  std::int64_t action_dim = 1;
+  bool consolidated = true;
+  TorsoRouting routing = TorsoRouting::Both;
+  std::int64_t features = 256;    // torso output
+  std::int64_t head_hidden = 128;
+  std::vector<std::int64_t> state_hidden{};  // extra hidden layers of the state torso
+  double leaky_slope = 0.01;
+};
+
+// The conv or fully connected feature extractor. Pixel input is uint8 (or float in [0, 255])
+// and is scaled to [0, 1] here, so replay can keep uint8 frames.
+class TorsoImpl : public torch::nn::Module {
+ public:
+  explicit TorsoImpl(const NetConfig& c);
+  torch::Tensor forward(const torch::Tensor& obs);
+
+ private:
+  bool pixels_;
+  torch::nn::Sequential layers_;
+};
+TORCH_MODULE(Torso);
+
+class ActorHeadImpl : public torch::nn::Module {
+ public:
+  explicit ActorHeadImpl(const NetConfig& c);
+  torch::Tensor forward(const torch::Tensor& features);  // [B, N] in [-1, 1]
+
+ private:
+  torch::nn::Linear fc1_{nullptr}, fc2_{nullptr};
+  double slope_;
+};
+TORCH_MODULE(ActorHead);
+
+class CriticHeadImpl : public torch::nn::Module {
+ public:
+  explicit CriticHeadImpl(const NetConfig& c);
+  torch::Tensor forward(const torch::Tensor& features, const torch::Tensor& action);  // [B, 1]
+
+ private:
+  torch::nn::Linear fc1_{nullptr}, fc2_{nullptr};
+  double slope_;
+};
+TORCH_MODULE(CriticHead);
+
+class ActorCriticImpl : public torch::nn::Module {
+ public:
+  explicit ActorCriticImpl(const NetConfig& c);
+
+  struct Features {
+    torch::Tensor actor, critic;
+  };
+  // Torso features for each head. Consolidated: one torso pass, shared, with the routing's
+  // detach applied (critic-only routing detaches the actor's copy and vice versa).
+  Features features(const torch::Tensor& obs);
+  torch::Tensor pi(const torch::Tensor& actor_features) { return actor_(actor_features); }
+  torch::Tensor q(const torch::Tensor& critic_features, const torch::Tensor& action) {
+    return critic_(critic_features, action);
+  }
+  torch::Tensor act(const torch::Tensor& obs) { return pi(features(obs).actor); }
+
+  // Parameters each optimiser owns. A shared torso goes with the loss that trains it (with
+  // both: the critic's, since alpha = beta in the thesis and Adam adapts per parameter).
+  std::vector<torch::Tensor> actor_parameters();
+  std::vector<torch::Tensor> critic_parameters();
+
+  // Hard copy of every parameter and buffer from `other` (same config): target sync.
+  void copy_from(ActorCriticImpl& other);
+
+  const NetConfig& config() const { return cfg_; }
+
+ private:
+  NetConfig cfg_;
+  Torso torso_{nullptr};         // the actor's torso, or the shared one
+  Torso critic_torso_{nullptr};  // only when not consolidated
+  ActorHead actor_{nullptr};
+  CriticHead critic_{nullptr};
+};
+TORCH_MODULE(ActorCritic);
+
+// Number of trainable scalars.
+std::int64_t parameter_count(torch::nn::Module& m);
+
+}  // namespace cdacn::nn

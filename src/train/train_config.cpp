@@ -1,0 +1,216 @@
+#include "train/train_config.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "core/error.hpp"
+#include "env/registry.hpp"
+
+namespace cdacn::train {
+
+namespace {
+std::vector<std::string> env_names() {
+  std::vector<std::string> names;
+  for (const auto& e : env::registered_envs()) names.push_back(e.name);
+  return names;
+}
+}  // namespace
+
+ParamSet TrainConfig::params() {
+  ParamSet p("training");
+  const std::int64_t big = 1'000'000'000'000;
+  p.choice("run.env", env, env_names(), "environment")
+      .choice("run.observation", observation, {"state", "pixels"}, "observation kind")
+      .integer("run.seed", seed, 0, big, "seed of networks, exploration, replay and envs")
+      .integer("run.iterations", iterations, 1, big, "training iterations (env steps)")
+      .integer("run.eval_every", eval_every, 1, big, "iterations between evaluations")
+      .integer("run.eval_steps", eval_steps, 1, big, "greedy steps per evaluation")
+      .integer("run.threads", threads, 1, 256, "torch intra-op threads")
+      .choice("agent.rule", rule, {"S", "TD", "G", "H"}, "actor update rule (eq. 2-5)")
+      .boolean("agent.consolidated", consolidated, "one shared torso (C-DACN) or two (DACN)")
+      .choice("agent.routing", routing, {"both", "critic", "actor"},
+              "which losses train a shared torso")
+      .real("agent.gamma", gamma, 0.0, 1.0, "discount")
+      .real("agent.actor_lr", actor_lr, 1e-12, 1.0, "actor Adam learning rate (beta)")
+      .real("agent.critic_lr", critic_lr, 1e-12, 1.0, "critic Adam learning rate (alpha)")
+      .integer("agent.batch_size", batch_size, 1, 65536, "minibatch size b")
+      .integer("agent.target_period", target_period, 1, big, "hard target copy every C iterations")
+      .integer("agent.replay_capacity", replay_capacity, 1, 100'000'000, "replay transitions")
+      .integer("agent.warmup", warmup, 1, big, "replay transitions before the first update")
+      .real("agent.eps_start", eps_start, 0.0, 1.0, "initial exploration probability")
+      .real("agent.eps_end", eps_end, 0.0, 1.0, "final exploration probability")
+      .integer("agent.eps_decay", eps_decay, 1, big, "iterations of linear epsilon decay")
+      .real("agent.secant_min_step", secant_min_step, 1e-9, 1.0, "S/H rule: smallest |a - pi|")
+      .real("agent.td_min_norm", td_min_norm, 0.0, 1.0, "TD rule: ||a - pi|| below which 0")
+      .integer("agent.frames", frames, 1, 16, "stacked frames (pixels)")
+      .real("agent.leaky_slope", leaky_slope, 0.0, 1.0, "leaky ReLU negative slope");
+  return p;
+}
+
+void TrainConfig::set(const std::string& key, const std::string& value) {
+  if (key.rfind("env.", 0) == 0) {
+    if (key.size() == 4) throw Error("empty environment setting name in '" + key + "'");
+    env_settings.emplace_back(key.substr(4), value);
+    return;
+  }
+  params().set(key, value);
+}
+
+void TrainConfig::validate() const {
+  if (warmup < batch_size)
+    throw Error("agent.warmup (" + std::to_string(warmup) + ") must be >= agent.batch_size (" +
+                std::to_string(batch_size) + ")");
+  if (eval_steps < 1 || eval_every < 1) throw Error("evaluation sizes must be >= 1");
+  env::make_env(env, env_settings);  // throws for unknown or out-of-range env.* settings
+}
+
+agent::LearnerConfig TrainConfig::learner_config() const {
+  agent::LearnerConfig c;
+  c.gamma = gamma;
+  c.actor_lr = actor_lr;
+  c.critic_lr = critic_lr;
+  c.rule = agent::parse_actor_rule(rule);
+  c.guards.secant_min_step = secant_min_step;
+  c.guards.td_min_norm = td_min_norm;
+  return c;
+}
+
+nn::NetConfig TrainConfig::net_config(std::int64_t obs_dim, std::int64_t action_dim) const {
+  nn::NetConfig c;
+  c.pixels = pixels();
+  c.frames = frames;
+  c.obs_dim = obs_dim;
+  c.action_dim = action_dim;
+  c.consolidated = consolidated;
+  c.routing = nn::parse_routing(routing);
+  c.leaky_slope = leaky_slope;
+  return c;
+}
+
+std::string TrainConfig::variant() const {
+  return std::string(consolidated ? "C-DACN-" : "DACN-") + rule;
+}
+
+double TrainConfig::epsilon(std::int64_t t) const {
+  if (t >= eps_decay) return eps_end;
+  return eps_start + (eps_end - eps_start) * static_cast<double>(t) / static_cast<double>(eps_decay);
+}
+
+std::string TrainConfig::to_toml() const {
+  TrainConfig copy = *this;
+  const auto j = copy.params().to_json();
+  toml::table run, agent, envt;
+  for (const auto& [key, value] : j.items()) {
+    toml::table& t = key.rfind("run.", 0) == 0 ? run : agent;
+    const std::string name = key.substr(key.find('.') + 1);
+    if (value.is_string()) t.insert(name, value.get<std::string>());
+    else if (value.is_boolean()) t.insert(name, value.get<bool>());
+    else if (value.is_number_integer()) t.insert(name, value.get<std::int64_t>());
+    else t.insert(name, value.get<double>());
+  }
+  // The environment's full resolved settings, not only the overrides.
+  const auto env = env::make_env(this->env, env_settings);
+  for (const auto& [key, value] : env->spec().config.items()) {
+    if (value.is_string()) envt.insert(key, value.get<std::string>());
+    else if (value.is_boolean()) envt.insert(key, value.get<bool>());
+    else if (value.is_number_integer()) envt.insert(key, value.get<std::int64_t>());
+    else envt.insert(key, value.get<double>());
+  }
+  toml::table root;
+  root.insert("run", run);
+  root.insert("agent", agent);
+  root.insert("env", envt);
+  std::ostringstream os;
+  os << "# cdacn training configuration (" << variant() << ")\n" << root << "\n";
+  return os.str();
+}
+
+std::vector<std::string> preset_names() {
+  return {"quick", "pendulum-state", "acrobot-state", "acrobot-pixels", "bounce-state",
+          "bounce-pixels"};
+}
+
+TrainConfig preset(const std::string& name) {
+  TrainConfig c;  // the thesis's hyper-parameters
+  if (name == "acrobot-state") return c;
+  if (name == "acrobot-pixels") {
+    c.observation = "pixels";
+    return c;
+  }
+  if (name == "bounce-state" || name == "bounce-pixels") {
+    c.env = "bounce";
+    c.observation = name == "bounce-pixels" ? "pixels" : "state";
+    return c;
+  }
+  if (name == "quick" || name == "pendulum-state") {
+    // Pendulum-v1 from its state with the G rule (the deterministic policy gradient), with
+    // step sizes and horizon suited to it; learns within minutes on two cores.
+    c.env = "pendulum";
+    c.rule = "G";
+    c.gamma = 0.98;
+    c.actor_lr = 1e-4;
+    c.critic_lr = 1e-3;
+    c.target_period = 200;
+    c.eps_decay = 10'000;
+    c.eps_end = 0.05;
+    c.warmup = 1'000;
+    c.batch_size = 64;
+    c.iterations = name == "quick" ? 15'000 : 30'000;
+    c.eval_every = 1'000;
+    c.eval_steps = 1'000;
+    return c;
+  }
+  std::string known;
+  for (const auto& n : preset_names()) known += (known.empty() ? "" : ", ") + n;
+  throw Error("unknown preset '" + name + "' (known: " + known + ")");
+}
+
+namespace {
+std::string toml_value_text(const toml::node& node, const std::string& where) {
+  if (auto s = node.as_string()) return s->get();
+  if (auto i = node.as_integer()) return std::to_string(i->get());
+  if (auto f = node.as_floating_point()) {
+    std::ostringstream os;
+    os.precision(17);
+    os << f->get();
+    return os.str();
+  }
+  if (auto b = node.as_boolean()) return b->get() ? "true" : "false";
+  throw Error(where + ": expected a number, string or boolean");
+}
+}  // namespace
+
+void load_toml(TrainConfig& base, const std::string& path) {
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    const auto& src = e.source();
+    std::string what(e.description());
+    if (src.path && src.begin.line > 0)
+      throw Error("config " + path + " line " + std::to_string(src.begin.line) + ": " + what);
+    throw Error("config " + path + ": " + what);
+  }
+  for (const auto& [section_key, section] : root) {
+    const std::string section_name(section_key.str());
+    const auto* table = section.as_table();
+    if (!table || (section_name != "run" && section_name != "agent" && section_name != "env"))
+      throw Error("config " + path + ": unknown table '" + section_name +
+                  "' (known: [run], [agent], [env])");
+    for (const auto& [key, value] : *table) {
+      const std::string dotted = section_name + "." + std::string(key.str());
+      const std::string where = "config " + path + " line " +
+                                std::to_string(value.source().begin.line) + " (" + dotted + ")";
+      try {
+        base.set(dotted, toml_value_text(value, where));
+      } catch (const Error& e) {
+        const std::string msg = e.what();
+        throw Error(msg.rfind("config ", 0) == 0 ? msg : where + ": " + msg);
+      }
+    }
+  }
+}
+
+}  // namespace cdacn::train

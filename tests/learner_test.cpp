@@ -1,0 +1,217 @@
+// Networks (SPEC section 3) and the learner's update (SPEC section 1): shapes, the
+// consolidated switch and torso routing, target copies, eq. (1), the target-shift loss, and
+// that one actor step moves pi(s) along deltaA while critic steps reduce the TD error.
+#include <gtest/gtest.h>
+
+#include "agent/learner.hpp"
+#include "core/error.hpp"
+#include "nn/networks.hpp"
+
+namespace cdacn::agent {
+namespace {
+
+nn::NetConfig state_net(bool consolidated, nn::TorsoRouting routing = nn::TorsoRouting::Both) {
+  nn::NetConfig c;
+  c.pixels = false;
+  c.obs_dim = 5;
+  c.action_dim = 2;
+  c.consolidated = consolidated;
+  c.routing = routing;
+  return c;
+}
+
+TrainBatch random_batch(std::int64_t b, std::int64_t obs_dim, std::int64_t n) {
+  TrainBatch t;
+  t.obs = torch::randn({b, obs_dim});
+  t.next_obs = torch::randn({b, obs_dim});
+  t.action = torch::rand({b, n}) * 2 - 1;
+  t.reward = torch::randn({b, 1});
+  t.terminated = (torch::rand({b, 1}) < 0.2).to(torch::kFloat32);
+  return t;
+}
+
+TEST(Networks, PixelShapesFollowFigure5) {
+  torch::manual_seed(0);
+  nn::NetConfig c;
+  c.pixels = true;
+  c.action_dim = 3;
+  nn::ActorCritic net(c);
+  const auto obs = torch::randint(0, 256, {2, 4, 84, 84}, torch::kUInt8);
+  const auto f = net->features(obs);
+  EXPECT_EQ(f.actor.sizes(), (std::vector<std::int64_t>{2, 256}));
+  const auto pi = net->pi(f.actor);
+  EXPECT_EQ(pi.sizes(), (std::vector<std::int64_t>{2, 3}));
+  EXPECT_LE(pi.abs().max().item<float>(), 1.0f);
+  EXPECT_EQ(net->q(f.critic, pi).sizes(), (std::vector<std::int64_t>{2, 1}));
+  // Parameters: conv 4*64*64+64, 64*64*16+64, 64*64*9+64, fc 3136*256+256,
+  // actor 256*128+128 + 128*3+3, critic (256+3)*128+128 + 128+1.
+  const std::int64_t torso = (4 * 64 * 64 + 64) + (64 * 64 * 16 + 64) + (64 * 64 * 9 + 64) +
+                             (3136 * 256 + 256);
+  const std::int64_t heads = (256 * 128 + 128) + (128 * 3 + 3) + (259 * 128 + 128) + 129;
+  EXPECT_EQ(nn::parameter_count(*net), torso + heads);
+  c.consolidated = false;
+  nn::ActorCritic separate(c);
+  EXPECT_EQ(nn::parameter_count(*separate), 2 * torso + heads);
+}
+
+TEST(Networks, StateTorsoAndBadConfig) {
+  nn::NetConfig c = state_net(true);
+  c.state_hidden = {64};
+  nn::ActorCritic net(c);
+  EXPECT_EQ(net->act(torch::zeros({7, 5})).sizes(), (std::vector<std::int64_t>{7, 2}));
+  c.obs_dim = 0;
+  EXPECT_THROW(nn::ActorCritic{c}, Error);
+  EXPECT_THROW(nn::parse_routing("torso"), Error);
+}
+
+TEST(Networks, OptimiserParameterGroupsFollowTheRouting) {
+  const auto count = [](const std::vector<torch::Tensor>& ps) {
+    std::int64_t n = 0;
+    for (const auto& p : ps) n += p.numel();
+    return n;
+  };
+  for (auto routing : {nn::TorsoRouting::Both, nn::TorsoRouting::CriticOnly,
+                       nn::TorsoRouting::ActorOnly}) {
+    nn::ActorCritic net(state_net(true, routing));
+    // Every parameter is owned by exactly one optimiser.
+    EXPECT_EQ(count(net->actor_parameters()) + count(net->critic_parameters()),
+              nn::parameter_count(*net));
+  }
+  nn::ActorCritic sep(state_net(false));
+  EXPECT_EQ(count(sep->actor_parameters()) + count(sep->critic_parameters()),
+            nn::parameter_count(*sep));
+}
+
+TEST(Learner, CriticTargetIsEquationOne) {
+  const auto r = torch::tensor({1.0f, 2.0f}).reshape({2, 1});
+  const auto term = torch::tensor({0.0f, 1.0f}).reshape({2, 1});
+  const auto q = torch::tensor({10.0f, 10.0f}).reshape({2, 1});
+  const auto y = critic_target(r, term, 0.9, q);
+  EXPECT_FLOAT_EQ(y[0][0].item<float>(), 10.0f);  // 1 + 0.9 * 10
+  EXPECT_FLOAT_EQ(y[1][0].item<float>(), 2.0f);   // terminal: no bootstrap
+}
+
+TEST(Learner, TargetShiftLossGradientIsMinusDeltaAOverB) {
+  auto pi = torch::tensor({0.1f, -0.2f, 0.3f, 0.4f}).reshape({2, 2}).requires_grad_(true);
+  const auto delta = torch::tensor({1.0f, 2.0f, -3.0f, 0.0f}).reshape({2, 2});
+  const auto loss = target_shift_loss(pi, delta);
+  EXPECT_FLOAT_EQ(loss.item<float>(), 0.5f * (1 + 4 + 9 + 0) / 2);
+  loss.backward();
+  EXPECT_TRUE(torch::allclose(pi.grad(), -delta / 2));
+}
+
+TEST(Learner, TargetIsADeepCopyRefreshedOnlyBySync) {
+  torch::manual_seed(1);
+  LearnerConfig lc;
+  lc.critic_lr = lc.actor_lr = 1e-2;
+  Learner learner(state_net(true), lc);
+  const auto before = learner.target()->parameters()[0].clone();
+  EXPECT_TRUE(torch::equal(learner.online()->parameters()[0], before));
+  learner.update(random_batch(32, 5, 2));
+  EXPECT_TRUE(torch::equal(learner.target()->parameters()[0], before));  // not aliased
+  EXPECT_FALSE(torch::equal(learner.online()->parameters()[0], before));
+  learner.sync_target();
+  const auto on = learner.online()->parameters(), tg = learner.target()->parameters();
+  for (std::size_t i = 0; i < on.size(); ++i) {
+    EXPECT_TRUE(torch::equal(on[i], tg[i]));
+    EXPECT_NE(on[i].data_ptr(), tg[i].data_ptr());
+  }
+}
+
+// One update with separate networks (the actor is moved by the actor loss alone): the change
+// of pi(s) on the batch points along deltaA, for every rule.
+TEST(Learner, OneActorStepMovesPiAlongDeltaAForEachRule) {
+  for (auto rule : {ActorRule::Sample, ActorRule::TemporalDifference, ActorRule::Gradient,
+                    ActorRule::Hybrid}) {
+    torch::manual_seed(2);
+    LearnerConfig lc;
+    lc.rule = rule;
+    // Small enough for the first-order regime: Adam's first step moves every parameter by
+    // about lr whatever its gradient's size, so a large lr overshoots a small deltaA.
+    lc.actor_lr = 1e-5;
+    Learner learner(state_net(false), lc);
+    const auto batch = random_batch(64, 5, 2);
+    const auto terms = learner.compute_terms(batch);
+    const auto delta = terms.delta_a.detach();
+    ASSERT_GT(delta.abs().sum().item<float>(), 0.0f) << to_string(rule);
+    const auto pi0 = terms.pi.detach();
+    learner.update(batch);
+    const auto pi1 = learner.act(batch.obs);
+    const float along = ((pi1 - pi0) * delta).sum().item<float>();
+    EXPECT_GT(along, 0.0f) << "rule " << to_string(rule);
+    // And the actor loss towards the same fixed goal went down.
+    const float before = 0.5f * delta.pow(2).sum(1).mean().item<float>();
+    const float after = 0.5f * (pi1 - (pi0 + delta)).pow(2).sum(1).mean().item<float>();
+    EXPECT_LT(after, before) << "rule " << to_string(rule);
+  }
+}
+
+TEST(Learner, CriticStepsReduceTheTdErrorOnAFixedBatch) {
+  for (bool consolidated : {true, false}) {
+    torch::manual_seed(3);
+    LearnerConfig lc;
+    lc.critic_lr = 1e-3;
+    Learner learner(state_net(consolidated), lc);
+    const auto batch = random_batch(32, 5, 2);
+    const double first = learner.update(batch).critic_loss;
+    double last = first;
+    for (int i = 0; i < 100; ++i) last = learner.update(batch).critic_loss;
+    EXPECT_LT(last, 0.5 * first) << "consolidated " << consolidated;
+  }
+}
+
+TEST(Learner, RoutingDecidesWhichLossTrainsTheSharedTorso) {
+  const auto torso_grad = [](nn::TorsoRouting routing, bool actor_loss) {
+    torch::manual_seed(4);
+    Learner learner(state_net(true, routing), LearnerConfig{});
+    auto terms = learner.compute_terms(random_batch(16, 5, 2));
+    (actor_loss ? terms.actor_loss : terms.critic_loss).backward();
+    const auto p = learner.online()->named_parameters()["torso.layers.0.weight"];
+    return p.grad().defined() ? p.grad().abs().sum().item<float>() : 0.0f;
+  };
+  EXPECT_GT(torso_grad(nn::TorsoRouting::Both, true), 0.0f);
+  EXPECT_GT(torso_grad(nn::TorsoRouting::Both, false), 0.0f);
+  EXPECT_EQ(torso_grad(nn::TorsoRouting::CriticOnly, true), 0.0f);
+  EXPECT_GT(torso_grad(nn::TorsoRouting::CriticOnly, false), 0.0f);
+  EXPECT_GT(torso_grad(nn::TorsoRouting::ActorOnly, true), 0.0f);
+  EXPECT_EQ(torso_grad(nn::TorsoRouting::ActorOnly, false), 0.0f);
+}
+
+TEST(Learner, DeltaAIsAConstantNoActorGradientReachesTheCritic) {
+  torch::manual_seed(5);
+  Learner learner(state_net(false), LearnerConfig{});
+  auto terms = learner.compute_terms(random_batch(16, 5, 2));
+  terms.actor_loss.backward();
+  for (const auto& item : learner.online()->named_parameters()) {
+    if (item.key().rfind("critic", 0) != 0) continue;  // critic head and critic torso
+    const auto g = item.value().grad();
+    EXPECT_TRUE(!g.defined() || g.abs().sum().item<float>() == 0.0f) << item.key();
+  }
+}
+
+TEST(Learner, SameSeedSameUpdates) {
+  const auto run = [] {
+    torch::manual_seed(6);
+    Learner learner(state_net(true), LearnerConfig{});
+    torch::manual_seed(7);
+    const auto batch = random_batch(32, 5, 2);
+    double s = 0;
+    for (int i = 0; i < 5; ++i) s += learner.update(batch).critic_loss;
+    return std::make_pair(s, learner.online()->parameters()[0].clone());
+  };
+  const auto a = run(), b = run();
+  EXPECT_EQ(a.first, b.first);
+  EXPECT_TRUE(torch::equal(a.second, b.second));
+}
+
+TEST(Learner, RejectsBadHyperParameters) {
+  LearnerConfig lc;
+  lc.actor_lr = 0;
+  EXPECT_THROW(Learner(state_net(true), lc), Error);
+  lc.actor_lr = 1e-3;
+  lc.gamma = 1.5;
+  EXPECT_THROW(Learner(state_net(true), lc), Error);
+}
+
+}  // namespace
+}  // namespace cdacn::agent

@@ -1,0 +1,263 @@
+// Training configuration (presets, TOML, --set), the training loop and its outputs, the
+// evaluation protocol, determinism, and refusing to clobber results.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "env/registry.hpp"
+#include "train/train_config.hpp"
+#include "train/trainer.hpp"
+
+namespace cdacn::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string temp_dir() {
+  std::string tmpl = (fs::temp_directory_path() / "cdacn-train-XXXXXX").string();
+  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
+  return tmpl;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream is(p);
+  std::stringstream ss;
+  ss << is.rdbuf();
+  return ss.str();
+}
+
+void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
+
+// Drops the last CSV column (wall_seconds), the only one that depends on the clock.
+std::string without_wall_clock(const std::string& csv) {
+  std::istringstream in(csv);
+  std::string line, out;
+  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
+  return out;
+}
+
+std::vector<std::string> lines(const std::string& text) {
+  std::vector<std::string> v;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) v.push_back(l);
+  return v;
+}
+
+// A tiny pendulum run: 600 iterations, evaluations every 200.
+TrainConfig tiny(const std::string& rule = "G", bool consolidated = true) {
+  TrainConfig c = preset("quick");
+  c.rule = rule;
+  c.consolidated = consolidated;
+  c.iterations = 600;
+  c.eval_every = 200;
+  c.eval_steps = 50;
+  c.warmup = 64;
+  c.batch_size = 32;
+  c.eps_decay = 400;
+  c.target_period = 100;
+  return c;
+}
+
+TEST(TrainConfig, DefaultsAreTheThesisHyperParameters) {
+  TrainConfig c = preset("acrobot-state");
+  EXPECT_EQ(c.gamma, 0.95);
+  EXPECT_EQ(c.actor_lr, 2.5e-5);
+  EXPECT_EQ(c.critic_lr, 2.5e-5);
+  EXPECT_EQ(c.batch_size, 32);
+  EXPECT_EQ(c.target_period, 512);
+  EXPECT_EQ(c.eval_every, 2000);
+  EXPECT_EQ(c.eval_steps, 2000);
+  EXPECT_EQ(c.epsilon(0), 1.0);
+  EXPECT_DOUBLE_EQ(c.epsilon(50'000), 0.5);
+  EXPECT_EQ(c.epsilon(100'000), 0.0);
+  EXPECT_EQ(c.epsilon(250'000), 0.0);
+  EXPECT_EQ(preset("acrobot-pixels").observation, "pixels");
+  EXPECT_EQ(preset("bounce-pixels").env, "bounce");
+  EXPECT_THROW(preset("atari"), Error);
+}
+
+TEST(TrainConfig, VariantNamesFollowTheThesis) {
+  TrainConfig c;
+  c.rule = "TD";
+  EXPECT_EQ(c.variant(), "C-DACN-TD");
+  c.consolidated = false;
+  c.rule = "H";
+  EXPECT_EQ(c.variant(), "DACN-H");
+}
+
+TEST(TrainConfig, SetValidatesKeysTypesAndRanges) {
+  TrainConfig c;
+  c.set("agent.rule", "TD");
+  c.set("run.seed", "9");
+  c.set("env.dt", "0.02");
+  EXPECT_EQ(c.rule, "TD");
+  EXPECT_EQ(c.seed, 9);
+  ASSERT_EQ(c.env_settings.size(), 1u);
+  EXPECT_THROW(c.set("agent.rule", "X"), Error);         // unknown rule
+  EXPECT_THROW(c.set("agent.actor_lr", "0"), Error);     // lr <= 0
+  EXPECT_THROW(c.set("agent.critic_lr", "-1"), Error);
+  EXPECT_THROW(c.set("agent.batch_size", "many"), Error);  // wrong type
+  EXPECT_THROW(c.set("agent.learning_rate", "1"), Error);  // unknown key
+  EXPECT_THROW(c.set("rule", "G"), Error);                 // needs its section
+  EXPECT_THROW(c.set("run.env", "cartpole"), Error);
+  c.set("env.no_such_setting", "1");
+  EXPECT_THROW(c.validate(), Error);  // env.* keys are checked by the environment
+}
+
+TEST(TrainConfig, WarmupBelowBatchIsRejected) {
+  TrainConfig c = tiny();
+  c.warmup = 16;
+  EXPECT_THROW(c.validate(), Error);
+}
+
+TEST(TrainConfig, TomlRoundTripAndErrors) {
+  const std::string dir = temp_dir();
+  TrainConfig a = tiny("S", false);
+  a.env_settings = {{"max_episode_steps", "150"}};
+  write(fs::path(dir) / "a.toml", a.to_toml());
+  TrainConfig b;  // start from other defaults: the file must carry everything
+  load_toml(b, (fs::path(dir) / "a.toml").string());
+  EXPECT_EQ(b.params().to_json(), a.params().to_json());
+  EXPECT_EQ(b.to_toml(), a.to_toml());
+
+  const auto expect_error = [&](const std::string& text, const std::string& fragment) {
+    write(fs::path(dir) / "bad.toml", text);
+    TrainConfig c;
+    try {
+      load_toml(c, (fs::path(dir) / "bad.toml").string());
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  expect_error("[agent]\nrule = \"G\"\ngamma = \n", "line 3");             // malformed
+  expect_error("[agnet]\nrule = \"G\"\n", "unknown table 'agnet'");
+  expect_error("[agent]\nlearning_rate = 0.1\n", "unknown training setting");
+  expect_error("[agent]\nbatch_size = \"big\"\n", "not an integer");
+  expect_error("[agent]\nactor_lr = 0.0\n", "outside");
+  expect_error("[agent]\nrule = [1, 2]\n", "expected a number, string or boolean");
+  TrainConfig c;
+  EXPECT_THROW(load_toml(c, dir + "/missing.toml"), Error);
+  fs::remove_all(dir);
+}
+
+TEST(Train, WritesConfigMetricsEpisodesAndModel) {
+  const std::string dir = temp_dir() + "/run";
+  const TrainConfig cfg = tiny();
+  train(cfg, dir);
+  const auto metrics = lines(read(fs::path(dir) / "metrics.csv"));
+  ASSERT_EQ(metrics.size(), 4u);  // header + evaluations at 200, 400, 600
+  EXPECT_EQ(metrics[0], kMetricsHeader);
+  EXPECT_EQ(metrics[1].substr(0, 4), "200,");
+  EXPECT_EQ(metrics[3].substr(0, 4), "600,");
+  // Updates start once replay holds the warm-up: iterations 64..600 -> 537 updates.
+  std::vector<std::string> cols;
+  std::istringstream row(metrics[3]);
+  for (std::string f; std::getline(row, f, ',');) cols.push_back(f);
+  ASSERT_EQ(cols.size(), 11u);
+  EXPECT_EQ(cols[9], "537");
+  EXPECT_EQ(cols[4], "3");  // three 200-step pendulum episodes
+  EXPECT_EQ(lines(read(fs::path(dir) / "episodes.csv")).size(), 4u);
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "model.pt"));
+  TrainConfig back;
+  load_toml(back, (fs::path(dir) / "config.toml").string());
+  EXPECT_EQ(back.params().to_json(), TrainConfig(cfg).params().to_json());
+
+  // The saved model evaluates; a corrupt one is a clear error.
+  auto run = load_run(dir);
+  auto env = env::make_env("pendulum");
+  Observer o(*env, false, 4);
+  const auto e = evaluate(*run.learner, o, 20, 0);
+  EXPECT_TRUE(std::isfinite(e.avg_reward) && std::isfinite(e.avg_q));
+  write(fs::path(dir) / "model.pt", "not a model");
+  EXPECT_THROW(load_run(dir), Error);
+  fs::remove(fs::path(dir) / "model.pt");
+  EXPECT_THROW(load_run(dir), Error);
+  fs::remove_all(fs::path(dir).parent_path());
+}
+
+TEST(Train, SameSeedSameMetricsDifferentSeedDifferent) {
+  const std::string root = temp_dir();
+  TrainConfig cfg = tiny("H");
+  train(cfg, root + "/a");
+  train(cfg, root + "/b");
+  cfg.seed = 1;
+  train(cfg, root + "/c");
+  const auto a = without_wall_clock(read(root + "/a/metrics.csv"));
+  EXPECT_EQ(a, without_wall_clock(read(root + "/b/metrics.csv")));
+  EXPECT_NE(a, without_wall_clock(read(root + "/c/metrics.csv")));
+  EXPECT_EQ(read(root + "/a/episodes.csv"), read(root + "/b/episodes.csv"));
+  fs::remove_all(root);
+}
+
+TEST(Train, RefusesToOverwriteAndWritesNothingForABadConfig) {
+  const std::string root = temp_dir();
+  write(root + "/keep.txt", "earlier result");
+  EXPECT_THROW(train(tiny(), root), Error);
+  EXPECT_EQ(read(root + "/keep.txt"), "earlier result");
+  EXPECT_FALSE(fs::exists(root + "/metrics.csv"));
+  TrainConfig bad = tiny();
+  bad.warmup = 1;
+  EXPECT_THROW(train(bad, root + "/new"), Error);
+  EXPECT_FALSE(fs::exists(root + "/new"));
+  fs::remove_all(root);
+}
+
+TEST(Train, AllEightVariantsRun) {
+  const std::string root = temp_dir();
+  for (const char* rule : {"S", "TD", "G", "H"})
+    for (bool consolidated : {true, false}) {
+      TrainConfig c = tiny(rule, consolidated);
+      c.iterations = 200;
+      c.eval_every = 200;
+      c.eval_steps = 10;
+      const std::string out = root + "/" + c.variant();
+      ASSERT_NO_THROW(train(c, out)) << c.variant();
+      EXPECT_EQ(lines(read(out + "/metrics.csv")).size(), 2u) << c.variant();
+    }
+  fs::remove_all(root);
+}
+
+TEST(Train, PixelObservationsRunThroughTheConvTorso) {
+  const std::string root = temp_dir();
+  TrainConfig c = tiny();
+  c.observation = "pixels";
+  c.iterations = 40;
+  c.eval_every = 20;
+  c.eval_steps = 5;
+  c.batch_size = 4;
+  c.warmup = 8;
+  c.replay_capacity = 100;
+  train(c, root + "/px");
+  const auto metrics = lines(read(root + "/px/metrics.csv"));
+  EXPECT_EQ(metrics.size(), 3u);
+  fs::remove_all(root);
+}
+
+TEST(Evaluate, AveragesRewardAndQOfTheGreedyPolicy) {
+  torch::manual_seed(0);
+  TrainConfig c = tiny();
+  auto env = env::make_env("pendulum");
+  Observer o(*env, false, 4);
+  agent::Learner learner(c.net_config(3, 1), c.learner_config());
+  // By hand: one step from reset(5) with pi's action; Q(s, pi(s)) at the reset state.
+  auto ref_env = env::make_env("pendulum");
+  ref_env->reset(5);
+  std::vector<float> s(3);
+  ref_env->observe(s);
+  const auto out = learner.act_and_value(torch::from_blob(s.data(), {1, 3}));
+  const double a = out.action.item<double>();
+  const double r = ref_env->step(std::vector<double>{a}).reward;
+  const auto e = evaluate(learner, o, 1, 5);
+  EXPECT_DOUBLE_EQ(e.avg_reward, r);
+  EXPECT_DOUBLE_EQ(e.avg_q, out.q.item<double>());
+  // 450 steps of 200-step episodes: two finished episodes.
+  EXPECT_EQ(evaluate(learner, o, 450, 5).episodes, 2);
+}
+
+}  // namespace
+}  // namespace cdacn::train
