@@ -38,7 +38,9 @@ TEST(ParamSet, SetsEachKind) {
   EXPECT_TRUE(d.flag);
   EXPECT_EQ(d.mode, "nips");
   EXPECT_EQ(p.get("steps"), "7");
-  EXPECT_EQ(p.get("dt"), "0.20000000000000001");  // 17 digits: round-trips exactly
+  EXPECT_EQ(p.get("dt"), "0.2");  // shortest text that round-trips exactly
+  p.set("dt", "0.1234567890123456");
+  EXPECT_EQ(std::stod(p.get("dt")), 0.1234567890123456);
 }
 
 TEST(ParamSet, RejectsBadInputWithTheKeyInTheMessage) {

@@ -82,7 +82,7 @@ TEST(Env, RejectsNonFiniteAndWrongLengthActions) {
     p.step(one);
     FAIL() << "short action accepted";
   } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "probe: action has 1 values, expected 2");
+    EXPECT_STREQ(e.what(), "probe: action needs 2 value(s), got 1");
   }
   EXPECT_THROW(p.step(three), Error);
   EXPECT_EQ(p.x, x0);  // no rejected action moved the state

@@ -2,7 +2,6 @@
 
 #include <charconv>
 #include <cmath>
-#include <sstream>
 
 #include "core/error.hpp"
 
@@ -53,14 +52,13 @@ const ParamSet::Param& ParamSet::find(std::string_view key) const {
   throw Error("unknown " + owner_ + " setting '" + std::string(key) + "' (known: " + known + ")");
 }
 
-namespace {
-
 std::string format_real(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return ec == std::errc() ? std::string(buf, end) : std::to_string(v);
 }
+
+namespace {
 
 std::string range_text(const ParamSet::Param& p) {
   return std::visit(

@@ -17,6 +17,9 @@ namespace cdacn {
 // key=value pairs in the order given on the command line.
 using Overrides = std::vector<std::pair<std::string, std::string>>;
 
+// Shortest text that reads back as exactly v ("0.05", not "0.050000000000000003").
+std::string format_real(double v);
+
 // Parses "key=value" (as given to --set); throws Error when there is no '=' or no key.
 std::pair<std::string, std::string> parse_override(std::string_view text);
 

@@ -31,8 +31,8 @@ StepResult Env::step(std::span<const double> action) {
   if (over_) throw Error(spec_.name + ": step() called after the episode ended; call reset()");
   const auto n = static_cast<std::size_t>(spec_.action_dim);
   if (action.size() != n)
-    throw Error(spec_.name + ": action has " + std::to_string(action.size()) +
-                " values, expected " + std::to_string(n));
+    throw Error(spec_.name + ": action needs " + std::to_string(n) + " value(s), got " +
+                std::to_string(action.size()));
   double clipped[8];
   std::vector<double> heap;  // only for N > 8, which no thesis environment has
   double* a = clipped;

@@ -98,32 +98,49 @@ double TrainConfig::epsilon(std::int64_t t) const {
   return eps_start + (eps_end - eps_start) * static_cast<double>(t) / static_cast<double>(eps_decay);
 }
 
+namespace {
+// One TOML value: strings quoted, reals in their shortest exact form (always with a '.' or an
+// exponent, so TOML reads them back as floats).
+std::string toml_text(const nlohmann::json& v) {
+  if (v.is_string()) {
+    std::string out = "\"";
+    for (char ch : v.get<std::string>()) {
+      if (ch == '"' || ch == '\\') out += '\\';
+      out += ch;
+    }
+    return out + "\"";
+  }
+  if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
+  if (v.is_number_integer()) return std::to_string(v.get<std::int64_t>());
+  std::string r = format_real(v.get<double>());
+  if (r.find_first_of(".en") == std::string::npos) r += ".0";
+  return r;
+}
+
+void toml_section(std::ostringstream& os, const std::string& name,
+                  const std::vector<std::pair<std::string, nlohmann::json>>& items) {
+  os << "\n[" << name << "]\n";
+  for (const auto& [k, v] : items) os << k << " = " << toml_text(v) << "\n";
+}
+}  // namespace
+
 std::string TrainConfig::to_toml() const {
   TrainConfig copy = *this;
-  const auto j = copy.params().to_json();
-  toml::table run, agent, envt;
-  for (const auto& [key, value] : j.items()) {
-    toml::table& t = key.rfind("run.", 0) == 0 ? run : agent;
-    const std::string name = key.substr(key.find('.') + 1);
-    if (value.is_string()) t.insert(name, value.get<std::string>());
-    else if (value.is_boolean()) t.insert(name, value.get<bool>());
-    else if (value.is_number_integer()) t.insert(name, value.get<std::int64_t>());
-    else t.insert(name, value.get<double>());
+  std::vector<std::pair<std::string, nlohmann::json>> run, agent, envt;
+  const ParamSet ps = copy.params();
+  const nlohmann::json values = ps.to_json();
+  for (const auto& p : ps.params()) {
+    const std::string name = p.name.substr(p.name.find('.') + 1);
+    (p.name.rfind("run.", 0) == 0 ? run : agent).emplace_back(name, values[p.name]);
   }
   // The environment's full resolved settings, not only the overrides.
   const auto env = env::make_env(this->env, env_settings);
-  for (const auto& [key, value] : env->spec().config.items()) {
-    if (value.is_string()) envt.insert(key, value.get<std::string>());
-    else if (value.is_boolean()) envt.insert(key, value.get<bool>());
-    else if (value.is_number_integer()) envt.insert(key, value.get<std::int64_t>());
-    else envt.insert(key, value.get<double>());
-  }
-  toml::table root;
-  root.insert("run", run);
-  root.insert("agent", agent);
-  root.insert("env", envt);
+  for (const auto& [key, value] : env->spec().config.items()) envt.emplace_back(key, value);
   std::ostringstream os;
-  os << "# cdacn training configuration (" << variant() << ")\n" << root << "\n";
+  os << "# cdacn training configuration (" << variant() << ")\n";
+  toml_section(os, "run", run);
+  toml_section(os, "agent", agent);
+  toml_section(os, "env", envt);
   return os.str();
 }
 

@@ -1,0 +1,17 @@
+#pragma once
+// The subcommands, one file each. Each adds itself to the app; its callback runs the command
+// and stores the exit status in `status` (errors in bad input are thrown as cdacn::Error and
+// reported by main).
+#include <CLI/CLI.hpp>
+
+namespace cdacn::cli {
+
+void add_envs_command(CLI::App& app, int& status);     // envs.cpp
+void add_rollout_command(CLI::App& app, int& status);  // rollout.cpp
+void add_render_command(CLI::App& app, int& status);   // render.cpp
+void add_demo_command(CLI::App& app, int& status);     // demo.cpp
+void add_check_command(CLI::App& app, int& status);    // check.cpp
+void add_train_command(CLI::App& app, int& status);    // train.cpp
+void add_eval_command(CLI::App& app, int& status);     // train.cpp
+
+}  // namespace cdacn::cli

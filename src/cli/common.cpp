@@ -1,0 +1,164 @@
+#include "cli/common.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <iostream>
+#include <limits>
+
+#include "core/error.hpp"
+#include "core/rng.hpp"
+
+namespace cdacn::cli {
+
+void print_error(std::string_view message) {
+  std::string line(message);
+  std::replace(line.begin(), line.end(), '\n', ' ');
+  std::replace(line.begin(), line.end(), '\r', ' ');
+  while (!line.empty() && line.back() == ' ') line.pop_back();
+  std::cerr << "cdacn: error: " << line << std::endl;
+}
+
+namespace {
+
+std::string_view trim(std::string_view s) {
+  const auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
+  while (!s.empty() && blank(s.front())) s.remove_prefix(1);
+  while (!s.empty() && blank(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+}  // namespace
+
+double parse_real(std::string_view token, const std::string& where) {
+  const std::string_view t = trim(token);
+  if (t.empty()) throw Error(where + ": empty value, expected a number");
+  std::string_view digits = t;
+  // from_chars rejects a leading '+', which people write; accept it before a digit or '.'.
+  if (digits.size() > 1 && digits[0] == '+' && digits[1] != '-' && digits[1] != '+')
+    digits.remove_prefix(1);
+  double v = 0;
+  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+  if (ec == std::errc::result_out_of_range)
+    throw Error(where + ": '" + std::string(t) + "' is out of the range of a double");
+  if (ec != std::errc() || end != digits.data() + digits.size())
+    throw Error(where + ": '" + std::string(t) + "' is not a number");
+  if (!std::isfinite(v))
+    throw Error(where + ": '" + std::string(t) + "' is not finite (NaN and inf are not allowed)");
+  return v;
+}
+
+std::vector<double> parse_reals(std::string_view text, const std::string& where) {
+  std::vector<double> values;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    const std::string_view token =
+        text.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
+    values.push_back(parse_real(token, where + " value " + std::to_string(values.size() + 1)));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  return values;
+}
+
+std::int64_t parse_integer(std::string_view text, const std::string& flag, std::int64_t min,
+                           std::int64_t max) {
+  const std::string_view t = trim(text);
+  std::int64_t v = 0;
+  const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+  const std::string range = "[" + std::to_string(min) + ", " + std::to_string(max) + "]";
+  if (t.empty() || ec == std::errc::invalid_argument || end != t.data() + t.size())
+    throw Error(flag + ": '" + std::string(t) + "' is not an integer");
+  if (ec == std::errc::result_out_of_range || v < min || v > max)
+    throw Error(flag + ": " + std::string(t) + " is outside " + range);
+  return v;
+}
+
+std::uint64_t parse_seed(std::string_view text, const std::string& flag) {
+  const std::string_view t = trim(text);
+  std::uint64_t v = 0;
+  const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+  if (t.empty() || ec == std::errc::invalid_argument || end != t.data() + t.size())
+    throw Error(flag + ": '" + std::string(t) + "' is not a non-negative integer");
+  if (ec == std::errc::result_out_of_range)
+    throw Error(flag + ": " + std::string(t) + " does not fit in 64 bits");
+  return v;
+}
+
+Overrides EnvOptions::overrides() const {
+  Overrides out;
+  for (const auto& s : set) {
+    try {
+      out.push_back(parse_override(s));
+    } catch (const Error& e) {
+      throw Error(std::string("--set: ") + e.what());
+    }
+  }
+  return out;
+}
+
+void add_env_options(CLI::App& cmd, EnvOptions& o) {
+  cmd.add_option("--env", o.env, "environment name (see 'cdacn envs')")->type_name("NAME")->required();
+  cmd.add_option("--set", o.set, "override an environment setting (repeatable; see 'cdacn envs')")
+      ->type_name("KEY=VALUE")
+      ->allow_extra_args(false);
+  cmd.add_option("--seed", o.seed, "seed of reset(seed) (default 0)")->type_name("N");
+}
+
+Policy make_policy(const std::string& name, const env::EnvInfo& info, const env::Env& env,
+                   std::uint64_t seed) {
+  if (name == "scripted") return info.make_controller(env);
+  if (name == "zero")
+    return [](const env::Env&, std::span<double> a) { std::fill(a.begin(), a.end(), 0.0); };
+  if (name == "random") {
+    // A separate stream (the constant decorrelates it from the env's reset(seed) stream).
+    auto rng = std::make_shared<Rng>(seed ^ 0x6a09e667f3bcc909ULL);
+    return [rng](const env::Env&, std::span<double> a) {
+      for (auto& x : a) x = rng->uniform(-1.0, 1.0);
+    };
+  }
+  throw Error("unknown policy '" + name + "' (known: scripted, random, zero)");
+}
+
+View parse_view(const std::string& name) {
+  if (name == "rgb") return View::Rgb;
+  if (name == "gray") return View::Gray;
+  throw Error("unknown view '" + name + "' (known: rgb, gray)");
+}
+
+int view_width(const env::EnvSpec& spec, View view) {
+  return view == View::Rgb ? spec.rgb_width : env::kPixelSize * kGrayScale;
+}
+int view_height(const env::EnvSpec& spec, View view) {
+  return view == View::Rgb ? spec.rgb_height : env::kPixelSize * kGrayScale;
+}
+
+render::RgbImage render_view(const env::Env& env, View view) {
+  if (view == View::Rgb) return env.render_rgb();
+  std::vector<std::uint8_t> gray(env::kPixelCount);
+  env.render_gray(gray);
+  const int side = env::kPixelSize * kGrayScale;
+  render::RgbImage img(side, side);
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < side; ++x) {
+      const std::uint8_t v = gray[(y / kGrayScale) * env::kPixelSize + x / kGrayScale];
+      std::uint8_t* p = &img.data[(static_cast<std::size_t>(y) * side + x) * 3];
+      p[0] = p[1] = p[2] = v;
+    }
+  return img;
+}
+
+int frame_delay_cs(const env::EnvSpec& spec) {
+  const auto it = spec.config.find("dt");
+  if (it == spec.config.end() || !it->is_number()) return 5;
+  const double cs = std::round(it->get<double>() * 100.0);
+  return static_cast<int>(std::clamp(cs, 2.0, 65535.0));
+}
+
+std::int64_t default_video_steps(const env::EnvSpec& spec) {
+  constexpr std::int64_t kMax = 1000;
+  return spec.max_episode_steps > 0 ? std::min(spec.max_episode_steps, kMax) : kMax;
+}
+
+}  // namespace cdacn::cli

@@ -1,0 +1,141 @@
+// `cdacn train` and `cdacn eval`: the training loop of Algorithm 2 with the thesis's
+// evaluation protocol, and greedy evaluation of a saved run (docs/training.md).
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/commands.hpp"
+#include "cli/common.hpp"
+#include "core/error.hpp"
+#include "env/registry.hpp"
+#include "train/observer.hpp"
+#include "train/train_config.hpp"
+#include "train/trainer.hpp"
+
+namespace cdacn::cli {
+
+namespace {
+
+struct TrainOptions {
+  std::string preset = "quick";
+  std::string config;
+  std::vector<std::string> set;
+  std::string out;
+  bool print_config = false;
+};
+
+std::string timestamp() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y%m%d-%H%M%S", std::localtime(&now));
+  return buf;
+}
+
+train::TrainConfig resolve(const TrainOptions& o) {
+  train::TrainConfig cfg = train::preset(o.preset);
+  if (!o.config.empty()) train::load_toml(cfg, o.config);
+  for (const auto& s : o.set) {
+    const auto [k, v] = parse_override(s);
+    cfg.set(k, v);
+  }
+  cfg.validate();
+  return cfg;
+}
+
+void run_train(const TrainOptions& o) {
+  const train::TrainConfig cfg = resolve(o);
+  if (o.print_config) {
+    std::cout << cfg.to_toml();
+    return;
+  }
+  const std::string out =
+      !o.out.empty() ? o.out
+                     : "runs/" + o.preset + "-" + cfg.variant() + "-seed" +
+                           std::to_string(cfg.seed) + "-" + timestamp();
+  const bool tty = isatty(STDERR_FILENO);
+  std::cerr << "cdacn train: " << cfg.variant() << " on " << cfg.env << " (" << cfg.observation
+            << "), " << cfg.iterations << " iterations, output " << out << "\n";
+  train::TrainHooks hooks;
+  hooks.on_eval = [&](const train::MetricsRow& r) {
+    if (tty) std::cerr << "\r\033[K";
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "eval @ %lld: avg reward/step %.5f  avg Q %.4f  eps %.3f  train return %.3f  "
+                  "%.0fs\n",
+                  static_cast<long long>(r.iteration), r.eval.avg_reward, r.eval.avg_q,
+                  r.epsilon, r.train_return, r.wall_seconds);
+    std::cerr << line;
+  };
+  if (tty)
+    hooks.on_progress = [&](std::int64_t t, double secs, double eps, const train::MetricsRow*) {
+      char line[160];
+      std::snprintf(line, sizeof line, "\r\033[Kiteration %lld/%lld  %.0f it/s  eps %.3f",
+                    static_cast<long long>(t), static_cast<long long>(cfg.iterations),
+                    secs > 0 ? static_cast<double>(t) / secs : 0.0, eps);
+      std::cerr << line << std::flush;
+    };
+  train::train(cfg, out, hooks);
+  if (tty) std::cerr << "\r\033[K";
+  std::cerr << "cdacn train: done; metrics in " << out << "/metrics.csv\n";
+}
+
+struct EvalOptions {
+  std::string run;
+  std::string steps = "2000";
+  std::string seed = "0";
+};
+
+void run_eval(const EvalOptions& o) {
+  const std::int64_t steps = parse_integer(o.steps, "--steps", 1, 1'000'000'000);
+  const std::uint64_t seed = parse_seed(o.seed, "--seed");
+  auto loaded = train::load_run(o.run);
+  torch::set_num_threads(static_cast<int>(loaded.config.threads));
+  auto env = env::make_env(loaded.config.env, loaded.config.env_settings);
+  train::Observer observer(*env, loaded.config.pixels(), static_cast<int>(loaded.config.frames));
+  const auto e = train::evaluate(*loaded.learner, observer, steps, seed);
+  nlohmann::json j = {{"run", o.run},           {"variant", loaded.config.variant()},
+                      {"env", loaded.config.env}, {"steps", steps},
+                      {"avg_reward", e.avg_reward}, {"avg_q", e.avg_q},
+                      {"episodes", e.episodes}};
+  std::cout << j.dump() << '\n';
+}
+
+}  // namespace
+
+void add_train_command(CLI::App& app, int& status) {
+  auto opts = std::make_shared<TrainOptions>();
+  auto* cmd = app.add_subcommand("train", "train an agent (Algorithm 2 + evaluation protocol)");
+  cmd->add_option("--preset", opts->preset,
+                  "named starting configuration: quick (default), pendulum-state, acrobot-state, "
+                  "acrobot-pixels, bounce-state, bounce-pixels");
+  cmd->add_option("--config", opts->config, "TOML file with [run], [agent], [env] tables");
+  cmd->add_option("--set", opts->set, "override: section.key=value (repeatable)")
+      ->type_name("KEY=VALUE")
+      ->allow_extra_args(false);
+  cmd->add_option("--out", opts->out,
+                  "output directory (must not exist or be empty; default runs/<preset>-...)");
+  cmd->add_flag("--print-config", opts->print_config, "print the resolved config and exit");
+  cmd->callback([opts, &status] {
+    run_train(*opts);
+    status = kExitOk;
+  });
+}
+
+void add_eval_command(CLI::App& app, int& status) {
+  auto opts = std::make_shared<EvalOptions>();
+  auto* cmd = app.add_subcommand("eval", "run a trained model greedily and print its figures");
+  cmd->add_option("--run", opts->run, "run directory written by 'cdacn train'")->required();
+  cmd->add_option("--steps", opts->steps, "greedy steps (default 2000)");
+  cmd->add_option("--seed", opts->seed, "evaluation environment seed (default 0)");
+  cmd->callback([opts, &status] {
+    run_eval(*opts);
+    status = kExitOk;
+  });
+}
+
+}  // namespace cdacn::cli

@@ -1,0 +1,22 @@
+#pragma once
+// One episode, recorded: the frame after reset and one after every step go to a GIF.
+#include <cstdint>
+
+#include "cli/common.hpp"
+#include "render/image_io.hpp"
+
+namespace cdacn::cli {
+
+struct EpisodeSummary {
+  std::int64_t steps = 0;
+  double total_reward = 0;
+  bool ended = false;           // terminated or truncated before `max_steps` ran out
+  render::RgbImage last_frame;  // the frame after the last step
+};
+
+// Resets `env` with `seed`, then steps `policy` until the episode ends or `max_steps` steps
+// have run, adding every frame (1 + steps of them) to `gif`.
+EpisodeSummary record_episode(env::Env& env, const Policy& policy, std::uint64_t seed,
+                              std::int64_t max_steps, View view, render::GifWriter& gif);
+
+}  // namespace cdacn::cli
