@@ -2,10 +2,15 @@
 // evaluation protocol, determinism, and refusing to clobber results.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
 #include "env/registry.hpp"
@@ -257,6 +262,58 @@ TEST(Evaluate, AveragesRewardAndQOfTheGreedyPolicy) {
   EXPECT_DOUBLE_EQ(e.avg_q, out.q.item<double>());
   // 450 steps of 200-step episodes: two finished episodes.
   EXPECT_EQ(evaluate(learner, o, 450, 5).episodes, 2);
+}
+
+// The command line: `cdacn train` on bad configs and `cdacn eval` on a finished run.
+struct Ran {
+  int status;
+  std::string out, err;
+};
+Ran run_cli(const std::string& args, const std::string& dir) {
+  const std::string out = dir + "/stdout", err = dir + "/stderr";
+  const std::string cmd = std::string(CDACN_BINARY) + " " + args + " >" + out + " 2>" + err;
+  const int rc = std::system(cmd.c_str());
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, read(out), read(err)};
+}
+
+TEST(TrainCli, BadConfigsAreOneLineErrorsAndCreateNothing) {
+  const std::string root = temp_dir();
+  write(root + "/bad.toml", "[agent]\nrule = \"Q\"\n");
+  for (const std::string& args : std::vector<std::string>{
+           "--set agent.rule=X", "--set agent.actor_lr=0", "--set agent.batch_size=ten",
+        "--set agent.no_such_key=1", "--set env.no_such_setting=1", "--preset nope",
+        "--config " + root + "/bad.toml", "--config " + root + "/missing.toml"}) {
+    const Ran r = run_cli("train " + args + " --out " + root + "/out", root);
+    EXPECT_EQ(r.status, 2) << args;
+    EXPECT_EQ(r.err.rfind("cdacn: error: ", 0), 0u) << args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": " << r.err;
+    EXPECT_FALSE(fs::exists(root + "/out")) << args;
+  }
+  fs::remove_all(root);
+}
+
+TEST(TrainCli, TrainThenEvalPrintsBothFigures) {
+  const std::string root = temp_dir();
+  const std::string quick_args =
+      "--set run.iterations=300 --set run.eval_every=150 --set run.eval_steps=20 "
+      "--set agent.warmup=64 --out " + root + "/run";
+  Ran r = run_cli("train " + quick_args, root);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(lines(read(root + "/run/metrics.csv")).size(), 3u);
+  r = run_cli("train " + quick_args, root);  // the same --out again: refused, kept
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("not empty"), std::string::npos) << r.err;
+  EXPECT_EQ(lines(read(root + "/run/metrics.csv")).size(), 3u);
+  r = run_cli("eval --run " + root + "/run --steps 50", root);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["steps"], 50);
+  EXPECT_EQ(j["variant"], "C-DACN-G");
+  EXPECT_TRUE(j["avg_reward"].is_number() && j["avg_q"].is_number());
+  EXPECT_LE(j["avg_reward"].get<double>(), 0.0);  // pendulum rewards are never positive
+  r = run_cli("eval --run " + root + "/nowhere", root);
+  EXPECT_EQ(r.status, 2);
+  fs::remove_all(root);
 }
 
 }  // namespace

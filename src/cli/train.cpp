@@ -94,7 +94,6 @@ void run_eval(const EvalOptions& o) {
   const std::int64_t steps = parse_integer(o.steps, "--steps", 1, 1'000'000'000);
   const std::uint64_t seed = parse_seed(o.seed, "--seed");
   auto loaded = train::load_run(o.run);
-  torch::set_num_threads(static_cast<int>(loaded.config.threads));
   auto env = env::make_env(loaded.config.env, loaded.config.env_settings);
   train::Observer observer(*env, loaded.config.pixels(), static_cast<int>(loaded.config.frames));
   const auto e = train::evaluate(*loaded.learner, observer, steps, seed);

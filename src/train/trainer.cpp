@@ -268,6 +268,7 @@ LoadedRun load_run(const std::string& run_dir) {
   LoadedRun r;
   load_toml(r.config, cfg_path.string());
   r.config.validate();
+  torch::set_num_threads(static_cast<int>(r.config.threads));  // before any tensor work
   const auto env = env::make_env(r.config.env, r.config.env_settings);
   const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
   r.learner = std::make_unique<agent::Learner>(
