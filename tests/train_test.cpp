@@ -81,6 +81,10 @@ TEST(TrainConfig, DefaultsAreTheThesisHyperParameters) {
   EXPECT_EQ(c.epsilon(100'000), 0.0);
   EXPECT_EQ(c.epsilon(250'000), 0.0);
   EXPECT_EQ(preset("acrobot-pixels").observation, "pixels");
+  EXPECT_EQ(c.resolved_threads(), 1);  // auto: 1 thread for a state network
+  EXPECT_EQ(preset("acrobot-pixels").resolved_threads(), 2);
+  c.threads = 3;
+  EXPECT_EQ(c.resolved_threads(), 3);
   EXPECT_EQ(preset("bounce-pixels").env, "bounce");
   EXPECT_THROW(preset("atari"), Error);
 }

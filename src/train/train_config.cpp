@@ -27,7 +27,7 @@ ParamSet TrainConfig::params() {
       .integer("run.iterations", iterations, 1, big, "training iterations (env steps)")
       .integer("run.eval_every", eval_every, 1, big, "iterations between evaluations")
       .integer("run.eval_steps", eval_steps, 1, big, "greedy steps per evaluation")
-      .integer("run.threads", threads, 1, 256, "torch intra-op threads")
+      .integer("run.threads", threads, 0, 256, "torch intra-op threads (0: 1 for state, 2 for pixels)")
       .choice("agent.rule", rule, {"S", "TD", "G", "H"}, "actor update rule (eq. 2-5)")
       .boolean("agent.consolidated", consolidated, "one shared torso (C-DACN) or two (DACN)")
       .choice("agent.routing", routing, {"both", "critic", "actor"},
@@ -87,6 +87,11 @@ nn::NetConfig TrainConfig::net_config(std::int64_t obs_dim, std::int64_t action_
   c.routing = nn::parse_routing(routing);
   c.leaky_slope = leaky_slope;
   return c;
+}
+
+int TrainConfig::resolved_threads() const {
+  if (threads > 0) return static_cast<int>(threads);
+  return pixels() ? 2 : 1;
 }
 
 std::string TrainConfig::variant() const {

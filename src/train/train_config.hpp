@@ -21,7 +21,7 @@ struct TrainConfig {
   std::int64_t iterations = 100'000;
   std::int64_t eval_every = 2'000;
   std::int64_t eval_steps = 2'000;
-  std::int64_t threads = 1;  // torch intra-op threads (see docs/benchmarks.md)
+  std::int64_t threads = 0;  // torch intra-op threads; 0 = auto (see resolved_threads)
   // [agent]
   std::string rule = "G";
   bool consolidated = true;
@@ -51,6 +51,9 @@ struct TrainConfig {
   void validate() const;
 
   bool pixels() const { return observation == "pixels"; }
+  // threads, or for 0 the measured best on this 2-core machine (docs/benchmarks.md): 1 for
+  // state networks (a second thread only adds overhead), 2 for the conv torso.
+  int resolved_threads() const;
   agent::LearnerConfig learner_config() const;
   nn::NetConfig net_config(std::int64_t obs_dim, std::int64_t action_dim) const;
   // Variant name in the thesis's naming: C-DACN-G, DACN-TD, ...

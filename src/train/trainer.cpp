@@ -253,7 +253,7 @@ EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
 void train(const TrainConfig& config, const std::string& out_dir, const TrainHooks& hooks) {
   config.validate();
   prepare_output_dir(out_dir);
-  torch::set_num_threads(static_cast<int>(config.threads));
+  torch::set_num_threads(config.resolved_threads());
   torch::manual_seed(static_cast<std::uint64_t>(config.seed));
   write_file_atomically(fs::path(out_dir) / "config.toml", config.to_toml());
   Run run(config, out_dir, hooks);
@@ -268,7 +268,7 @@ LoadedRun load_run(const std::string& run_dir) {
   LoadedRun r;
   load_toml(r.config, cfg_path.string());
   r.config.validate();
-  torch::set_num_threads(static_cast<int>(r.config.threads));  // before any tensor work
+  torch::set_num_threads(r.config.resolved_threads());  // before any tensor work
   const auto env = env::make_env(r.config.env, r.config.env_settings);
   const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
   r.learner = std::make_unique<agent::Learner>(
