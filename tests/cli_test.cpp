@@ -301,7 +301,8 @@ TEST(Cli, EveryBadInputIsOneErrorLineExitTwoAndNoOutput) {
   const auto bad_inf = dir.write("inf.csv", "inf\n");
   const auto bad_count = dir.write("count.csv", "0.1\n0.2,0.3\n");
   const auto missing = dir.file("missing.csv");
-  const auto gif_in_missing_dir = dir.file("no_dir/x.gif");
+  // A missing folder is created; a "folder" that is a regular file cannot be.
+  const auto gif_under_a_file = dir.file("good.csv/x.gif");
   struct Case {
     std::vector<std::string> args;
     std::vector<std::string> says;  // substrings the message must contain
@@ -330,8 +331,8 @@ TEST(Cli, EveryBadInputIsOneErrorLineExitTwoAndNoOutput) {
       {rollout(good, {"--seed", "-1"}), {"--seed"}},
       {{"rollout", "--actions", good}, {"--env"}},
       {{"bogus"}, {"unknown command 'bogus'", "rollout"}},
-      {{"render", "--env", "pendulum", "--out", gif_in_missing_dir, "--steps", "2"},
-       {gif_in_missing_dir}},
+      {{"render", "--env", "pendulum", "--out", gif_under_a_file, "--steps", "2"},
+       {"good.csv"}},
   };
   std::vector<Launch> launches;
   for (const auto& c : cases) launches.push_back({c.args});
@@ -376,6 +377,11 @@ TEST(Render, WritesADecodableGifAndPngAndRefusesToOverwrite) {
   EXPECT_NE(again.err.find("--force"), std::string::npos) << again.err;
   EXPECT_EQ(lines_of(again.err).size(), 1u);
   EXPECT_EQ(slurp(gif), before) << "the refused render must not touch the file";
+
+  const auto nested = dir.file("new/folder/ep.gif");  // missing folders are created
+  const Result made = run({"render", "--env", "pendulum", "--out", nested, "--steps", "2"});
+  EXPECT_EQ(made.status, 0) << describe(made);
+  EXPECT_EQ(decode_gif(nested).frames.size(), 3u);
 
   // --force, and the gray view: the 84x84 observation scaled 4x, r = g = b.
   const Result forced = run({"render", "--env", "pendulum", "--out", gif, "--force", "--view",

@@ -26,9 +26,14 @@ struct RenderOptions {
   bool force = false;
 };
 
-void refuse_overwrite(const std::string& path, bool force) {
+// Refuses an existing file (unless --force) and creates the file's missing parent folders.
+void prepare_output_file(const std::string& path, bool force) {
   if (!force && std::filesystem::exists(path))
     throw Error("'" + path + "' already exists (use --force to overwrite it)");
+  const auto parent = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  if (ec) throw Error("cannot create folder '" + parent.string() + "': " + ec.message());
 }
 
 int run(const RenderOptions& o) {
@@ -39,8 +44,8 @@ int run(const RenderOptions& o) {
   const std::int64_t steps = o.steps.empty() ? default_video_steps(env->spec())
                                              : parse_integer(o.steps, "--steps", 1, 1'000'000);
   if (!o.png.empty() && o.png == o.out) throw Error("--png and --out name the same file");
-  refuse_overwrite(o.out, o.force);
-  if (!o.png.empty()) refuse_overwrite(o.png, o.force);
+  prepare_output_file(o.out, o.force);
+  if (!o.png.empty()) prepare_output_file(o.png, o.force);
   const Policy policy = make_policy(o.policy, info, *env, seed);
 
   const env::EnvSpec& spec = env->spec();
