@@ -189,6 +189,26 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   fs::remove_all(fs::path(dir).parent_path());
 }
 
+TEST(Train, TrainReturnIsNanWhenNoEpisodeEndedSinceTheLastRow) {
+  const std::string root = temp_dir();
+  TrainConfig c = tiny();
+  c.iterations = 200;  // one 200-step pendulum episode
+  c.eval_every = 100;
+  c.eval_steps = 5;
+  train(c, root + "/run");
+  const auto rows = lines(read(root + "/run/metrics.csv"));
+  ASSERT_EQ(rows.size(), 3u);
+  const auto column = [](const std::string& row, int k) {
+    std::istringstream in(row);
+    std::string f;
+    for (int i = 0; i <= k; ++i) std::getline(in, f, ',');
+    return f;
+  };
+  EXPECT_EQ(column(rows[1], 5), "nan");
+  EXPECT_LT(std::stod(column(rows[2], 5)), 0.0);  // the finished episode's (negative) return
+  fs::remove_all(root);
+}
+
 TEST(Train, SameSeedSameMetricsDifferentSeedDifferent) {
   const std::string root = temp_dir();
   TrainConfig cfg = tiny("H");

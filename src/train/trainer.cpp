@@ -3,6 +3,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "agent/replay_memory.hpp"
@@ -79,7 +80,9 @@ struct Accumulator {
     row.critic_loss = critic / n;
     row.actor_loss = actor / n;
     row.active_fraction = active / n;
-    row.train_return = episodes > 0 ? returns / static_cast<double>(episodes) : 0.0;
+    // NaN (printed "nan") when no training episode ended since the last row: 0 is a return.
+    row.train_return = episodes > 0 ? returns / static_cast<double>(episodes)
+                                    : std::numeric_limits<double>::quiet_NaN();
   }
 };
 
