@@ -52,6 +52,13 @@ std::vector<std::string> lines(const std::string& text) {
   return v;
 }
 
+std::vector<std::string> csv_fields(const std::string& row) {
+  std::vector<std::string> fields;
+  std::istringstream in(row);
+  for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
+  return fields;
+}
+
 // A tiny pendulum run: 600 iterations, evaluations every 200.
 TrainConfig tiny(const std::string& rule = "G", bool consolidated = true) {
   TrainConfig c = preset("quick");
@@ -164,9 +171,7 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   EXPECT_EQ(metrics[1].substr(0, 4), "200,");
   EXPECT_EQ(metrics[3].substr(0, 4), "600,");
   // Updates start once replay holds the warm-up: iterations 64..600 -> 537 updates.
-  std::vector<std::string> cols;
-  std::istringstream row(metrics[3]);
-  for (std::string f; std::getline(row, f, ',');) cols.push_back(f);
+  const auto cols = csv_fields(metrics[3]);
   ASSERT_EQ(cols.size(), 11u);
   EXPECT_EQ(cols[9], "537");
   EXPECT_EQ(cols[4], "3");  // three 200-step pendulum episodes
@@ -198,14 +203,8 @@ TEST(Train, TrainReturnIsNanWhenNoEpisodeEndedSinceTheLastRow) {
   train(c, root + "/run");
   const auto rows = lines(read(root + "/run/metrics.csv"));
   ASSERT_EQ(rows.size(), 3u);
-  const auto column = [](const std::string& row, int k) {
-    std::istringstream in(row);
-    std::string f;
-    for (int i = 0; i <= k; ++i) std::getline(in, f, ',');
-    return f;
-  };
-  EXPECT_EQ(column(rows[1], 5), "nan");
-  EXPECT_LT(std::stod(column(rows[2], 5)), 0.0);  // the finished episode's (negative) return
+  EXPECT_EQ(csv_fields(rows[1])[5], "nan");
+  EXPECT_LT(std::stod(csv_fields(rows[2])[5]), 0.0);  // the finished episode's (negative) return
   fs::remove_all(root);
 }
 
