@@ -28,14 +28,16 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 #   cdacn_core:   core/, env/, render/, agent/replay_memory  (no LibTorch)
 #   cdacn_engine: nn/, agent/ (learner, rules), train/       (LibTorch)
 file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/env/*.cpp src/render/*.cpp src/agent/replay_memory.cpp)
+  src/core/*.cpp src/env/*.cpp src/render/*.cpp src/agent/replay_memory.cpp
+  src/agent/exploration.cpp)
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(cdacn_core PUBLIC
   nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus PNG::PNG GIF::GIF)
 
 file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp src/train/*.cpp)
-list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/replay_memory.cpp)
+list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/replay_memory.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/exploration.cpp)
 add_library(cdacn_engine ${CDACN_ENGINE_SOURCES})
 target_link_libraries(cdacn_engine PUBLIC cdacn_core ${TORCH_LIBRARIES})
 
@@ -50,7 +52,8 @@ if(CDACN_BUILD_TESTS)
   # One executable per tests/<name>_test.cpp, so a broken area does not hide the others.
   file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
   # Tests of the learning system link LibTorch; the others only the core library.
-  set(CDACN_TORCH_TESTS actor_rules_test learner_test train_test)
+  set(CDACN_TORCH_TESTS actor_rules_test baselines_test checkpoint_test grid_test learner_test
+    train_test)
   foreach(src ${CDACN_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
@@ -62,7 +65,8 @@ if(CDACN_BUILD_TESTS)
     target_compile_definitions(${name} PRIVATE
       CDACN_BINARY="$<TARGET_FILE:cdacn>"
       CDACN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-    if(name STREQUAL "cli_test" OR name STREQUAL "train_test")
+    if(name STREQUAL "cli_test" OR name STREQUAL "train_test" OR name STREQUAL "checkpoint_test"
+       OR name STREQUAL "grid_test")
       add_dependencies(${name} cdacn)  # runs the real binary
     endif()
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

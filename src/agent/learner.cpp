@@ -9,15 +9,29 @@ torch::Tensor critic_target(const torch::Tensor& reward, const torch::Tensor& te
   return reward + gamma * (1.0 - terminated) * next_q;
 }
 
+torch::Tensor clipped_double_q(const torch::Tensor& q1, const torch::Tensor& q2) {
+  return torch::min(q1, q2);
+}
+
+torch::Tensor smoothed_target_action(const torch::Tensor& target_pi, const torch::Tensor& noise,
+                                     double clip) {
+  return (target_pi + noise.clamp(-clip, clip)).clamp(-1.0, 1.0);
+}
+
+bool policy_update_due(std::int64_t n, std::int64_t delay) { return n % delay == 0; }
+
 torch::Tensor target_shift_loss(const torch::Tensor& pi, const torch::Tensor& delta_a) {
   const torch::Tensor goal = (pi + delta_a).detach();
   return 0.5 * (pi - goal).pow(2).sum(1).mean();
 }
 
 namespace {
-torch::optim::Adam make_adam(std::vector<torch::Tensor> params, double lr) {
+torch::optim::Adam make_adam(std::vector<torch::Tensor> params, double lr,
+                             double weight_decay = 0) {
   if (!(lr > 0)) throw Error("learning rate must be > 0");
-  return torch::optim::Adam(std::move(params), torch::optim::AdamOptions(lr));
+  if (!(weight_decay >= 0)) throw Error("weight decay must be >= 0");
+  return torch::optim::Adam(std::move(params),
+                            torch::optim::AdamOptions(lr).weight_decay(weight_decay));
 }
 }  // namespace
 
@@ -26,28 +40,53 @@ Learner::Learner(const nn::NetConfig& net, const LearnerConfig& cfg)
       online_(net),
       target_(net),
       actor_opt_(make_adam(online_->actor_parameters(), cfg.actor_lr)),
-      critic_opt_(make_adam(online_->critic_parameters(), cfg.critic_lr)) {
+      critic_opt_(make_adam(online_->critic_parameters(), cfg.critic_lr, cfg.critic_weight_decay)),
+      noise_rng_(cfg.seed) {
   if (!(cfg.gamma >= 0 && cfg.gamma <= 1)) throw Error("gamma must be in [0, 1]");
+  if (!(cfg.tau >= 0 && cfg.tau <= 1)) throw Error("tau must be in [0, 1]");
+  if (cfg.policy_delay < 1) throw Error("policy delay must be >= 1");
+  if (!(cfg.target_noise >= 0) || !(cfg.target_noise_clip >= 0))
+    throw Error("target noise and its clip must be >= 0");
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
   sync_target();
 }
 
 void Learner::sync_target() { target_->copy_from(*online_); }
 
-Learner::Terms Learner::compute_terms(const TrainBatch& b) {
+void Learner::soft_update_target(double tau) { target_->blend_from(*online_, tau); }
+
+torch::Tensor Learner::smoothing_noise(const torch::Tensor& like) {
+  std::vector<float> noise(static_cast<std::size_t>(like.numel()));
+  for (float& x : noise) x = static_cast<float>(cfg_.target_noise * noise_rng_.normal());
+  return torch::from_blob(noise.data(), like.sizes(), torch::kFloat32).clone();
+}
+
+Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
   Terms t;
-  // Eq. (1) target from the frozen copies: y = r + gamma Q-(s', pi-(s')).
+  // Eq. (1) target from the frozen copies: y = r + gamma Q-(s', pi-(s')); for TD3 the target
+  // action is smoothed and Q- is the smaller of the two target critics.
   {
     torch::NoGradGuard no_grad;
     const auto next = target_->features(b.next_obs);
-    t.y = critic_target(b.reward, b.terminated, cfg_.gamma,
-                        target_->q(next.critic, target_->pi(next.actor)));
+    torch::Tensor next_a = target_->pi(next.actor);
+    if (cfg_.target_noise > 0)
+      next_a = smoothed_target_action(next_a, smoothing_noise(next_a), cfg_.target_noise_clip);
+    torch::Tensor next_q = target_->q(next.critic, next_a);
+    if (target_->twin()) next_q = clipped_double_q(next_q, target_->q2(next.critic2, next_a));
+    t.y = critic_target(b.reward, b.terminated, cfg_.gamma, next_q);
   }
 
   const auto f = online_->features(b.obs);  // one torso pass when consolidated
   t.q_a = online_->q(f.critic, b.action);
-  t.pi = online_->pi(f.actor);
   t.delta_c = t.y - t.q_a;
+  t.critic_loss = 0.5 * t.delta_c.pow(2).mean();
+  if (online_->twin()) {
+    t.q2_a = online_->q2(f.critic2, b.action);
+    t.delta_c2 = t.y - t.q2_a;
+    t.critic_loss = t.critic_loss + 0.5 * t.delta_c2.pow(2).mean();
+  }
+  if (!with_actor) return t;
+  t.pi = online_->pi(f.actor);
 
   // Q(s, pi(s)) and dQ/da at a = pi(s): the critic evaluated at the policy's action, with no
   // gradient into any parameter (deltaA is a constant, SPEC step 6).
@@ -67,25 +106,29 @@ Learner::Terms Learner::compute_terms(const TrainBatch& b) {
     in.q_pi = online_->q(critic_features, in.pi);
   }
   t.delta_a = actor_direction(cfg_.rule, in, cfg_.guards);
-  t.critic_loss = 0.5 * t.delta_c.pow(2).mean();
   t.actor_loss = target_shift_loss(t.pi, t.delta_a);
   return t;
 }
 
 UpdateStats Learner::update(const TrainBatch& b) {
-  const Terms t = compute_terms(b);
+  const bool with_actor = policy_update_due(updates_ + 1, cfg_.policy_delay);
+  const Terms t = compute_terms(b, with_actor);
   actor_opt_.zero_grad();
   critic_opt_.zero_grad();
-  (t.critic_loss + t.actor_loss).backward();
-  actor_opt_.step();
+  (with_actor ? t.critic_loss + t.actor_loss : t.critic_loss).backward();
+  if (with_actor) actor_opt_.step();
   critic_opt_.step();
   ++updates_;
+  if (with_actor && cfg_.tau > 0) soft_update_target(cfg_.tau);
 
   UpdateStats s;
   s.critic_loss = t.critic_loss.item<double>();
-  s.actor_loss = t.actor_loss.item<double>();
   s.mean_q = t.q_a.detach().mean().item<double>();
-  s.active_fraction = (t.delta_a != 0).any(1).to(torch::kFloat32).mean().item<double>();
+  s.actor_updated = with_actor;
+  if (with_actor) {
+    s.actor_loss = t.actor_loss.item<double>();
+    s.active_fraction = (t.delta_a != 0).any(1).to(torch::kFloat32).mean().item<double>();
+  }
   return s;
 }
 

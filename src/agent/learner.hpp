@@ -1,11 +1,19 @@
 #pragma once
 // The learner of Algorithm 2 (thesis section VII, SPEC section 1, steps 4-8): one update of
 // critic and actor from a replayed minibatch, and the hard target copy.
+//
+// The baselines are switches of the same learner, as Stable-Baselines3 makes DDPG a TD3 with
+// switches off (docs/baselines.md):
+//   DDPG (Lillicrap et al. 2015) = rule G + soft target updates (tau);
+//   TD3 (Fujimoto et al. 2018)   = DDPG + twin critics with the clipped double-Q target +
+//                                  target-policy smoothing noise + delayed policy updates.
+// With every switch off this is exactly the thesis's learner.
 #include <cstdint>
 
 #include <torch/torch.h>
 
 #include "agent/actor_rules.hpp"
+#include "core/rng.hpp"
 #include "nn/networks.hpp"
 
 namespace cdacn::agent {
@@ -16,6 +24,14 @@ struct LearnerConfig {
   double critic_lr = 2.5e-5;  // alpha
   ActorRule rule = ActorRule::Gradient;
   RuleGuards guards{};
+  // Baseline switches (all off: the thesis). Twin critics are a network setting
+  // (NetConfig::critics).
+  double tau = 0;                  // > 0: soft target update after every policy update
+  std::int64_t policy_delay = 1;   // actor (and soft target) update every d-th critic update
+  double target_noise = 0;         // std of the target-policy smoothing noise (0: none)
+  double target_noise_clip = 0.5;  // the noise is clipped to [-c, c]
+  double critic_weight_decay = 0;  // L2 penalty on the critic's parameters (Adam weight_decay)
+  std::uint64_t seed = 0;          // of the smoothing noise
 };
 
 // A minibatch as tensors: obs/next_obs [B, ...] (uint8 frames or float state), action [B, N],
@@ -29,11 +45,22 @@ struct UpdateStats {
   double actor_loss = 0;       // mean of 1/2 ||deltaA||^2 (the target-shift loss's value)
   double mean_q = 0;           // mean Q(s, a) of the replayed pairs
   double active_fraction = 0;  // share of samples whose deltaA is not zero
+  bool actor_updated = false;  // false on the delayed steps (actor_loss, active_fraction 0)
 };
 
 // Eq. (1): the critic's target r + gamma * Q-(s', pi-(s')), without bootstrap at terminals.
 torch::Tensor critic_target(const torch::Tensor& reward, const torch::Tensor& terminated,
                             double gamma, const torch::Tensor& next_q);
+
+// TD3's clipped double-Q: the elementwise minimum of the two target critics.
+torch::Tensor clipped_double_q(const torch::Tensor& q1, const torch::Tensor& q2);
+
+// TD3's target-policy smoothing: clip(pi'(s') + clip(noise, -c, c), -1, 1).
+torch::Tensor smoothed_target_action(const torch::Tensor& target_pi, const torch::Tensor& noise,
+                                     double clip);
+
+// Whether update number `n` (1-based) also updates the actor: every d-th (TD3's delay).
+bool policy_update_due(std::int64_t n, std::int64_t delay);
 
 // SPEC step 6: L_A = 1/2 ||pi - stopgrad(pi + deltaA)||^2, mean over the batch. Its gradient
 // with respect to pi is -deltaA / B: descending it moves pi along deltaA.
@@ -44,18 +71,22 @@ class Learner {
   Learner(const nn::NetConfig& net, const LearnerConfig& cfg);
 
   // Every quantity of one update, with the autograd graph of both losses (SPEC steps 4-6).
+  // q2_a and delta_c2 only with twin critics; pi, delta_a and actor_loss only `with_actor`.
   struct Terms {
-    torch::Tensor y, q_a, pi, delta_c, delta_a, critic_loss, actor_loss;
+    torch::Tensor y, q_a, q2_a, pi, delta_c, delta_c2, delta_a, critic_loss, actor_loss;
   };
-  Terms compute_terms(const TrainBatch& batch);
+  Terms compute_terms(const TrainBatch& batch, bool with_actor = true);
 
   // SPEC steps 4-7 on one minibatch: both gradients are taken at the same parameters, then
   // both optimisers step (the thesis writes the actor step first; with gradients computed
-  // before either step the order does not matter).
+  // before either step the order does not matter). With a policy delay d the actor steps
+  // (and a soft target update happens) only on every d-th call.
   UpdateStats update(const TrainBatch& batch);
 
   // SPEC step 8: theta- <- theta, kappa- <- kappa (hard copy into separate storage).
   void sync_target();
+  // theta- <- tau theta + (1 - tau) theta- (every parameter of both networks).
+  void soft_update_target(double tau);
 
   // Greedy action pi(s) and the critic's Q(s, pi(s)), in inference mode (no autograd).
   torch::Tensor act(const torch::Tensor& obs);
@@ -70,14 +101,19 @@ class Learner {
   torch::optim::Adam& critic_optimizer() { return critic_opt_; }
   const LearnerConfig& config() const { return cfg_; }
   std::int64_t updates() const { return updates_; }
+  void set_updates(std::int64_t n) { updates_ = n; }  // checkpoint restore
+  Rng& noise_rng() { return noise_rng_; }
 
  private:
+  torch::Tensor smoothing_noise(const torch::Tensor& like);
+
   LearnerConfig cfg_;
   nn::ActorCritic online_;
   nn::ActorCritic target_;
   torch::optim::Adam actor_opt_;
   torch::optim::Adam critic_opt_;
   std::int64_t updates_ = 0;
+  Rng noise_rng_;
 };
 
 }  // namespace cdacn::agent

@@ -70,21 +70,32 @@ torch::Tensor CriticHeadImpl::forward(const torch::Tensor& f, const torch::Tenso
 
 ActorCriticImpl::ActorCriticImpl(const NetConfig& c) : cfg_(c) {
   if (c.action_dim < 1) throw Error("network: action_dim must be >= 1");
+  if (c.critics != 1 && c.critics != 2) throw Error("network: critics must be 1 or 2");
   torso_ = register_module("torso", Torso(c));
   if (!c.consolidated) critic_torso_ = register_module("critic_torso", Torso(c));
   actor_ = register_module("actor", ActorHead(c));
   critic_ = register_module("critic", CriticHead(c));
+  if (twin()) {
+    if (!c.consolidated) critic2_torso_ = register_module("critic2_torso", Torso(c));
+    critic2_ = register_module("critic2", CriticHead(c));
+  }
+}
+
+torch::Tensor ActorCriticImpl::q2(const torch::Tensor& critic2_features,
+                                  const torch::Tensor& action) {
+  if (!twin()) throw Error("network: q2() needs twin critics");
+  return critic2_(critic2_features, action);
 }
 
 ActorCriticImpl::Features ActorCriticImpl::features(const torch::Tensor& obs) {
-  if (!cfg_.consolidated) return {torso_(obs), critic_torso_(obs)};
+  if (!cfg_.consolidated)
+    return {torso_(obs), critic_torso_(obs), twin() ? critic2_torso_(obs) : torch::Tensor()};
   const torch::Tensor f = torso_(obs);
-  switch (cfg_.routing) {
-    case TorsoRouting::Both: return {f, f};
-    case TorsoRouting::CriticOnly: return {f.detach(), f};
-    case TorsoRouting::ActorOnly: return {f, f.detach()};
-  }
-  return {f, f};
+  Features out{f, f, {}};
+  if (cfg_.routing == TorsoRouting::CriticOnly) out.actor = f.detach();
+  if (cfg_.routing == TorsoRouting::ActorOnly) out.critic = f.detach();
+  if (twin()) out.critic2 = out.critic;
+  return out;
 }
 
 namespace {
@@ -105,10 +116,15 @@ std::vector<torch::Tensor> ActorCriticImpl::critic_parameters() {
   append(ps, *critic_);
   if (!cfg_.consolidated) append(ps, *critic_torso_);
   else if (cfg_.routing != TorsoRouting::ActorOnly) append(ps, *torso_);
+  if (twin()) {
+    append(ps, *critic2_);
+    if (!cfg_.consolidated) append(ps, *critic2_torso_);
+  }
   return ps;
 }
 
-void ActorCriticImpl::copy_from(ActorCriticImpl& other) {
+template <class F>
+void ActorCriticImpl::for_each_parameter_pair(ActorCriticImpl& other, F&& f) {
   torch::NoGradGuard no_grad;
   auto dst = named_parameters(true);
   auto src = other.named_parameters(true);
@@ -117,12 +133,23 @@ void ActorCriticImpl::copy_from(ActorCriticImpl& other) {
     auto* d = dst.find(item.key());
     if (!d || d->sizes() != item.value().sizes())
       throw Error("network copy: parameter '" + item.key() + "' differs");
-    d->copy_(item.value());
+    f(*d, item.value());
   }
   auto dst_b = named_buffers(true);
   for (const auto& item : other.named_buffers(true)) {
     if (auto* d = dst_b.find(item.key())) d->copy_(item.value());
   }
+}
+
+void ActorCriticImpl::copy_from(ActorCriticImpl& other) {
+  for_each_parameter_pair(other, [](torch::Tensor& d, const torch::Tensor& s) { d.copy_(s); });
+}
+
+void ActorCriticImpl::blend_from(ActorCriticImpl& other, double tau) {
+  if (!(tau > 0 && tau <= 1)) throw Error("soft update: tau must be in (0, 1]");
+  for_each_parameter_pair(other, [tau](torch::Tensor& d, const torch::Tensor& s) {
+    d.mul_(1.0 - tau).add_(s, tau);
+  });
 }
 
 std::int64_t parameter_count(torch::nn::Module& m) {

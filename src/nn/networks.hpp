@@ -6,7 +6,8 @@
 //   actor head:   256 -> 128 -> N, tanh (actions bounded to [-1, 1]);
 //   critic head:  (256 + N) -> 128 -> 1, linear.
 // Consolidated (C-DACN): one torso feeds both heads; separate (DACN): each head has its own.
-// Both are this one module with a switch.
+// Both are this one module with a switch. With twin critics (TD3) a second critic head (and,
+// when separate, a second critic torso) is added; the actor always reads the first.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -25,6 +26,7 @@ struct NetConfig {
   std::int64_t obs_dim = 0;       // state vector length (state)
   std::int64_t action_dim = 1;
   bool consolidated = true;
+  int critics = 1;                // 1, or 2 for twin critics (clipped double-Q)
   TorsoRouting routing = TorsoRouting::Both;
   std::int64_t features = 256;    // torso output
   std::int64_t head_hidden = 128;
@@ -72,7 +74,7 @@ class ActorCriticImpl : public torch::nn::Module {
   explicit ActorCriticImpl(const NetConfig& c);
 
   struct Features {
-    torch::Tensor actor, critic;
+    torch::Tensor actor, critic, critic2;  // critic2 only with twin critics
   };
   // Torso features for each head. Consolidated: one torso pass, shared, with the routing's
   // detach applied (critic-only routing detaches the actor's copy and vice versa).
@@ -81,6 +83,9 @@ class ActorCriticImpl : public torch::nn::Module {
   torch::Tensor q(const torch::Tensor& critic_features, const torch::Tensor& action) {
     return critic_(critic_features, action);
   }
+  // The second critic (twin critics only).
+  torch::Tensor q2(const torch::Tensor& critic2_features, const torch::Tensor& action);
+  bool twin() const { return cfg_.critics == 2; }
   torch::Tensor act(const torch::Tensor& obs) { return pi(features(obs).actor); }
 
   // Parameters each optimiser owns. A shared torso goes with the loss that trains it (with
@@ -90,6 +95,9 @@ class ActorCriticImpl : public torch::nn::Module {
 
   // Hard copy of every parameter and buffer from `other` (same config): target sync.
   void copy_from(ActorCriticImpl& other);
+  // Soft target update (Lillicrap et al. 2015): theta <- tau * theta_other + (1 - tau) * theta
+  // for every parameter; buffers are copied. tau in (0, 1].
+  void blend_from(ActorCriticImpl& other, double tau);
 
   const NetConfig& config() const { return cfg_; }
 
@@ -97,8 +105,14 @@ class ActorCriticImpl : public torch::nn::Module {
   NetConfig cfg_;
   Torso torso_{nullptr};         // the actor's torso, or the shared one
   Torso critic_torso_{nullptr};  // only when not consolidated
+  Torso critic2_torso_{nullptr}; // only when not consolidated and twin
   ActorHead actor_{nullptr};
   CriticHead critic_{nullptr};
+  CriticHead critic2_{nullptr};  // only with twin critics
+
+  // Calls f(mine, other's) for every parameter pair; Error if the architectures differ.
+  template <class F>
+  void for_each_parameter_pair(ActorCriticImpl& other, F&& f);
 };
 TORCH_MODULE(ActorCritic);
 

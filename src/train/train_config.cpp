@@ -1,5 +1,6 @@
 #include "train/train_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -28,6 +29,8 @@ ParamSet TrainConfig::params() {
       .integer("run.eval_every", eval_every, 1, big, "iterations between evaluations")
       .integer("run.eval_steps", eval_steps, 1, big, "greedy steps per evaluation")
       .integer("run.threads", threads, 0, 256, "torch intra-op threads (0: 1 for state, 2 for pixels)")
+      .integer("run.checkpoint_every", checkpoint_every, 0, big,
+               "iterations between checkpoints (0: only when stopped)")
       .choice("agent.rule", rule, {"S", "TD", "G", "H"}, "actor update rule (eq. 2-5)")
       .boolean("agent.consolidated", consolidated, "one shared torso (C-DACN) or two (DACN)")
       .choice("agent.routing", routing, {"both", "critic", "actor"},
@@ -36,7 +39,8 @@ ParamSet TrainConfig::params() {
       .real("agent.actor_lr", actor_lr, 1e-12, 1.0, "actor Adam learning rate (beta)")
       .real("agent.critic_lr", critic_lr, 1e-12, 1.0, "critic Adam learning rate (alpha)")
       .integer("agent.batch_size", batch_size, 1, 65536, "minibatch size b")
-      .integer("agent.target_period", target_period, 1, big, "hard target copy every C iterations")
+      .integer("agent.target_period", target_period, 0, big,
+               "hard target copy every C iterations (0: none)")
       .integer("agent.replay_capacity", replay_capacity, 1, 100'000'000, "replay transitions")
       .integer("agent.warmup", warmup, 1, big, "replay transitions before the first update")
       .real("agent.eps_start", eps_start, 0.0, 1.0, "initial exploration probability")
@@ -45,7 +49,21 @@ ParamSet TrainConfig::params() {
       .real("agent.secant_min_step", secant_min_step, 1e-9, 1.0, "S/H rule: smallest |a - pi|")
       .real("agent.td_min_norm", td_min_norm, 0.0, 1.0, "TD rule: ||a - pi|| below which 0")
       .integer("agent.frames", frames, 1, 16, "stacked frames (pixels)")
-      .real("agent.leaky_slope", leaky_slope, 0.0, 1.0, "leaky ReLU negative slope");
+      .real("agent.leaky_slope", leaky_slope, 0.0, 1.0, "leaky ReLU negative slope")
+      .integer("agent.features", features, 1, 65536, "torso output width")
+      .integer("agent.head_hidden", head_hidden, 1, 65536, "hidden width of each head")
+      .choice("agent.exploration", exploration, {"epsilon", "gaussian", "ou"},
+              "behaviour noise: epsilon-random, pi + Gaussian, pi + Ornstein-Uhlenbeck")
+      .real("agent.noise_sigma", noise_sigma, 0.0, 10.0, "Gaussian std or OU sigma")
+      .real("agent.ou_theta", ou_theta, 0.0, 10.0, "OU mean-reversion rate")
+      .real("agent.ou_dt", ou_dt, 1e-6, 10.0, "OU time step")
+      .integer("agent.random_steps", random_steps, 0, big, "uniform-random actions first")
+      .real("agent.tau", tau, 0.0, 1.0, "soft target update rate (0: off)")
+      .boolean("agent.twin_critics", twin_critics, "two critics, clipped double-Q target")
+      .integer("agent.policy_delay", policy_delay, 1, 1'000'000, "actor update every d critic updates")
+      .real("agent.target_noise", target_noise, 0.0, 10.0, "target-policy smoothing std (0: off)")
+      .real("agent.target_noise_clip", target_noise_clip, 0.0, 10.0, "smoothing noise clip")
+      .real("agent.critic_weight_decay", critic_weight_decay, 0.0, 1.0, "critic L2 penalty");
   return p;
 }
 
@@ -63,6 +81,9 @@ void TrainConfig::validate() const {
     throw Error("agent.warmup (" + std::to_string(warmup) + ") must be >= agent.batch_size (" +
                 std::to_string(batch_size) + ")");
   if (eval_steps < 1 || eval_every < 1) throw Error("evaluation sizes must be >= 1");
+  if (target_period == 0 && tau == 0)
+    throw Error("agent.target_period = 0 and agent.tau = 0: the target networks would never "
+                "update (set one of them)");
   env::make_env(env, env_settings);  // throws for unknown or out-of-range env.* settings
 }
 
@@ -74,6 +95,22 @@ agent::LearnerConfig TrainConfig::learner_config() const {
   c.rule = agent::parse_actor_rule(rule);
   c.guards.secant_min_step = secant_min_step;
   c.guards.td_min_norm = td_min_norm;
+  c.tau = tau;
+  c.policy_delay = policy_delay;
+  c.target_noise = target_noise;
+  c.target_noise_clip = target_noise_clip;
+  c.critic_weight_decay = critic_weight_decay;
+  c.seed = static_cast<std::uint64_t>(seed) ^ 0x5eed5eedULL;
+  return c;
+}
+
+agent::ExplorationConfig TrainConfig::exploration_config() const {
+  agent::ExplorationConfig c;
+  c.kind = agent::parse_exploration(exploration);
+  c.sigma = noise_sigma;
+  c.ou_theta = ou_theta;
+  c.ou_dt = ou_dt;
+  c.random_steps = random_steps;
   return c;
 }
 
@@ -86,6 +123,9 @@ nn::NetConfig TrainConfig::net_config(std::int64_t obs_dim, std::int64_t action_
   c.consolidated = consolidated;
   c.routing = nn::parse_routing(routing);
   c.leaky_slope = leaky_slope;
+  c.critics = twin_critics ? 2 : 1;
+  c.features = features;
+  c.head_hidden = head_hidden;
   return c;
 }
 
@@ -95,7 +135,10 @@ int TrainConfig::resolved_threads() const {
 }
 
 std::string TrainConfig::variant() const {
-  return std::string(consolidated ? "C-DACN-" : "DACN-") + rule;
+  const bool baseline = twin_critics || tau > 0 || exploration != "epsilon";
+  if (!baseline) return std::string(consolidated ? "C-DACN-" : "DACN-") + rule;
+  return std::string(consolidated ? "C-" : "") + (twin_critics ? "TD3" : "DDPG") +
+         (rule == "G" ? "" : "-" + rule);
 }
 
 double TrainConfig::epsilon(std::int64_t t) const {
@@ -151,8 +194,59 @@ std::string TrainConfig::to_toml() const {
 
 std::vector<std::string> preset_names() {
   return {"quick", "pendulum-state", "acrobot-state", "acrobot-pixels", "bounce-state",
-          "bounce-pixels"};
+          "bounce-pixels", "ddpg", "td3"};
 }
+
+void apply_baseline(TrainConfig& c, const std::string& name) {
+  if (name != "ddpg" && name != "td3")
+    throw Error("unknown baseline '" + name + "' (known: ddpg, td3)");
+  c.rule = "G";
+  c.consolidated = false;  // separate actor and critic networks, as both papers
+  c.target_period = 0;
+  c.eps_start = 0;
+  c.eps_end = 0;
+  c.random_steps = 1'000;  // TD3 paper: 1,000 purely exploratory steps on small tasks
+  c.warmup = std::max<std::int64_t>(c.warmup, 1'000);
+  if (name == "ddpg") {  // Lillicrap et al. 2015
+    c.exploration = "ou";
+    c.noise_sigma = 0.2;
+    c.ou_theta = 0.15;
+    c.ou_dt = 1.0;
+    c.tau = 0.001;
+  } else {  // Fujimoto et al. 2018
+    c.exploration = "gaussian";
+    c.noise_sigma = 0.1;
+    c.tau = 0.005;
+    c.twin_critics = true;
+    c.policy_delay = 2;
+    c.target_noise = 0.2;
+    c.target_noise_clip = 0.5;
+  }
+}
+
+namespace {
+// DDPG and TD3 on Pendulum-v1: the algorithm's switches (apply_baseline) on RL Zoo's tuned
+// Pendulum-v1 step sizes, discount and batch, with both papers' 400-300 networks
+// (docs/baselines.md).
+TrainConfig baseline_preset(const std::string& name) {
+  TrainConfig c;
+  c.env = "pendulum";
+  c.iterations = 20'000;
+  c.eval_every = 1'000;
+  c.eval_steps = 1'000;  // 5 episodes of 200 steps
+  c.gamma = 0.98;
+  c.actor_lr = 1e-3;
+  c.critic_lr = 1e-3;
+  c.batch_size = 100;
+  c.replay_capacity = 200'000;
+  // state -> 400 (torso) -> 300 (head) -> output, the critic taking the action at its second
+  // layer as in DDPG.
+  c.features = 400;
+  c.head_hidden = 300;
+  apply_baseline(c, name);
+  return c;
+}
+}  // namespace
 
 TrainConfig preset(const std::string& name) {
   TrainConfig c;  // the thesis's hyper-parameters
@@ -184,6 +278,7 @@ TrainConfig preset(const std::string& name) {
     c.eval_steps = 1'000;
     return c;
   }
+  if (name == "ddpg" || name == "td3") return baseline_preset(name);
   std::string known;
   for (const auto& n : preset_names()) known += (known.empty() ? "" : ", ") + n;
   throw Error("unknown preset '" + name + "' (known: " + known + ")");

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "agent/exploration.hpp"
 #include "agent/learner.hpp"
 #include "core/params.hpp"
 #include "nn/networks.hpp"
@@ -22,6 +23,7 @@ struct TrainConfig {
   std::int64_t eval_every = 2'000;
   std::int64_t eval_steps = 2'000;
   std::int64_t threads = 0;  // torch intra-op threads; 0 = auto (see resolved_threads)
+  std::int64_t checkpoint_every = 10'000;  // iterations between checkpoints (0: only on stop)
   // [agent]
   std::string rule = "G";
   bool consolidated = true;
@@ -30,7 +32,7 @@ struct TrainConfig {
   double actor_lr = 2.5e-5;
   double critic_lr = 2.5e-5;
   std::int64_t batch_size = 32;
-  std::int64_t target_period = 512;  // C
+  std::int64_t target_period = 512;  // C (0: no hard copy; then tau must be > 0)
   std::int64_t replay_capacity = 100'000;
   std::int64_t warmup = 32;  // transitions in replay before the first update
   double eps_start = 1.0;
@@ -40,6 +42,20 @@ struct TrainConfig {
   double td_min_norm = 1e-6;
   std::int64_t frames = 4;
   double leaky_slope = 0.01;
+  std::int64_t features = 256;     // torso output width (Figure 5: 256)
+  std::int64_t head_hidden = 128;  // hidden width of each head (Figure 4: 128)
+  // Baseline switches (docs/baselines.md); the defaults are the thesis's agent.
+  std::string exploration = "epsilon";  // epsilon, gaussian, ou
+  double noise_sigma = 0.1;             // gaussian std / OU sigma
+  double ou_theta = 0.15;
+  double ou_dt = 1.0;
+  std::int64_t random_steps = 0;        // uniform-random actions before the policy acts
+  double tau = 0;                       // soft target update rate (0: off)
+  bool twin_critics = false;
+  std::int64_t policy_delay = 1;
+  double target_noise = 0;              // target-policy smoothing std (0: off)
+  double target_noise_clip = 0.5;
+  double critic_weight_decay = 0;
   // [env]: passed to the environment's own settings table (validated by it).
   Overrides env_settings;
 
@@ -55,8 +71,11 @@ struct TrainConfig {
   // state networks (a second thread only adds overhead), 2 for the conv torso.
   int resolved_threads() const;
   agent::LearnerConfig learner_config() const;
+  agent::ExplorationConfig exploration_config() const;
   nn::NetConfig net_config(std::int64_t obs_dim, std::int64_t action_dim) const;
-  // Variant name in the thesis's naming: C-DACN-G, DACN-TD, ...
+  // Variant name in the thesis's naming: C-DACN-G, DACN-TD, ...; a run with twin critics is
+  // TD3, one with soft targets or noise exploration (and one critic) DDPG; those names get the
+  // rule appended unless it is G ("TD3-S") and a "C-" prefix when consolidated.
   std::string variant() const;
   // epsilon at iteration t: linear from eps_start to eps_end over eps_decay iterations.
   double epsilon(std::int64_t t) const;
@@ -65,8 +84,12 @@ struct TrainConfig {
 };
 
 // Named presets (see docs/training.md): "quick", "acrobot-state", "acrobot-pixels",
-// "bounce-pixels", "bounce-state", "pendulum-state".
+// "bounce-pixels", "bounce-state", "pendulum-state", and the baselines on Pendulum-v1 "ddpg",
+// "td3" (docs/baselines.md).
 std::vector<std::string> preset_names();
+// Sets the algorithm switches of a baseline ("ddpg" or "td3") on top of any config, keeping its
+// environment, step sizes and protocol; Error for another name.
+void apply_baseline(TrainConfig& config, const std::string& name);
 TrainConfig preset(const std::string& name);  // Error for an unknown name
 
 // Reads a TOML file on top of `base`; Error naming the file (and line) on any problem:
