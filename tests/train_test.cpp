@@ -37,14 +37,6 @@ std::string read(const fs::path& p) {
 
 void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
 
-// Drops the last CSV column (wall_seconds), the only one that depends on the clock.
-std::string without_wall_clock(const std::string& csv) {
-  std::istringstream in(csv);
-  std::string line, out;
-  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
-  return out;
-}
-
 std::vector<std::string> lines(const std::string& text) {
   std::vector<std::string> v;
   std::istringstream in(text);
@@ -173,8 +165,14 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   // Updates start once replay holds the warm-up: iterations 64..600 -> 537 updates.
   const auto cols = csv_fields(metrics[3]);
   ASSERT_EQ(cols.size(), 11u);
-  EXPECT_EQ(cols[9], "537");
-  EXPECT_EQ(cols[4], "3");  // three 200-step pendulum episodes
+  EXPECT_EQ(cols[10], "537");
+  EXPECT_EQ(cols[5], "3");  // three 200-step pendulum episodes
+  EXPECT_EQ(cols[3], "nan");  // 50 evaluation steps finish no 200-step pendulum episode
+  // Wall-clock time lives in timing.csv, so metrics.csv is a pure function of the config.
+  const auto timing = lines(read(fs::path(dir) / "timing.csv"));
+  ASSERT_EQ(timing.size(), 4u);
+  EXPECT_EQ(timing[0], kTimingHeader);
+  EXPECT_EQ(timing[3].substr(0, 4), "600,");
   EXPECT_EQ(lines(read(fs::path(dir) / "episodes.csv")).size(), 4u);
   EXPECT_TRUE(fs::exists(fs::path(dir) / "model.pt"));
   TrainConfig back;
@@ -187,6 +185,11 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   Observer o(*env, false, 4);
   const auto e = evaluate(*run.learner, o, 20, 0);
   EXPECT_TRUE(std::isfinite(e.avg_reward) && std::isfinite(e.avg_q));
+  EXPECT_TRUE(std::isnan(e.avg_return));
+  // 400 steps: two whole episodes, whose mean return is 400 * avg_reward / 2.
+  const auto two = evaluate(*run.learner, o, 400, 0);
+  EXPECT_EQ(two.episodes, 2);
+  EXPECT_NEAR(two.avg_return, 200 * two.avg_reward, 1e-9);
   write(fs::path(dir) / "model.pt", "not a model");
   EXPECT_THROW(load_run(dir), Error);
   fs::remove(fs::path(dir) / "model.pt");
@@ -203,8 +206,8 @@ TEST(Train, TrainReturnIsNanWhenNoEpisodeEndedSinceTheLastRow) {
   train(c, root + "/run");
   const auto rows = lines(read(root + "/run/metrics.csv"));
   ASSERT_EQ(rows.size(), 3u);
-  EXPECT_EQ(csv_fields(rows[1])[5], "nan");
-  EXPECT_LT(std::stod(csv_fields(rows[2])[5]), 0.0);  // the finished episode's (negative) return
+  EXPECT_EQ(csv_fields(rows[1])[6], "nan");
+  EXPECT_LT(std::stod(csv_fields(rows[2])[6]), 0.0);  // the finished episode's (negative) return
   fs::remove_all(root);
 }
 
@@ -215,9 +218,9 @@ TEST(Train, SameSeedSameMetricsDifferentSeedDifferent) {
   train(cfg, root + "/b");
   cfg.seed = 1;
   train(cfg, root + "/c");
-  const auto a = without_wall_clock(read(root + "/a/metrics.csv"));
-  EXPECT_EQ(a, without_wall_clock(read(root + "/b/metrics.csv")));
-  EXPECT_NE(a, without_wall_clock(read(root + "/c/metrics.csv")));
+  const auto a = read(root + "/a/metrics.csv");
+  EXPECT_EQ(a, read(root + "/b/metrics.csv"));
+  EXPECT_NE(a, read(root + "/c/metrics.csv"));
   EXPECT_EQ(read(root + "/a/episodes.csv"), read(root + "/b/episodes.csv"));
   fs::remove_all(root);
 }

@@ -2,9 +2,12 @@
 // evaluation protocol, and greedy evaluation of a saved run (docs/training.md).
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <iostream>
 
 #include <nlohmann/json.hpp>
@@ -26,8 +29,13 @@ struct TrainOptions {
   std::string config;
   std::vector<std::string> set;
   std::string out;
+  std::string resume;
   bool print_config = false;
 };
+
+// SIGINT / SIGTERM ask the loop to write a checkpoint and stop (docs/training.md).
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int signo) { g_stop_signal = signo; }
 
 std::string timestamp() {
   const std::time_t now = std::time(nullptr);
@@ -47,21 +55,10 @@ train::TrainConfig resolve(const TrainOptions& o) {
   return cfg;
 }
 
-void run_train(const TrainOptions& o) {
-  const train::TrainConfig cfg = resolve(o);
-  if (o.print_config) {
-    std::cout << cfg.to_toml();
-    return;
-  }
-  const std::string out =
-      !o.out.empty() ? o.out
-                     : "runs/" + o.preset + "-" + cfg.variant() + "-seed" +
-                           std::to_string(cfg.seed) + "-" + timestamp();
+train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
   const bool tty = isatty(STDERR_FILENO);
-  std::cerr << "cdacn train: " << cfg.variant() << " on " << cfg.env << " (" << cfg.observation
-            << "), " << cfg.iterations << " iterations, output " << out << "\n";
   train::TrainHooks hooks;
-  hooks.on_eval = [&](const train::MetricsRow& r) {
+  hooks.on_eval = [tty](const train::MetricsRow& r) {
     if (tty) std::cerr << "\r\033[K";
     char line[256];
     std::snprintf(line, sizeof line,
@@ -72,16 +69,58 @@ void run_train(const TrainOptions& o) {
     std::cerr << line;
   };
   if (tty)
-    hooks.on_progress = [&](std::int64_t t, double secs, double eps, const train::MetricsRow*) {
+    hooks.on_progress = [total = cfg.iterations](std::int64_t t, double secs, double eps,
+                                                 const train::MetricsRow*) {
       char line[160];
       std::snprintf(line, sizeof line, "\r\033[Kiteration %lld/%lld  %.0f it/s  eps %.3f",
-                    static_cast<long long>(t), static_cast<long long>(cfg.iterations),
+                    static_cast<long long>(t), static_cast<long long>(total),
                     secs > 0 ? static_cast<double>(t) / secs : 0.0, eps);
       std::cerr << line << std::flush;
     };
-  train::train(cfg, out, hooks);
-  if (tty) std::cerr << "\r\033[K";
-  std::cerr << "cdacn train: done; metrics in " << out << "/metrics.csv\n";
+  g_stop_signal = 0;
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  hooks.stop_requested = [](std::int64_t) { return g_stop_signal != 0; };
+  return hooks;
+}
+
+// Exit status: 0 finished, 128 + signal number when a signal stopped it (checkpoint written).
+int report(const train::TrainOutcome& outcome, const std::string& out) {
+  if (isatty(STDERR_FILENO)) std::cerr << "\r\033[K";
+  if (outcome.finished) {
+    std::cerr << "cdacn train: done; metrics in " << out << "/metrics.csv\n";
+    return kExitOk;
+  }
+  std::cerr << "cdacn train: stopped at iteration " << outcome.iterations
+            << "; checkpoint written, continue with: cdacn train --resume " << out << "\n";
+  return 128 + static_cast<int>(g_stop_signal);
+}
+
+int run_train(const TrainOptions& o) {
+  if (!o.resume.empty()) {
+    train::TrainConfig cfg;
+    const std::string cfg_path = o.resume + "/config.toml";
+    if (std::filesystem::exists(cfg_path)) train::load_toml(cfg, cfg_path);
+    const auto hooks = console_hooks(cfg);
+    const auto outcome = train::resume(o.resume, hooks);
+    if (outcome.already_finished) {
+      std::cerr << "cdacn train: " << o.resume << " already finished (model.pt exists)\n";
+      return kExitOk;
+    }
+    return report(outcome, o.resume);
+  }
+  const train::TrainConfig cfg = resolve(o);
+  if (o.print_config) {
+    std::cout << cfg.to_toml();
+    return kExitOk;
+  }
+  const std::string out =
+      !o.out.empty() ? o.out
+                     : "runs/" + o.preset + "-" + cfg.variant() + "-seed" +
+                           std::to_string(cfg.seed) + "-" + timestamp();
+  std::cerr << "cdacn train: " << cfg.variant() << " on " << cfg.env << " (" << cfg.observation
+            << "), " << cfg.iterations << " iterations, output " << out << "\n";
+  return report(train::train(cfg, out, console_hooks(cfg)), out);
 }
 
 struct EvalOptions {
@@ -111,7 +150,7 @@ void add_train_command(CLI::App& app, int& status) {
   auto* cmd = app.add_subcommand("train", "train an agent (Algorithm 2 + evaluation protocol)");
   cmd->add_option("--preset", opts->preset,
                   "named starting configuration: quick (default), pendulum-state, acrobot-state, "
-                  "acrobot-pixels, bounce-state, bounce-pixels");
+                  "acrobot-pixels, bounce-state, bounce-pixels, ddpg, td3");
   cmd->add_option("--config", opts->config, "TOML file with [run], [agent], [env] tables");
   cmd->add_option("--set", opts->set, "override: section.key=value (repeatable)")
       ->type_name("KEY=VALUE")
@@ -119,10 +158,11 @@ void add_train_command(CLI::App& app, int& status) {
   cmd->add_option("--out", opts->out,
                   "output directory (must not exist or be empty; default runs/<preset>-...)");
   cmd->add_flag("--print-config", opts->print_config, "print the resolved config and exit");
-  cmd->callback([opts, &status] {
-    run_train(*opts);
-    status = kExitOk;
-  });
+  auto* resume = cmd->add_option("--resume", opts->resume,
+                                 "continue the run in this directory from its checkpoint");
+  for (const char* other : {"--preset", "--config", "--set", "--out", "--print-config"})
+    resume->excludes(other);
+  cmd->callback([opts, &status] { status = run_train(*opts); });
 }
 
 void add_eval_command(CLI::App& app, int& status) {

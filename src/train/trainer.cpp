@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "agent/replay_memory.hpp"
+#include "train/checkpoint.hpp"
 #include "core/error.hpp"
 #include "core/rng.hpp"
 #include "env/registry.hpp"
@@ -16,8 +17,9 @@ namespace cdacn::train {
 namespace fs = std::filesystem;
 
 const char* const kMetricsHeader =
-    "iteration,avg_reward,avg_q,epsilon,episodes,train_return,critic_loss,actor_loss,"
-    "active_fraction,updates,wall_seconds";
+    "iteration,avg_reward,avg_q,eval_return,epsilon,episodes,train_return,critic_loss,"
+    "actor_loss,active_fraction,updates";
+const char* const kTimingHeader = "iteration,wall_seconds";
 
 void prepare_output_dir(const std::string& dir) {
   std::error_code ec;
@@ -54,9 +56,9 @@ std::string fmt(double v) {
 std::string csv_row(const MetricsRow& r) {
   std::ostringstream os;
   os << r.iteration << ',' << fmt(r.eval.avg_reward) << ',' << fmt(r.eval.avg_q) << ','
-     << fmt(r.epsilon) << ',' << r.episodes << ',' << fmt(r.train_return) << ','
-     << fmt(r.critic_loss) << ',' << fmt(r.actor_loss) << ',' << fmt(r.active_fraction) << ','
-     << r.updates << ',' << fmt(r.wall_seconds) << '\n';
+     << fmt(r.eval.avg_return) << ',' << fmt(r.epsilon) << ',' << r.episodes << ','
+     << fmt(r.train_return) << ',' << fmt(r.critic_loss) << ',' << fmt(r.actor_loss) << ','
+     << fmt(r.active_fraction) << ',' << r.updates << '\n';
   return os.str();
 }
 
@@ -66,20 +68,26 @@ std::vector<double> to_doubles(const torch::Tensor& a) {
 }
 
 // Means of the learner's statistics between two metrics rows.
+// Actor statistics are means over the updates that updated the actor (all of them unless the
+// policy is delayed).
 struct Accumulator {
   double critic = 0, actor = 0, active = 0, returns = 0;
-  std::int64_t updates = 0, episodes = 0;
+  std::int64_t updates = 0, actor_updates = 0, episodes = 0;
   void add(const agent::UpdateStats& s) {
     critic += s.critic_loss;
+    ++updates;
+    if (!s.actor_updated) return;
     actor += s.actor_loss;
     active += s.active_fraction;
-    ++updates;
+    ++actor_updates;
   }
   void fill(MetricsRow& row) const {
-    const double n = updates > 0 ? static_cast<double>(updates) : 1.0;
-    row.critic_loss = critic / n;
-    row.actor_loss = actor / n;
-    row.active_fraction = active / n;
+    const auto mean = [](double sum, std::int64_t n) {
+      return n > 0 ? sum / static_cast<double>(n) : 0.0;
+    };
+    row.critic_loss = mean(critic, updates);
+    row.actor_loss = mean(actor, actor_updates);
+    row.active_fraction = mean(active, actor_updates);
     // NaN (printed "nan") when no training episode ended since the last row: 0 is a return.
     row.train_return = episodes > 0 ? returns / static_cast<double>(episodes)
                                     : std::numeric_limits<double>::quiet_NaN();
@@ -109,6 +117,11 @@ agent::TrainBatch as_tensors(typename agent::ReplayMemory<T>::Batch& b, const Ob
   return t;
 }
 
+nlohmann::json rng_json(const Rng& r) { return r.state(); }
+Rng::State rng_state(const nlohmann::json& j) { return j.get<Rng::State>(); }
+
+// One run of Algorithm 2. Everything the loop carries from one iteration to the next is a
+// member, so a checkpoint can hold it and a resumed run continues exactly where it stopped.
 class Run {
  public:
   Run(const TrainConfig& cfg, const std::string& out, const TrainHooks& hooks)
@@ -119,105 +132,246 @@ class Run {
         eval_env_(env::make_env(cfg.env, cfg.env_settings)),
         obs_(*env_, cfg.pixels(), static_cast<int>(cfg.frames)),
         eval_obs_(*eval_env_, cfg.pixels(), static_cast<int>(cfg.frames)),
-        rng_(static_cast<std::uint64_t>(cfg.seed) ^ 0xa5a5a5a5ULL) {
-    obs_.reset(static_cast<std::uint64_t>(cfg.seed));
+        rng_(static_cast<std::uint64_t>(cfg.seed) ^ 0xa5a5a5a5ULL),
+        explorer_(cfg.exploration_config(), static_cast<std::size_t>(env_->spec().action_dim)) {
+    env_->rng().reseed(static_cast<std::uint64_t>(cfg.seed));
+    begin_episode();
     const std::int64_t n = env_->spec().action_dim;
     learner_ = std::make_unique<agent::Learner>(cfg.net_config(obs_.obs_dim(), n),
                                                 cfg.learner_config());
   }
 
-  void run() {
-    if (cfg_.pixels()) loop<std::uint8_t>();
-    else loop<float>();
+  TrainOutcome run(bool resume) {
+    const TrainOutcome outcome = cfg_.pixels() ? loop<std::uint8_t>(resume) : loop<float>(resume);
+    if (!outcome.finished) return outcome;
     const fs::path model = fs::path(out_) / "model.pt";
     const fs::path tmp = model.string() + ".tmp";
     torch::save(learner_->online(), tmp.string());
     fs::rename(tmp, model);
+    remove_checkpoints(out_);
+    return outcome;
   }
 
  private:
+  // Starts a training episode, remembering the env's RNG state before the reset and, below,
+  // every action of the episode: replaying them rebuilds the env (and frame stack) exactly.
+  void begin_episode() {
+    episode_rng_ = env_->rng().state();
+    episode_actions_.clear();
+    obs_.reset();
+    explorer_.episode_start();
+  }
+
+  double seconds() const {
+    return wall_offset_ +
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+  void open_outputs(bool append) {
+    const auto mode = append ? std::ios::app : std::ios::trunc;
+    metrics_.open(fs::path(out_) / "metrics.csv", std::ios::out | mode);
+    episodes_.open(fs::path(out_) / "episodes.csv", std::ios::out | mode);
+    timing_.open(fs::path(out_) / "timing.csv", std::ios::out | mode);
+    if (!metrics_ || !episodes_ || !timing_)
+      throw Error("cannot write into output directory '" + out_ + "'");
+    if (append) return;
+    metrics_ << kMetricsHeader << '\n' << std::flush;
+    episodes_ << "episode,iteration,return,length\n" << std::flush;
+    timing_ << kTimingHeader << '\n' << std::flush;
+  }
+
+  // Everything needed to continue at iteration `next`.
   template <class T>
-  void loop() {
+  void save_checkpoint(const agent::ReplayMemory<T>& replay, std::int64_t next) {
+    for (std::ofstream* f : {&metrics_, &episodes_, &timing_}) f->flush();
+    const fs::path out(out_);
+    nlohmann::json p = {
+        {"config", cfg_.to_toml()},
+        {"iteration", next},
+        {"episode_count", episode_count_},
+        {"eval_index", eval_index_},
+        {"episode_return", ep_return_},
+        {"episode_length", ep_length_},
+        {"accumulator", {acc_.critic, acc_.actor, acc_.active, acc_.returns, acc_.updates,
+                         acc_.actor_updates, acc_.episodes}},
+        {"agent_rng", rng_json(rng_)},
+        {"episode_rng", episode_rng_},
+        {"episode_actions", episode_actions_},
+        {"ou_state", explorer_.ou().state()},
+        {"learner_updates", learner_->updates()},
+        {"noise_rng", rng_json(learner_->noise_rng())},
+        {"wall_seconds", seconds()},
+        {"files",
+         {{"metrics.csv", fs::file_size(out / "metrics.csv")},
+          {"episodes.csv", fs::file_size(out / "episodes.csv")},
+          {"timing.csv", fs::file_size(out / "timing.csv")}}}};
+    write_checkpoint(out, [&](const fs::path& dir) {
+      torch::serialize::OutputArchive archive, online, target, actor_opt, critic_opt;
+      learner_->online()->save(online);
+      learner_->target()->save(target);
+      learner_->actor_optimizer().save(actor_opt);
+      learner_->critic_optimizer().save(critic_opt);
+      archive.write("online", online);
+      archive.write("target", target);
+      archive.write("actor_optimizer", actor_opt);
+      archive.write("critic_optimizer", critic_opt);
+      archive.save_to((dir / "state.pt").string());
+      std::ofstream replay_file(dir / "replay.bin", std::ios::binary);
+      replay.save(replay_file);
+      std::ofstream progress(dir / "progress.json");
+      progress << p.dump() << '\n';
+      if (!progress) throw Error("cannot write " + (dir / "progress.json").string());
+    });
+  }
+
+  // Restores everything save_checkpoint() wrote; Error (and nothing changed on disk) if the
+  // checkpoint does not belong to this run's configuration or cannot be read.
+  template <class T>
+  void restore(agent::ReplayMemory<T>& replay, const fs::path& dir) {
+    nlohmann::json p;
+    try {
+      std::ifstream is(dir / "progress.json");
+      is >> p;
+    } catch (const nlohmann::json::exception&) {
+      throw Error("checkpoint " + (dir / "progress.json").string() + " is corrupt");
+    }
+    if (p.value("config", "") != cfg_.to_toml())
+      throw Error("checkpoint in " + dir.string() + " was written for another configuration "
+                  "(environment, network or settings differ from " + out_ + "/config.toml)");
+    try {
+      torch::serialize::InputArchive archive, online, target, actor_opt, critic_opt;
+      archive.load_from((dir / "state.pt").string());
+      archive.read("online", online);
+      archive.read("target", target);
+      archive.read("actor_optimizer", actor_opt);
+      archive.read("critic_optimizer", critic_opt);
+      learner_->online()->load(online);
+      learner_->target()->load(target);
+      learner_->actor_optimizer().load(actor_opt);
+      learner_->critic_optimizer().load(critic_opt);
+    } catch (const c10::Error& e) {
+      const std::string what = e.what_without_backtrace();
+      throw Error("cannot load " + (dir / "state.pt").string() + ": " +
+                  what.substr(0, what.find('\n')));
+    }
+    std::ifstream replay_file(dir / "replay.bin", std::ios::binary);
+    replay.load(replay_file);
+    try {
+      t_ = p.at("iteration");
+      episode_count_ = p.at("episode_count");
+      eval_index_ = p.at("eval_index");
+      ep_return_ = p.at("episode_return");
+      ep_length_ = p.at("episode_length");
+      const auto& a = p.at("accumulator");
+      acc_ = Accumulator{a.at(0).get<double>(),       a.at(1).get<double>(),
+                         a.at(2).get<double>(),       a.at(3).get<double>(),
+                         a.at(4).get<std::int64_t>(), a.at(5).get<std::int64_t>(),
+                         a.at(6).get<std::int64_t>()};
+      rng_.set_state(rng_state(p.at("agent_rng")));
+      learner_->set_updates(p.at("learner_updates"));
+      learner_->noise_rng().set_state(rng_state(p.at("noise_rng")));
+      wall_offset_ = p.at("wall_seconds");
+      // The current training episode: same RNG state before its reset, same actions.
+      env_->rng().set_state(rng_state(p.at("episode_rng")));
+      begin_episode();
+      for (const auto& action : p.at("episode_actions")) {
+        const auto r = obs_.step(action.get<std::vector<double>>());
+        episode_actions_.push_back(action.get<std::vector<double>>());
+        if (r.done()) throw Error("the recorded episode ended early");
+      }
+      explorer_.ou().set_state(p.at("ou_state").get<std::vector<double>>());
+      for (const auto& [name, size] : p.at("files").items()) {
+        const fs::path f = fs::path(out_) / name;
+        const auto bytes = size.template get<std::uintmax_t>();
+        if (!fs::exists(f) || fs::file_size(f) < bytes)
+          throw Error(name + " is shorter than when the checkpoint was written");
+        fs::resize_file(f, bytes);  // drop rows written after it
+      }
+    } catch (const nlohmann::json::exception& e) {
+      throw Error("checkpoint " + (dir / "progress.json").string() + " is malformed: " + e.what());
+    } catch (const Error& e) {
+      throw Error("cannot resume from " + dir.string() + ": " + e.what());
+    }
+  }
+
+  template <class T>
+  TrainOutcome loop(bool resume) {
     const std::int64_t n = env_->spec().action_dim;
     const std::int64_t stack = cfg_.pixels() ? cfg_.frames : 1;
     agent::ReplayMemory<T> replay(cfg_.replay_capacity, obs_.frame_size(), stack, n);
     typename agent::ReplayMemory<T>::Batch batch;
-    replay.begin_episode(latest_frame<T>(obs_));
+    const auto checkpoint = resume ? find_checkpoint(out_) : std::nullopt;
+    if (checkpoint) restore(replay, *checkpoint);
+    else replay.begin_episode(latest_frame<T>(obs_));
+    open_outputs(checkpoint.has_value());
+    start_ = std::chrono::steady_clock::now();
 
-    std::ofstream metrics(fs::path(out_) / "metrics.csv");
-    std::ofstream episodes(fs::path(out_) / "episodes.csv");
-    if (!metrics || !episodes) throw Error("cannot write into output directory '" + out_ + "'");
-    metrics << kMetricsHeader << '\n' << std::flush;
-    episodes << "episode,iteration,return,length\n";
-
-    const auto start = std::chrono::steady_clock::now();
-    const auto seconds = [&] {
-      return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    };
-    std::vector<double> action(n);
+    std::vector<double> action(n), greedy;
     std::vector<float> action_f(n);
-    Accumulator acc;
-    double ep_return = 0;
-    std::int64_t ep_length = 0, episode_count = 0, eval_index = 0;
-    MetricsRow last;
-    bool have_last = false;
-
-    for (std::int64_t t = 0; t < cfg_.iterations; ++t) {
-      // SPEC step 1: epsilon-random or the policy's action.
+    for (; t_ < cfg_.iterations; ++t_) {
+      const std::int64_t t = t_;
+      // SPEC step 1: epsilon-random or the policy's action (with noise for the baselines).
       const double eps = cfg_.epsilon(t);
-      if (rng_.uniform() < eps) {
-        for (auto& a : action) a = rng_.uniform(-1.0, 1.0);
-      } else {
-        action = to_doubles(learner_->act(obs_.tensor()));
-      }
+      if (explorer_.needs_policy(t, eps, rng_)) greedy = to_doubles(learner_->act(obs_.tensor()));
+      explorer_.act(greedy, rng_, action);
       for (std::int64_t i = 0; i < n; ++i) action_f[i] = static_cast<float>(action[i]);
 
       // Step 2: act and store.
       const env::StepResult r = obs_.step(action);
+      episode_actions_.push_back(action);
       replay.add(action_f, static_cast<float>(r.reward), r.terminated, r.truncated,
                  latest_frame<T>(obs_));
-      ep_return += r.reward;
-      ++ep_length;
+      ep_return_ += r.reward;
+      ++ep_length_;
       if (r.done()) {
-        episodes << episode_count << ',' << t + 1 << ',' << fmt(ep_return) << ',' << ep_length
-                 << '\n';
-        ++episode_count;
-        ++acc.episodes;
-        acc.returns += ep_return;
-        ep_return = 0;
-        ep_length = 0;
-        obs_.reset();
+        episodes_ << episode_count_ << ',' << t + 1 << ',' << fmt(ep_return_) << ','
+                  << ep_length_ << '\n';
+        ++episode_count_;
+        ++acc_.episodes;
+        acc_.returns += ep_return_;
+        ep_return_ = 0;
+        ep_length_ = 0;
+        begin_episode();
         replay.begin_episode(latest_frame<T>(obs_));
       }
 
       // Steps 3-7: sample and update, once replay holds the warm-up.
       if (replay.size() >= cfg_.warmup) {
         replay.sample(rng_, cfg_.batch_size, batch);
-        acc.add(learner_->update(as_tensors<T>(batch, obs_, stack, n)));
+        acc_.add(learner_->update(as_tensors<T>(batch, obs_, stack, n)));
       }
       // Step 8: hard target copy every C iterations.
-      if ((t + 1) % cfg_.target_period == 0) learner_->sync_target();
+      if (cfg_.target_period > 0 && (t + 1) % cfg_.target_period == 0) learner_->sync_target();
 
-      if ((t + 1) % cfg_.eval_every == 0) {
-        MetricsRow row;
-        row.iteration = t + 1;
-        row.eval = evaluate(*learner_, eval_obs_, cfg_.eval_steps,
-                            static_cast<std::uint64_t>(cfg_.seed) + 1'000'000 + eval_index++);
-        row.epsilon = cfg_.epsilon(t + 1);
-        row.episodes = episode_count;
-        acc.fill(row);
-        row.updates = learner_->updates();
-        row.wall_seconds = seconds();
-        metrics << csv_row(row) << std::flush;
-        episodes << std::flush;
-        acc = Accumulator{};
-        last = row;
-        have_last = true;
-        if (hooks_.on_eval) hooks_.on_eval(row);
-      }
+      if ((t + 1) % cfg_.eval_every == 0) evaluate_now(t + 1);
       if (hooks_.on_progress && (t + 1) % 250 == 0)
-        hooks_.on_progress(t + 1, seconds(), eps, have_last ? &last : nullptr);
+        hooks_.on_progress(t + 1, seconds(), eps, have_last_ ? &last_ : nullptr);
+
+      const bool stop = hooks_.stop_requested && hooks_.stop_requested(t + 1);
+      const bool periodic = cfg_.checkpoint_every > 0 && (t + 1) % cfg_.checkpoint_every == 0;
+      if ((stop || periodic) && t + 1 < cfg_.iterations) save_checkpoint(replay, t + 1);
+      if (stop && t + 1 < cfg_.iterations) return {false, t + 1, false};
     }
+    return {true, t_, false};
+  }
+
+  void evaluate_now(std::int64_t iteration) {
+    MetricsRow row;
+    row.iteration = iteration;
+    row.eval = evaluate(*learner_, eval_obs_, cfg_.eval_steps,
+                        static_cast<std::uint64_t>(cfg_.seed) + 1'000'000 + eval_index_++);
+    row.epsilon = cfg_.epsilon(iteration);
+    row.episodes = episode_count_;
+    acc_.fill(row);
+    row.updates = learner_->updates();
+    row.wall_seconds = seconds();
+    metrics_ << csv_row(row) << std::flush;
+    episodes_ << std::flush;
+    timing_ << row.iteration << ',' << fmt(row.wall_seconds) << '\n' << std::flush;
+    acc_ = Accumulator{};
+    last_ = row;
+    have_last_ = true;
+    if (hooks_.on_eval) hooks_.on_eval(row);
   }
 
   const TrainConfig& cfg_;
@@ -226,7 +380,21 @@ class Run {
   std::unique_ptr<env::Env> env_, eval_env_;
   Observer obs_, eval_obs_;
   Rng rng_;
+  agent::Explorer explorer_;
   std::unique_ptr<agent::Learner> learner_;
+  std::ofstream metrics_, episodes_, timing_;
+
+  // The loop's state (what a checkpoint holds besides networks, optimisers and replay).
+  std::int64_t t_ = 0;  // next iteration
+  std::int64_t episode_count_ = 0, eval_index_ = 0, ep_length_ = 0;
+  double ep_return_ = 0;
+  Accumulator acc_;
+  Rng::State episode_rng_{};
+  std::vector<std::vector<double>> episode_actions_;
+  double wall_offset_ = 0;
+  std::chrono::steady_clock::time_point start_;
+  MetricsRow last_;
+  bool have_last_ = false;
 };
 
 }  // namespace
@@ -235,7 +403,7 @@ EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
                     std::uint64_t seed) {
   o.reset(seed);
   EvalResult e;
-  double reward = 0, q = 0;
+  double reward = 0, q = 0, episode_return = 0, returns = 0;
   std::vector<double> action;
   for (std::int64_t i = 0; i < steps; ++i) {
     const auto out = learner.act_and_value(o.tensor());
@@ -243,24 +411,46 @@ EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
     action = to_doubles(out.action);
     const auto r = o.step(action);
     reward += r.reward;
+    episode_return += r.reward;
     if (r.done()) {
       ++e.episodes;
+      returns += episode_return;
+      episode_return = 0;
       o.reset();
     }
   }
   e.avg_reward = reward / static_cast<double>(steps);
   e.avg_q = q / static_cast<double>(steps);
+  e.avg_return = e.episodes > 0 ? returns / static_cast<double>(e.episodes)
+                                : std::numeric_limits<double>::quiet_NaN();
   return e;
 }
 
-void train(const TrainConfig& config, const std::string& out_dir, const TrainHooks& hooks) {
+TrainOutcome train(const TrainConfig& config, const std::string& out_dir,
+                   const TrainHooks& hooks) {
   config.validate();
   prepare_output_dir(out_dir);
   torch::set_num_threads(config.resolved_threads());
   torch::manual_seed(static_cast<std::uint64_t>(config.seed));
   write_file_atomically(fs::path(out_dir) / "config.toml", config.to_toml());
   Run run(config, out_dir, hooks);
-  run.run();
+  return run.run(false);
+}
+
+TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks) {
+  const fs::path cfg_path = fs::path(run_dir) / "config.toml";
+  if (!fs::is_directory(run_dir)) throw Error("run directory '" + run_dir + "' does not exist");
+  if (!fs::exists(cfg_path))
+    throw Error("'" + run_dir + "' is not a run directory (no config.toml)");
+  TrainConfig config;
+  load_toml(config, cfg_path.string());
+  config.validate();
+  if (fs::exists(fs::path(run_dir) / "model.pt")) return {true, config.iterations, true};
+  find_checkpoint(run_dir);  // a corrupt checkpoint is an error before anything is touched
+  torch::set_num_threads(config.resolved_threads());
+  torch::manual_seed(static_cast<std::uint64_t>(config.seed));
+  Run run(config, run_dir, hooks);
+  return run.run(true);
 }
 
 LoadedRun load_run(const std::string& run_dir) {

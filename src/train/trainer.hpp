@@ -17,6 +17,7 @@ struct EvalResult {
   double avg_reward = 0;  // per step
   double avg_q = 0;       // Q(s, pi(s)) over the visited states
   std::int64_t episodes = 0;  // episodes finished during the evaluation
+  double avg_return = 0;      // mean return of those episodes (NaN if none finished)
 };
 
 // Runs `steps` greedy steps (no exploration, no learning) from reset(seed), resetting at
@@ -39,12 +40,31 @@ struct TrainHooks {
   std::function<void(const MetricsRow&)> on_eval;
   // Called every few hundred iterations with (iteration, seconds since start).
   std::function<void(std::int64_t, double, double epsilon, const MetricsRow* last)> on_progress;
+  // Asked after every iteration (with the number done); true: write a checkpoint and return
+  // (a signal handler's flag, or a test stopping a run on purpose).
+  std::function<bool(std::int64_t)> stop_requested;
+};
+
+struct TrainOutcome {
+  bool finished = false;          // all iterations ran; model.pt written
+  std::int64_t iterations = 0;    // iterations done
+  bool already_finished = false;  // resume() found model.pt and did nothing
 };
 
 // Trains per `config`, writing into `out_dir` (must not exist or be empty: Error otherwise):
-// config.toml (resolved), metrics.csv (one row per evaluation), episodes.csv (one row per
-// training episode) and model.pt (the online networks) at the end.
-void train(const TrainConfig& config, const std::string& out_dir, const TrainHooks& hooks = {});
+// config.toml (resolved), metrics.csv (one row per evaluation; deterministic given the config),
+// timing.csv (wall-clock seconds at each evaluation), episodes.csv (one row per training
+// episode) and model.pt (the online networks) at the end.
+// A checkpoint (checkpoint.hpp) is written every run.checkpoint_every iterations and when
+// stop_requested says so; it is removed when the run finishes.
+TrainOutcome train(const TrainConfig& config, const std::string& out_dir,
+                   const TrainHooks& hooks = {});
+
+// Continues the run in `run_dir` from its latest checkpoint (or from the start if it has none)
+// with its own config.toml. The finished run's metrics.csv and episodes.csv are byte for byte
+// those of a run straight through. Error for a missing or non-run directory or a corrupt or
+// mismatched checkpoint, before any file is changed.
+TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks = {});
 
 // Loads a finished run's config.toml and model.pt into a learner (for `cdacn eval`).
 struct LoadedRun {
@@ -58,5 +78,6 @@ LoadedRun load_run(const std::string& run_dir);
 void prepare_output_dir(const std::string& dir);
 
 extern const char* const kMetricsHeader;
+extern const char* const kTimingHeader;
 
 }  // namespace cdacn::train

@@ -1,0 +1,27 @@
+#pragma once
+// Where a run's checkpoint lives and how it is swapped in atomically (issue 4). A checkpoint is
+// a directory RUN/checkpoint/ of files written by the trainer (state.pt: networks, optimisers;
+// replay.bin: replay memory; progress.json: counters, RNG states, the current episode) plus a
+// manifest.json, written last, that lists every file with its size. It is built in
+// RUN/checkpoint.tmp/ and then renamed into place, so RUN/checkpoint is always either the
+// previous complete checkpoint or the new complete one; a kill at any moment leaves one of
+// them (or RUN/checkpoint.old during the swap, which find_checkpoint also accepts).
+#include <filesystem>
+#include <functional>
+#include <optional>
+
+namespace cdacn::train {
+
+// Builds a checkpoint: `fill` writes its files into the directory it is given.
+void write_checkpoint(const std::filesystem::path& run_dir,
+                      const std::function<void(const std::filesystem::path&)>& fill);
+
+// The latest complete checkpoint directory of a run, or nullopt if the run has none. Error if
+// one exists but its manifest is missing, malformed or does not match the files (truncated or
+// corrupt).
+std::optional<std::filesystem::path> find_checkpoint(const std::filesystem::path& run_dir);
+
+// Removes every checkpoint directory of a run (after it finished: model.pt is what stays).
+void remove_checkpoints(const std::filesystem::path& run_dir);
+
+}  // namespace cdacn::train

@@ -1,0 +1,114 @@
+#include "train/grid.hpp"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "core/error.hpp"
+
+namespace cdacn::train {
+
+namespace fs = std::filesystem;
+
+std::string to_string(RunStatus s) {
+  switch (s) {
+    case RunStatus::New: return "new";
+    case RunStatus::Interrupted: return "interrupted";
+    case RunStatus::Finished: return "finished";
+  }
+  return "?";
+}
+
+TrainConfig base_config(const std::string& env, const std::string& observation) {
+  if (observation != "state" && observation != "pixels")
+    throw Error("unknown observation '" + observation + "' (known: state, pixels)");
+  const auto names = preset_names();
+  const auto has = [&](const std::string& n) {
+    return std::find(names.begin(), names.end(), n) != names.end();
+  };
+  if (has(env + "-" + observation)) return preset(env + "-" + observation);
+  if (!has(env + "-state"))
+    throw Error("grid: no preset for environment '" + env + "' (presets exist for acrobot, "
+                "bounce, pendulum)");
+  TrainConfig c = preset(env + "-state");
+  c.observation = observation;
+  return c;
+}
+
+namespace {
+template <class T>
+void require_unique(const std::vector<T>& v, const std::string& what) {
+  if (v.empty()) throw Error("grid: no " + what + " given");
+  if (std::set<T>(v.begin(), v.end()).size() != v.size())
+    throw Error("grid: " + what + " listed twice");
+}
+
+std::string read_file(const fs::path& p) {
+  std::ifstream is(p);
+  std::stringstream ss;
+  ss << is.rdbuf();
+  return ss.str();
+}
+
+void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
+             const std::string& root, std::int64_t seed) {
+  c.seed = seed;
+  for (const auto& [k, v] : spec.overrides) c.set(k, v);
+  c.validate();
+  GridRun r;
+  r.group = c.env + "-" + c.observation;
+  r.variant = c.variant();
+  r.seed = seed;
+  r.dir = (fs::path(root) / r.group / r.variant / ("seed" + std::to_string(seed))).string();
+  const fs::path cfg = fs::path(r.dir) / "config.toml";
+  if (fs::exists(cfg)) {
+    if (read_file(cfg) != c.to_toml())
+      throw Error("grid: " + r.dir + " holds a run with another configuration than this grid's "
+                  "(use another --out, or the same options as before)");
+    r.status = fs::exists(fs::path(r.dir) / "model.pt") ? RunStatus::Finished
+                                                          : RunStatus::Interrupted;
+  } else if (fs::exists(r.dir) && !fs::is_empty(r.dir)) {
+    throw Error("grid: " + r.dir + " exists and is not a run directory");
+  }
+  r.config = std::move(c);
+  for (const auto& other : out)
+    if (other.dir == r.dir) throw Error("grid: two runs would share " + r.dir);
+  out.push_back(std::move(r));
+}
+}  // namespace
+
+std::vector<GridRun> plan_grid(const GridSpec& spec, const std::string& root) {
+  require_unique(spec.envs, "environments");
+  require_unique(spec.rules, "rules");
+  require_unique(spec.consolidated, "architectures");
+  require_unique(spec.seeds, "seeds");
+  if (!spec.baselines.empty()) require_unique(spec.baselines, "baselines");
+  for (const auto& rule : spec.rules) agent::parse_actor_rule(rule);  // Error if unknown
+  std::vector<GridRun> runs;
+  for (std::int64_t seed : spec.seeds) {
+    for (const auto& env : spec.envs) {
+      const TrainConfig base = base_config(env, spec.observation);
+      for (bool consolidated : spec.consolidated) {
+        for (const auto& rule : spec.rules) {
+          TrainConfig c = base;
+          c.consolidated = consolidated;
+          c.rule = rule;
+          add_run(runs, c, spec, root, seed);
+        }
+      }
+      for (const auto& name : spec.baselines) {
+        // On Pendulum-v1 from state the tuned preset; elsewhere the algorithm's switches on
+        // the environment's own settings.
+        TrainConfig c = base;
+        if (env == "pendulum" && spec.observation == "state") c = preset(name);
+        else apply_baseline(c, name);
+        add_run(runs, c, spec, root, seed);
+      }
+    }
+  }
+  return runs;
+}
+
+}  // namespace cdacn::train

@@ -1,0 +1,192 @@
+// The grid (train/grid.hpp, `cdacn grid`): the thesis's 16 runs per seed and their names, the
+// base presets, refusing to mix results, and a grid that is stopped and started again ending
+// with the same results as one run straight through.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "core/error.hpp"
+#include "train/grid.hpp"
+
+namespace cdacn::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string temp_dir() {
+  std::string tmpl = (fs::temp_directory_path() / "cdacn-grid-XXXXXX").string();
+  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
+  return tmpl;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream is(p, std::ios::binary);
+  std::stringstream ss;
+  ss << is.rdbuf();
+  return ss.str();
+}
+
+TEST(GridPlan, TheThesisGridIsSixteenRunsPerSeed) {
+  GridSpec spec;  // defaults: the thesis
+  spec.seeds = {0, 1, 2};
+  const auto runs = plan_grid(spec, "/nonexistent-grid");
+  ASSERT_EQ(runs.size(), 48u);
+  std::set<std::string> dirs, variants;
+  for (const auto& r : runs) {
+    dirs.insert(r.dir);
+    variants.insert(r.variant);
+    EXPECT_TRUE(r.group == "acrobot-pixels" || r.group == "bounce-pixels") << r.group;
+    EXPECT_EQ(r.status, RunStatus::New);
+    EXPECT_EQ(r.config.seed, r.seed);
+    EXPECT_EQ(r.config.iterations, 100'000);  // the thesis protocol
+    EXPECT_EQ(r.dir, "/nonexistent-grid/" + r.group + "/" + r.variant + "/seed" +
+                         std::to_string(r.seed));
+  }
+  EXPECT_EQ(dirs.size(), 48u);
+  EXPECT_EQ(variants, (std::set<std::string>{"C-DACN-S", "C-DACN-TD", "C-DACN-G", "C-DACN-H",
+                                             "DACN-S", "DACN-TD", "DACN-G", "DACN-H"}));
+}
+
+TEST(GridPlan, BaselinesOverridesAndBasePresets) {
+  GridSpec spec;
+  spec.envs = {"pendulum", "acrobot"};
+  spec.observation = "state";
+  spec.rules = {"G"};
+  spec.consolidated = {true};
+  spec.baselines = {"ddpg", "td3"};
+  spec.overrides = {{"run.iterations", "5000"}};
+  const auto runs = plan_grid(spec, "g");
+  ASSERT_EQ(runs.size(), 6u);
+  EXPECT_EQ(runs[1].variant, "DDPG");
+  EXPECT_EQ(runs[1].config.features, 400);  // the tuned Pendulum preset
+  EXPECT_EQ(runs[4].variant, "DDPG");
+  EXPECT_EQ(runs[4].config.env, "acrobot");
+  EXPECT_EQ(runs[4].config.gamma, 0.95);  // acrobot's settings, DDPG's switches
+  EXPECT_EQ(runs[4].config.tau, 0.001);
+  EXPECT_EQ(runs[5].variant, "TD3");
+  EXPECT_TRUE(runs[5].config.twin_critics);
+  for (const auto& r : runs) EXPECT_EQ(r.config.iterations, 5000);
+  EXPECT_EQ(base_config("pendulum", "pixels").observation, "pixels");
+  EXPECT_EQ(base_config("bounce", "state").env, "bounce");
+  EXPECT_THROW(base_config("atari", "state"), Error);
+  EXPECT_THROW(base_config("acrobot", "rgb"), Error);
+}
+
+TEST(GridPlan, BadSpecsAreErrors) {
+  const auto expect_error = [](GridSpec s) { EXPECT_THROW(plan_grid(s, "g"), Error); };
+  GridSpec s;
+  s.rules = {"S", "S"};
+  expect_error(s);
+  s = {};
+  s.rules = {"Q"};
+  expect_error(s);
+  s = {};
+  s.envs = {};
+  expect_error(s);
+  s = {};
+  s.baselines = {"sac"};
+  expect_error(s);
+  s = {};
+  s.overrides = {{"agent.gamma", "2"}};
+  expect_error(s);
+  s = {};
+  s.seeds = {};
+  expect_error(s);
+}
+
+TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {
+  const std::string root = temp_dir();
+  GridSpec spec;
+  spec.envs = {"pendulum"};
+  spec.observation = "state";
+  spec.rules = {"G"};
+  spec.consolidated = {true};
+  spec.seeds = {0, 1};
+  auto runs = plan_grid(spec, root);
+  fs::create_directories(runs[0].dir);
+  std::ofstream(runs[0].dir + "/config.toml") << runs[0].config.to_toml();
+  fs::create_directories(runs[1].dir);
+  std::ofstream(runs[1].dir + "/config.toml") << runs[1].config.to_toml();
+  std::ofstream(runs[1].dir + "/model.pt") << "x";
+  runs = plan_grid(spec, root);
+  EXPECT_EQ(runs[0].status, RunStatus::Interrupted);
+  EXPECT_EQ(runs[1].status, RunStatus::Finished);
+  spec.overrides = {{"agent.gamma", "0.9"}};
+  EXPECT_THROW(plan_grid(spec, root), Error);  // would mix two configurations
+  fs::remove_all(root);
+}
+
+TEST(GridPlan, ConfigsRoundTripThroughTheFileTheChildReads) {
+  // The grid hands each child its config as TOML (--config over the default preset); the child
+  // must resolve exactly the planned config, or a restarted grid would refuse its own runs.
+  GridSpec spec;
+  spec.envs = {"acrobot", "bounce", "pendulum"};
+  spec.baselines = {"ddpg", "td3"};
+  for (const auto& r : plan_grid(spec, "g")) {
+    const fs::path f = fs::temp_directory_path() / "cdacn-grid-roundtrip.toml";
+    std::ofstream(f) << r.config.to_toml();
+    TrainConfig back = preset("quick");
+    load_toml(back, f.string());
+    EXPECT_EQ(back.to_toml(), r.config.to_toml()) << r.dir;
+    fs::remove(f);
+  }
+}
+
+int run_cli(const std::string& args) {
+  const int rc = std::system((std::string(CDACN_BINARY) + " " + args + " >/dev/null 2>&1").c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+const char* const kTinyGrid =
+    "grid --envs pendulum --observation state --rules G,TD --arch consolidated --seeds 2 "
+    "--set run.iterations=1500 --set run.eval_every=250 --set run.eval_steps=50 "
+    "--set agent.warmup=100 --set agent.eps_decay=1000 --set run.checkpoint_every=200 --out ";
+
+TEST(GridCli, StoppedAndRestartedGridEqualsOneStraightThrough) {
+  const std::string root = temp_dir();
+  ASSERT_EQ(run_cli(std::string(kTinyGrid) + root + "/straight"), 0);
+
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const std::string cmd = std::string("exec ") + CDACN_BINARY + " " + kTinyGrid + root +
+                            "/stopped >/dev/null 2>&1";
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Stop the grid once its first runs have written a checkpoint.
+  const fs::path probe = fs::path(root) / "stopped/pendulum-state/C-DACN-G/seed0/checkpoint";
+  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (!fs::exists(probe) && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  kill(pid, SIGINT);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  ASSERT_TRUE(WIFEXITED(st));
+  if (WEXITSTATUS(st) == 0) GTEST_SKIP() << "the grid finished before it could be stopped";
+  EXPECT_EQ(WEXITSTATUS(st), 128 + SIGINT);
+  EXPECT_FALSE(fs::exists(fs::path(root) / "stopped/pendulum-state/C-DACN-G/seed0/model.pt"));
+
+  ASSERT_EQ(run_cli(std::string(kTinyGrid) + root + "/stopped"), 0);  // continues
+  for (const char* v : {"C-DACN-G", "C-DACN-TD"})
+    for (const char* seed : {"seed0", "seed1"}) {
+      const fs::path rel = fs::path("pendulum-state") / v / seed / "metrics.csv";
+      EXPECT_EQ(read(fs::path(root) / "straight" / rel), read(fs::path(root) / "stopped" / rel))
+          << rel;
+    }
+  EXPECT_EQ(run_cli("grid --out " + root + " --rules X"), 2);
+  EXPECT_EQ(run_cli("grid --out " + root + " --seeds 0"), 2);
+  fs::remove_all(root);
+}
+
+}  // namespace
+}  // namespace cdacn::train
