@@ -14,6 +14,7 @@ PACKAGES=(
   libpng-dev libgif-dev # images: PNG frames, GIF videos
   libgtest-dev          # tests
   libbenchmark-dev      # micro-benchmarks
+  gnuplot-nox           # cdacn report: figures (PNG)
 )
 
 missing=()

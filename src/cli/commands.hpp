@@ -13,5 +13,6 @@ void add_demo_command(CLI::App& app, int& status);     // demo.cpp
 void add_check_command(CLI::App& app, int& status);    // check.cpp
 void add_train_command(CLI::App& app, int& status);    // train.cpp
 void add_eval_command(CLI::App& app, int& status);     // train.cpp
+void add_report_command(CLI::App& app, int& status);   // report.cpp
 
 }  // namespace cdacn::cli

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   add_check_command(app, status);
   add_train_command(app, status);
   add_eval_command(app, status);
+  add_report_command(app, status);
   // CLI11 would report an unknown command as "A subcommand is required"; name it instead.
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;

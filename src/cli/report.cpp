@@ -1,0 +1,47 @@
+// cdacn report: a grid directory of training runs -> figures (PNG, via gnuplot) and a
+// markdown results table (docs/report.md).
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "cli/commands.hpp"
+#include "cli/common.hpp"
+#include "report/report.hpp"
+
+namespace cdacn::cli {
+
+namespace {
+
+struct ReportCliOptions {
+  std::string grid;
+  std::string out;
+  bool force = false;
+};
+
+int run(const ReportCliOptions& o) {
+  report::ReportOptions options;
+  options.grid = o.grid;
+  options.out = o.out;
+  options.force = o.force;
+  const report::ReportResult r = report::make_report(options);
+  for (const std::string& note : r.notes) std::cerr << "cdacn: note: " << note << "\n";
+  std::cout << r.markdown;
+  std::cerr << "cdacn: wrote " << r.figures << " figure(s) and results.md to " << r.out.string()
+            << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_report_command(CLI::App& app, int& status) {
+  auto o = std::make_shared<ReportCliOptions>();
+  auto* cmd = app.add_subcommand(
+      "report", "figures (average reward and Q vs iteration) and a results table of a grid");
+  cmd->add_option("GRID", o->grid, "grid directory: GRID/<group>/<variant>/seed<K>/metrics.csv")
+      ->required();
+  cmd->add_option("--out", o->out, "output folder (default GRID/report)")->type_name("DIR");
+  cmd->add_flag("--force", o->force, "overwrite existing report files");
+  cmd->callback([o, &status] { status = run(*o); });
+}
+
+}  // namespace cdacn::cli

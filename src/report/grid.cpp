@@ -1,0 +1,221 @@
+#include "report/grid.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <string_view>
+
+#include "core/error.hpp"
+
+namespace cdacn::report {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string_view trim(std::string_view s) {
+  const auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
+  while (!s.empty() && blank(s.front())) s.remove_prefix(1);
+  while (!s.empty() && blank(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+std::vector<std::string_view> split_fields(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    fields.push_back(trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
+    if (comma == std::string_view::npos) return fields;
+    start = comma + 1;
+  }
+}
+
+// std::from_chars over the whole token; nullopt if any character is left over.
+template <typename T>
+std::optional<T> parse_whole(std::string_view token) {
+  T v{};
+  std::string_view t = token;
+  if (t.size() > 1 && t[0] == '+' && t[1] != '-' && t[1] != '+') t.remove_prefix(1);
+  const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+  if (t.empty() || ec != std::errc() || end != t.data() + t.size()) return std::nullopt;
+  return v;
+}
+
+bool is_hidden(const fs::path& p) {
+  const std::string name = p.filename().string();
+  return !name.empty() && name[0] == '.';
+}
+
+// seed<K>, K decimal: K; otherwise nullopt.
+std::optional<int> seed_number(const std::string& name) {
+  if (name.size() <= 4 || name.compare(0, 4, "seed") != 0) return std::nullopt;
+  const std::string_view digits = std::string_view(name).substr(4);
+  if (!std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return std::nullopt;
+  return parse_whole<int>(digits);
+}
+
+// Subdirectories of `dir`, sorted by name, without hidden ones and `exclude`.
+std::vector<fs::path> subdirectories(const fs::path& dir, const fs::path& exclude) {
+  std::error_code ec;
+  fs::directory_iterator it(dir, ec);
+  if (ec) throw Error("cannot read directory '" + dir.string() + "': " + ec.message());
+  std::vector<fs::path> out;
+  for (const auto& entry : it) {
+    if (is_hidden(entry.path())) continue;
+    std::error_code type_ec;
+    if (!entry.is_directory(type_ec)) continue;
+    if (!exclude.empty() && fs::equivalent(entry.path(), exclude, type_ec)) continue;
+    out.push_back(entry.path());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+int rule_rank(const std::string& rule) {
+  static const std::vector<std::string> kThesisOrder = {"S", "TD", "G", "H"};
+  const auto it = std::find(kThesisOrder.begin(), kThesisOrder.end(), rule);
+  return it == kThesisOrder.end() ? static_cast<int>(kThesisOrder.size())
+                                  : static_cast<int>(it - kThesisOrder.begin());
+}
+
+}  // namespace
+
+Curve read_metrics(const fs::path& csv) {
+  const std::string name = "'" + csv.string() + "'";
+  std::ifstream in(csv, std::ios::binary);
+  if (!in) throw Error("cannot open " + name);
+  std::string line;
+  std::size_t line_no = 0;
+  if (!std::getline(in, line)) throw Error(name + " is empty (expected a header line)");
+  ++line_no;
+  // Copied: `line` is reused for the rows.
+  std::vector<std::string> header;
+  for (std::string_view f : split_fields(line)) header.emplace_back(f);
+  const auto column = [&](std::string_view wanted) {
+    const auto it = std::find(header.begin(), header.end(), wanted);
+    if (it == header.end())
+      throw Error(name + " line 1: the header has no column '" + std::string(wanted) + "'");
+    return static_cast<std::size_t>(it - header.begin());
+  };
+  const std::size_t c_iter = column("iteration");
+  const std::size_t c_reward = column("avg_reward");
+  const std::size_t c_q = column("avg_q");
+
+  Curve curve;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (trim(line).empty()) continue;
+    const std::string where = name + " line " + std::to_string(line_no);
+    const std::vector<std::string_view> fields = split_fields(line);
+    if (fields.size() != header.size())
+      throw Error(where + ": " + std::to_string(fields.size()) + " fields, the header has " +
+                  std::to_string(header.size()));
+    const auto real = [&](std::size_t c) {
+      const std::string field = "column '" + std::string(header[c]) + "'";
+      const auto v = parse_whole<double>(fields[c]);
+      if (!v) throw Error(where + " " + field + ": '" + std::string(fields[c]) + "' is not a number");
+      if (!std::isfinite(*v))
+        throw Error(where + " " + field + ": '" + std::string(fields[c]) +
+                    "' is not finite (NaN and inf are not allowed)");
+      return *v;
+    };
+    const auto iteration = parse_whole<std::int64_t>(fields[c_iter]);
+    if (!iteration)
+      throw Error(where + " column 'iteration': '" + std::string(fields[c_iter]) +
+                  "' is not an integer");
+    if (!curve.iteration.empty() && *iteration <= curve.iteration.back())
+      throw Error(where + ": iteration " + std::to_string(*iteration) + " does not follow " +
+                  std::to_string(curve.iteration.back()) + " (iterations must increase)");
+    curve.iteration.push_back(*iteration);
+    curve.avg_reward.push_back(real(c_reward));
+    curve.avg_q.push_back(real(c_q));
+  }
+  if (in.bad()) throw Error("cannot read " + name);
+  return curve;
+}
+
+VariantName parse_variant_name(const std::string& name) {
+  for (const auto& [prefix, arch] : {std::pair{std::string("C-DACN-"), Architecture::Consolidated},
+                                     std::pair{std::string("DACN-"), Architecture::Separate}})
+    if (name.size() > prefix.size() && name.compare(0, prefix.size(), prefix) == 0)
+      return {arch, name.substr(prefix.size())};
+  return {Architecture::Reference, ""};
+}
+
+std::string architecture_name(Architecture a) {
+  switch (a) {
+    case Architecture::Consolidated: return "consolidated";
+    case Architecture::Separate: return "separate";
+    case Architecture::Reference: return "reference";
+  }
+  return "?";
+}
+
+bool display_before(const Variant& a, const Variant& b) {
+  const auto key = [](const Variant& v) {
+    return std::tuple(static_cast<int>(v.kind.architecture), rule_rank(v.kind.rule), v.name);
+  };
+  return key(a) < key(b);
+}
+
+Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) throw Error("grid directory '" + dir.string() + "' does not exist");
+  if (!fs::is_directory(dir, ec))
+    throw Error("grid '" + dir.string() + "' is not a directory");
+  Grid grid;
+  grid.dir = dir;
+  std::size_t seed_dirs = 0;
+  for (const fs::path& group_dir : subdirectories(dir, exclude)) {
+    const std::string group = group_dir.filename().string();
+    std::vector<Variant> variants;
+    for (const fs::path& variant_dir : subdirectories(group_dir, exclude)) {
+      Variant v;
+      v.group = group;
+      v.name = variant_dir.filename().string();
+      v.kind = parse_variant_name(v.name);
+      for (const fs::path& run_dir : subdirectories(variant_dir, exclude)) {
+        const auto number = seed_number(run_dir.filename().string());
+        if (!number) {
+          grid.notes.push_back("skipping '" + run_dir.string() + "': not a seed<K> directory");
+          continue;
+        }
+        ++seed_dirs;
+        const fs::path csv = run_dir / "metrics.csv";
+        if (!fs::exists(csv, ec)) {
+          grid.notes.push_back("skipping '" + run_dir.string() + "': no metrics.csv (not started?)");
+          continue;
+        }
+        SeedRun run{run_dir.filename().string(), *number, run_dir, read_metrics(csv)};
+        if (run.curve.size() == 0) {
+          grid.notes.push_back("skipping '" + run_dir.string() +
+                               "': metrics.csv has no rows yet");
+          continue;
+        }
+        v.runs.push_back(std::move(run));
+      }
+      if (v.runs.empty()) {
+        grid.notes.push_back("skipping '" + variant_dir.string() + "': no run with rows");
+        continue;
+      }
+      std::sort(v.runs.begin(), v.runs.end(),
+                [](const SeedRun& a, const SeedRun& b) { return a.seed_number < b.seed_number; });
+      variants.push_back(std::move(v));
+    }
+    std::sort(variants.begin(), variants.end(), display_before);
+    for (auto& v : variants) grid.variants.push_back(std::move(v));
+  }
+  if (grid.variants.empty())
+    throw Error("grid '" + dir.string() + "' has no runs with results (expected " +
+                (seed_dirs == 0 ? std::string("<group>/<variant>/seed<K>/metrics.csv")
+                                : std::string("rows in some seed<K>/metrics.csv")) +
+                ")");
+  return grid;
+}
+
+}  // namespace cdacn::report

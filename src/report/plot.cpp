@@ -1,0 +1,256 @@
+#include "report/plot.hpp"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+
+#include "core/error.hpp"
+
+extern char** environ;
+
+namespace cdacn::report {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Fixed colours per rule, so a rule looks the same in the consolidated and separate figures.
+std::string rule_colour(const std::string& rule) {
+  static const std::map<std::string, std::string> kColours = {
+      {"S", "#1f77b4"}, {"TD", "#d62728"}, {"G", "#2ca02c"}, {"H", "#9467bd"}};
+  const auto it = kColours.find(rule);
+  if (it != kColours.end()) return it->second;
+  static const std::vector<std::string> kOthers = {"#8c564b", "#e377c2", "#17becf", "#bcbd22"};
+  std::size_t h = 0;
+  for (char c : rule) h = h * 31 + static_cast<unsigned char>(c);
+  return kOthers[h % kOthers.size()];
+}
+
+const std::vector<std::string> kReferenceColours = {"#000000", "#ff7f0e", "#7f7f7f", "#8c564b",
+                                                    "#17becf", "#bcbd22"};
+
+// A gnuplot single-quoted string ('' stands for a quote inside).
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string seeds_label(const VariantSummary& s) {
+  const int n = s.seeds_used();
+  return s.name + (n == 1 ? " (1 seed)" : " (" + std::to_string(n) + " seeds)");
+}
+
+// The plot command of one panel: bands first (so every line is drawn over every band).
+// Columns: reward 2-4, Q 5-7 (mean, lower, upper).
+std::string panel(const Figure& f, int mean_column) {
+  std::vector<std::string> bands, lines;
+  std::size_t reference = 0;
+  for (const VariantSummary* s : f.lines) {
+    const bool is_reference = s->kind.architecture == Architecture::Reference;
+    const std::string colour = is_reference
+                                   ? kReferenceColours[reference++ % kReferenceColours.size()]
+                                   : rule_colour(s->kind.rule);
+    const std::string file = quote(data_file(*s).string());
+    const std::string lc = " lc rgb '" + colour + "'";
+    if (s->seeds_used() > 1)
+      bands.push_back(file + " using 1:" + std::to_string(mean_column + 1) + ":" +
+                      std::to_string(mean_column + 2) + " with filledcurves fs transparent solid " +
+                      (is_reference ? "0.12" : "0.2") + " noborder" + lc + " notitle");
+    // One evaluation makes no line: show it as a point.
+    const std::string style = s->iterations.size() > 1 ? "lines" : "points pt 7 ps 1.2";
+    lines.push_back(file + " using 1:" + std::to_string(mean_column) + " with " + style + " lw " +
+                    (is_reference ? "2 dt 2" : "2") + lc + " title " + quote(seeds_label(*s)));
+  }
+  std::string cmd = "plot \\\n";
+  bands.insert(bands.end(), lines.begin(), lines.end());
+  for (std::size_t i = 0; i < bands.size(); ++i)
+    cmd += "  " + bands[i] + (i + 1 < bands.size() ? ", \\\n" : "\n");
+  return cmd;
+}
+
+}  // namespace
+
+std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries) {
+  std::vector<Figure> figures;
+  std::vector<std::string> groups;
+  for (const auto& s : summaries)
+    if (groups.empty() || groups.back() != s.group) groups.push_back(s.group);
+  for (const std::string& group : groups) {
+    std::vector<const VariantSummary*> references;
+    for (const auto& s : summaries)
+      if (s.group == group && s.kind.architecture == Architecture::Reference)
+        references.push_back(&s);
+    bool any = false;
+    for (Architecture a : {Architecture::Consolidated, Architecture::Separate}) {
+      Figure f{group, a, group + "-" + architecture_name(a),
+               group + ": " +
+                   (a == Architecture::Consolidated ? "consolidated networks (C-DACN)"
+                                                    : "separate actor and critic networks (DACN)"),
+               {}};
+      for (const auto& s : summaries)
+        if (s.group == group && s.kind.architecture == a) f.lines.push_back(&s);
+      if (f.lines.empty()) continue;
+      any = true;
+      f.lines.insert(f.lines.end(), references.begin(), references.end());
+      figures.push_back(std::move(f));
+    }
+    if (!any)
+      figures.push_back(Figure{group, Architecture::Reference, group + "-reference",
+                               group + ": reference algorithms", references});
+  }
+  return figures;
+}
+
+fs::path data_file(const VariantSummary& s) {
+  return fs::path("data") / s.group / (s.name + ".dat");
+}
+
+std::string data_text(const VariantSummary& s) {
+  std::string seeds;
+  for (const auto& seed : s.seeds) seeds += " " + seed;
+  std::string t = "# cdacn report: " + s.group + "/" + s.name + ", " +
+                  std::to_string(s.seeds_used()) + " seed(s):" + seeds + "\n" +
+                  "# mean over seeds and its 95% confidence interval (Student's t); "
+                  "lower = upper = mean with one seed\n"
+                  "# iteration reward_mean reward_lower reward_upper q_mean q_lower q_upper\n";
+  for (std::size_t k = 0; k < s.iterations.size(); ++k) {
+    const Estimate& r = s.reward[k];
+    const Estimate& q = s.q[k];
+    t += std::to_string(s.iterations[k]) + " " + num(r.mean) + " " + num(r.lower()) + " " +
+         num(r.upper()) + " " + num(q.mean) + " " + num(q.lower()) + " " + num(q.upper()) + "\n";
+  }
+  return t;
+}
+
+std::string gnuplot_script(const Figure& f) {
+  const std::string png = f.stem + ".png";
+  std::string g;
+  g += "# " + f.title + " (made by cdacn report; see docs/report.md)\n";
+  g += "# Draw again from this folder: gnuplot " + f.stem + ".gp\n";
+  // pngcairo draws antialiased lines and transparent bands; plain png (libgd) is the fallback.
+  g += "if (strstrt(GPVAL_TERMINALS, ' pngcairo ') > 0) {\n"
+       "  set terminal pngcairo size 1500,600 font 'sans,11' noenhanced\n"
+       "} else {\n"
+       "  set terminal png truecolor size 1500,600 noenhanced\n"
+       "}\n";
+  g += "set output " + quote(png) + "\n";
+  bool one_seed = false;
+  for (const VariantSummary* s : f.lines) one_seed = one_seed || s->seeds_used() == 1;
+  // Two panels on one grid with room on the right for one legend, shared by both.
+  g += "set multiplot layout 1,2 margins 0.065,0.83,0.12,0.86 spacing 0.08,0 title " +
+       quote(f.title + ". Lines: mean over seeds; shaded: 95% confidence interval of the mean" +
+             (one_seed ? " (none with 1 seed)" : "")) +
+       " font ',13'\n";
+  g += "set grid\n"
+       "set border 3\n"
+       "set tics nomirror\n"
+       "set xlabel 'iteration'\n"
+       "set format x '%.0s%c'\n"
+       "set xrange [0:*]\n";
+  g += "unset key\n"
+       "set title 'average reward per step (greedy evaluation)'\n"
+       "set ylabel 'average reward per step'\n";
+  g += panel(f, 2);
+  g += "set key at screen 0.845, 0.86 left top vertical Left reverse samplen 3 spacing 1.3\n"
+       "set title 'average Q(s, pi(s)) over the evaluation'\n"
+       "set ylabel 'average Q'\n";
+  g += panel(f, 5);
+  g += "unset multiplot\n"
+       "unset output\n";
+  return g;
+}
+
+fs::path find_gnuplot(const std::string& program) {
+  const auto executable = [](const fs::path& p) {
+    std::error_code ec;
+    return fs::is_regular_file(p, ec) && access(p.c_str(), X_OK) == 0;
+  };
+  const std::string install = " (install Debian's gnuplot-nox: apt-get install gnuplot-nox)";
+  if (program.find('/') != std::string::npos) {
+    if (executable(program)) return program;
+    throw Error("gnuplot '" + program + "' not found or not executable" + install);
+  }
+  const char* path = std::getenv("PATH");
+  std::string dirs = path ? path : "";
+  std::size_t start = 0;
+  while (start <= dirs.size()) {
+    const std::size_t colon = dirs.find(':', start);
+    const std::string dir = dirs.substr(start, colon == std::string::npos ? colon : colon - start);
+    if (!dir.empty() && executable(fs::path(dir) / program)) return fs::path(dir) / program;
+    if (colon == std::string::npos) break;
+    start = colon + 1;
+  }
+  throw Error("'" + program + "' not found in PATH: the report draws its figures with gnuplot" +
+              install);
+}
+
+void run_gnuplot(const fs::path& gnuplot, const fs::path& dir, const std::string& script,
+                 std::vector<std::string>& notes) {
+  int pipe_fd[2];
+  if (pipe(pipe_fd) != 0) throw Error(std::string("cannot run gnuplot: ") + std::strerror(errno));
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addchdir_np(&fa, dir.c_str());
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_adddup2(&fa, pipe_fd[1], 2);
+  posix_spawn_file_actions_addclose(&fa, pipe_fd[0]);
+  posix_spawn_file_actions_addclose(&fa, pipe_fd[1]);
+  std::string program = gnuplot.string(), arg = script;
+  char* argv[] = {program.data(), arg.data(), nullptr};
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, program.c_str(), &fa, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&fa);
+  close(pipe_fd[1]);
+  if (rc != 0) {
+    close(pipe_fd[0]);
+    throw Error("cannot run '" + program + "': " + std::strerror(rc));
+  }
+  std::string err;
+  char buf[4096];
+  for (ssize_t n; (n = read(pipe_fd[0], buf, sizeof buf)) != 0;) {
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) break;
+    err.append(buf, static_cast<std::size_t>(n));
+  }
+  close(pipe_fd[0]);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  // gnuplot's messages span lines (the offending command, a caret, the message): keep the
+  // non-blank ones, joined.
+  std::string said;
+  std::size_t start = 0;
+  while (start < err.size()) {
+    std::size_t end = err.find('\n', start);
+    if (end == std::string::npos) end = err.size();
+    std::string line = err.substr(start, end - start);
+    start = end + 1;
+    const auto first = line.find_first_not_of(" \t^\r");
+    if (first == std::string::npos) continue;
+    said += (said.empty() ? "" : " | ") + line.substr(first);
+  }
+  const std::string where = "gnuplot on '" + (dir / script).string() + "'";
+  if (!WIFEXITED(status))
+    throw Error(where + " was killed by signal " + std::to_string(WTERMSIG(status)));
+  if (WEXITSTATUS(status) != 0)
+    throw Error(where + " failed (exit " + std::to_string(WEXITSTATUS(status)) + ")" +
+                (said.empty() ? "" : ": " + said));
+  if (!said.empty()) notes.push_back(where + ": " + said);
+}
+
+}  // namespace cdacn::report

@@ -1,0 +1,46 @@
+#pragma once
+// Figures in the layout of the thesis's Figures 7 and 8, drawn by gnuplot (Debian package
+// gnuplot-nox): per group and architecture one PNG with two panels (average reward per step
+// and average Q against iteration), one line per rule, mean over seeds with a shaded 95% CI
+// band; the group's reference algorithms dashed in each. The data files and the .gp script
+// stay next to the PNG, so `cd OUT && gnuplot NAME.gp` draws it again.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "report/summary.hpp"
+
+namespace cdacn::report {
+
+struct Figure {
+  std::string group;
+  Architecture architecture;  // Consolidated or Separate; Reference for a group of only references
+  std::string stem;           // "acrobot-state-consolidated": stem.png, stem.gp
+  std::string title;
+  std::vector<const VariantSummary*> lines;  // the architecture's rules, then references
+};
+
+// One figure per group and architecture present; references join each figure of their
+// group (and get one of their own if the group has no thesis variant).
+std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries);
+
+// The data file of a variant, relative to the report folder: data/<group>/<variant>.dat.
+std::filesystem::path data_file(const VariantSummary& s);
+// Its text: a comment header, then per evaluation
+// "iteration reward_mean reward_lower reward_upper q_mean q_lower q_upper" (lower = upper =
+// mean with one seed).
+std::string data_text(const VariantSummary& s);
+
+// The gnuplot script for a figure (paths relative to the report folder).
+std::string gnuplot_script(const Figure& f);
+
+// The executable `program` (a path, or a name looked up in PATH); Error if it is missing,
+// telling how to install gnuplot.
+std::filesystem::path find_gnuplot(const std::string& program);
+
+// Runs `gnuplot script` in `dir`. Error with gnuplot's first error line if it fails or does
+// not exit normally; what it says on success (warnings) goes to `notes`.
+void run_gnuplot(const std::filesystem::path& gnuplot, const std::filesystem::path& dir,
+                 const std::string& script, std::vector<std::string>& notes);
+
+}  // namespace cdacn::report

@@ -1,0 +1,90 @@
+#include "report/report.hpp"
+
+#include <fstream>
+
+#include "core/error.hpp"
+#include "report/grid.hpp"
+#include "report/plot.hpp"
+#include "report/summary.hpp"
+#include "report/table.hpp"
+
+namespace cdacn::report {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Written to FILE.tmp and renamed, so a failure never leaves a partial file under the name.
+void write_text(const fs::path& path, const std::string& text) {
+  std::error_code ec;
+  fs::create_directories(path.parent_path(), ec);
+  if (ec) throw Error("cannot create folder '" + path.parent_path().string() + "': " + ec.message());
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) {
+      fs::remove(tmp, ec);
+      throw Error("cannot write '" + path.string() + "'");
+    }
+  }
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw Error("cannot write '" + path.string() + "': " + ec.message());
+  }
+}
+
+}  // namespace
+
+ReportResult make_report(const ReportOptions& o) {
+  ReportResult r;
+  r.out = o.out.empty() ? o.grid / "report" : o.out;
+  Grid grid = scan_grid(o.grid, r.out);
+  r.notes = grid.notes;
+  const std::vector<VariantSummary> summaries = summarize_grid(grid, r.notes);
+  const std::vector<Figure> figures = plan_figures(summaries);
+  const fs::path gnuplot = find_gnuplot(o.gnuplot);
+
+  // Every file it would write, the most telling first (the error names the first that exists).
+  std::vector<fs::path> planned = {r.out / "results.md"};
+  for (const auto& f : figures) planned.push_back(r.out / (f.stem + ".png"));
+  for (const auto& f : figures) planned.push_back(r.out / (f.stem + ".gp"));
+  for (const auto& s : summaries) planned.push_back(r.out / data_file(s));
+  std::error_code ec;
+  if (!o.force)
+    for (const fs::path& p : planned)
+      if (fs::exists(p, ec))
+        throw Error("'" + p.string() + "' already exists (use --force to overwrite it)");
+
+  for (const auto& s : summaries) {
+    write_text(r.out / data_file(s), data_text(s));
+    r.files.push_back(r.out / data_file(s));
+  }
+  std::vector<FigureLink> links;
+  for (const auto& f : figures) {
+    const fs::path script = r.out / (f.stem + ".gp");
+    const fs::path png = r.out / (f.stem + ".png");
+    write_text(script, gnuplot_script(f));
+    r.files.push_back(script);
+    fs::remove(png, ec);  // so a stale PNG cannot pass for a new one
+    try {
+      run_gnuplot(gnuplot, r.out, script.filename().string(), r.notes);
+    } catch (const Error&) {
+      fs::remove(png, ec);
+      throw;
+    }
+    if (!fs::exists(png, ec) || fs::file_size(png, ec) == 0)
+      throw Error("gnuplot ran on '" + script.string() + "' but wrote no '" + png.string() + "'");
+    r.files.push_back(png);
+    links.push_back({f.group, f.title, png.filename().string()});
+    ++r.figures;
+  }
+  r.markdown = results_markdown(o.grid.string(), summaries, links);
+  write_text(r.out / "results.md", r.markdown);
+  r.files.push_back(r.out / "results.md");
+  return r;
+}
+
+}  // namespace cdacn::report

@@ -1,0 +1,31 @@
+#pragma once
+// `cdacn report`: a grid directory of runs -> figures (PNG via gnuplot, with their data and
+// scripts) and results.md (docs/report.md).
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace cdacn::report {
+
+struct ReportOptions {
+  std::filesystem::path grid;
+  std::filesystem::path out;      // empty: GRID/report
+  bool force = false;             // overwrite existing report files
+  std::string gnuplot = "gnuplot";  // program name (looked up in PATH) or path
+};
+
+struct ReportResult {
+  std::filesystem::path out;
+  std::string markdown;                      // the text of results.md
+  std::vector<std::filesystem::path> files;  // every file written
+  std::vector<std::string> notes;            // runs left out, seeds cut short, gnuplot warnings
+  std::size_t figures = 0;
+};
+
+// Scans the grid, checks before writing anything that gnuplot exists and that no file it
+// would write exists (unless force; Error "'FILE' already exists (use --force ...)"), then
+// writes OUT/data/<group>/<variant>.dat, OUT/<group>-<architecture>.gp and .png per figure
+// and, last, OUT/results.md.
+ReportResult make_report(const ReportOptions& options);
+
+}  // namespace cdacn::report

@@ -1,0 +1,92 @@
+#include "report/summary.hpp"
+
+#include <algorithm>
+#include <iterator>
+
+#include "core/error.hpp"
+
+namespace cdacn::report {
+
+namespace {
+
+std::vector<std::int64_t> common_iterations(const Variant& v) {
+  std::vector<std::int64_t> common = v.runs.front().curve.iteration;
+  for (const SeedRun& run : v.runs) {
+    std::vector<std::int64_t> both;
+    std::set_intersection(common.begin(), common.end(), run.curve.iteration.begin(),
+                          run.curve.iteration.end(), std::back_inserter(both));
+    common = std::move(both);
+  }
+  return common;
+}
+
+// The values of `column` at `iterations` (all present in the run: they are common ones).
+std::vector<double> at(const Curve& c, const std::vector<double> Curve::*column,
+                       const std::vector<std::int64_t>& iterations) {
+  std::vector<double> out;
+  out.reserve(iterations.size());
+  std::size_t i = 0;
+  for (std::int64_t it : iterations) {
+    while (c.iteration[i] != it) ++i;
+    out.push_back((c.*column)[i]);
+  }
+  return out;
+}
+
+}  // namespace
+
+VariantSummary summarize_variant(const Variant& v, std::vector<std::string>& notes) {
+  const std::string label = v.group + "/" + v.name;
+  VariantSummary s;
+  s.group = v.group;
+  s.name = v.name;
+  s.kind = v.kind;
+  s.iterations = common_iterations(v);
+  if (s.iterations.empty())
+    throw Error(label + ": its seeds have no evaluation (iteration) in common");
+
+  bool differ = false;
+  std::string ends;
+  for (const SeedRun& run : v.runs) {
+    s.seeds.push_back(run.seed);
+    differ = differ || run.curve.iteration != s.iterations;
+    ends += (ends.empty() ? "" : ", ") + run.seed + " " + std::to_string(run.curve.iteration.back());
+  }
+  if (differ)
+    notes.push_back(label + ": seeds differ (last iteration: " + ends + "); using the " +
+                    std::to_string(s.iterations.size()) + " evaluations up to " +
+                    std::to_string(s.iterations.back()) + " that all " +
+                    std::to_string(v.runs.size()) + " have");
+
+  std::vector<std::vector<double>> rewards, qs;
+  std::vector<double> finals, bests, aucs;
+  for (const SeedRun& run : v.runs) {
+    rewards.push_back(at(run.curve, &Curve::avg_reward, s.iterations));
+    qs.push_back(at(run.curve, &Curve::avg_q, s.iterations));
+    const std::vector<double>& r = rewards.back();
+    finals.push_back(r.back());
+    bests.push_back(*std::max_element(r.begin(), r.end()));
+    aucs.push_back(area_under_curve(r));
+  }
+  for (std::size_t k = 0; k < s.iterations.size(); ++k) {
+    std::vector<double> r_k, q_k;
+    for (std::size_t j = 0; j < v.runs.size(); ++j) {
+      r_k.push_back(rewards[j][k]);
+      q_k.push_back(qs[j][k]);
+    }
+    s.reward.push_back(estimate(r_k));
+    s.q.push_back(estimate(q_k));
+  }
+  s.final_reward = estimate(finals);
+  s.best_reward = estimate(bests);
+  s.auc = estimate(aucs);
+  return s;
+}
+
+std::vector<VariantSummary> summarize_grid(const Grid& grid, std::vector<std::string>& notes) {
+  std::vector<VariantSummary> out;
+  for (const Variant& v : grid.variants) out.push_back(summarize_variant(v, notes));
+  return out;
+}
+
+}  // namespace cdacn::report

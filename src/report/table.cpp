@@ -1,0 +1,58 @@
+#include "report/table.hpp"
+
+#include <cstdio>
+
+namespace cdacn::report {
+
+namespace {
+
+std::string fixed4(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.4f", v);
+  std::string s = buf;
+  if (s == "-0.0000") s = "0.0000";  // a tiny negative mean prints as zero, without a sign
+  return s;
+}
+
+}  // namespace
+
+std::string format_estimate(const Estimate& e) {
+  return e.ci ? fixed4(e.mean) + " ± " + fixed4(*e.ci) : fixed4(e.mean) + " (no CI)";
+}
+
+std::string markdown_table(const std::vector<VariantSummary>& summaries) {
+  std::string t =
+      "| group | variant | seeds | iterations | final avg reward/step | best avg reward/step "
+      "| AUC (mean avg reward/step) |\n"
+      "|---|---|---:|---:|---:|---:|---:|\n";
+  for (const VariantSummary& s : summaries)
+    t += "| " + s.group + " | " + s.name + " | " + std::to_string(s.seeds_used()) + " | " +
+         std::to_string(s.iterations.back()) + " | " + format_estimate(s.final_reward) + " | " +
+         format_estimate(s.best_reward) + " | " + format_estimate(s.auc) + " |\n";
+  return t;
+}
+
+std::string results_markdown(const std::string& grid_label,
+                             const std::vector<VariantSummary>& summaries,
+                             const std::vector<FigureLink>& figures) {
+  std::string md = "# Results: " + grid_label + "\n\n";
+  md +=
+      "Each cell is the mean over seeds ± the half-width of its 95% confidence interval "
+      "(Student's t with n - 1 degrees of freedom; \"no CI\" with one seed). A variant uses the "
+      "evaluations all its seeds have; `iterations` is the last of them. final: average reward "
+      "per step at that evaluation; best: the highest average reward per step over the "
+      "evaluations; AUC: the mean of average reward per step over the evaluations (area under "
+      "the learning curve divided by its length). See docs/report.md.\n\n";
+  md += markdown_table(summaries);
+  std::string group;
+  for (const FigureLink& f : figures) {
+    if (f.group != group) {
+      md += "\n## " + f.group + "\n";
+      group = f.group;
+    }
+    md += "\n![" + f.caption + "](" + f.png + ")\n";
+  }
+  return md;
+}
+
+}  // namespace cdacn::report

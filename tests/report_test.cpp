@@ -1,0 +1,580 @@
+// The report: Student's t quantiles against closed forms and tables, estimates and AUC on
+// hand-computed numbers, metrics.csv parsing and every bad-input error, grid scanning on
+// synthetic grids in a temp dir (unfinished runs, unequal seeds), the exact markdown table,
+// figures drawn by the real gnuplot (valid PNG), refusing to overwrite, and `cdacn report` as a
+// process (links only cdacn_core; the binary is CDACN_BINARY).
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "core/error.hpp"
+#include "report/grid.hpp"
+#include "report/plot.hpp"
+#include "report/report.hpp"
+#include "report/stats.hpp"
+#include "report/summary.hpp"
+#include "report/table.hpp"
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+using namespace cdacn::report;
+using cdacn::Error;
+
+namespace {
+
+class TempDir {
+ public:
+  TempDir() {
+    std::string tmpl = (fs::temp_directory_path() / "cdacn_report_XXXXXX").string();
+    if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
+    path_ = tmpl;
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+void write(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p, std::ios::binary) << text;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// metrics.csv in the trainer's column order, with columns the report ignores around the
+// ones it reads (train_return nan, as the trainer writes when no episode ended).
+std::string metrics(const std::vector<std::vector<double>>& rows) {
+  std::string t =
+      "iteration,avg_reward,avg_q,epsilon,episodes,train_return,critic_loss,wall_seconds\n";
+  for (const auto& r : rows) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%.0f,%.17g,%.17g,0.5,3,nan,0.01,1.5\n", r[0], r[1], r[2]);
+    t += buf;
+  }
+  return t;
+}
+
+// Runs that give hand-computable tables: group g, C-DACN-S with 2 seeds, DACN-G with 1,
+// DDPG with 1 (seed3).
+void tiny_grid(const fs::path& grid) {
+  write(grid / "g/C-DACN-S/seed0/metrics.csv", metrics({{10, 0.1, 1}, {20, 0.3, 2}}));
+  write(grid / "g/C-DACN-S/seed1/metrics.csv", metrics({{10, 0.3, 3}, {20, 0.5, 4}}));
+  write(grid / "g/DACN-G/seed0/metrics.csv", metrics({{10, -0.1, 0}, {20, 0.2, 0}, {30, 0.05, 0}}));
+  write(grid / "g/DDPG/seed3/metrics.csv", metrics({{10, 1.5, 7}}));
+  for (const char* run : {"g/C-DACN-S/seed0", "g/C-DACN-S/seed1", "g/DACN-G/seed0", "g/DDPG/seed3"})
+    write(grid / run / "config.toml", "[run]\nseed = 0\n");
+}
+
+// Runs f, expects an Error whose message contains every one of `parts`.
+template <typename F>
+void expect_error(F f, const std::vector<std::string>& parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no Error thrown; expected one containing '" << parts.front() << "'";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    for (const auto& part : parts) EXPECT_NE(what.find(part), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << "one line: " << what;
+  }
+}
+
+bool has_png_signature(const fs::path& p) {
+  const std::string s = slurp(p);
+  return s.size() > 8 && s.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0;
+}
+
+Variant variant_of(std::vector<Curve> curves) {
+  Variant v;
+  v.group = "g";
+  v.name = "C-DACN-G";
+  v.kind = parse_variant_name(v.name);
+  for (std::size_t i = 0; i < curves.size(); ++i)
+    v.runs.push_back({"seed" + std::to_string(i), static_cast<int>(i), {}, std::move(curves[i])});
+  return v;
+}
+
+}  // namespace
+
+// ---- statistics
+
+TEST(StudentT, QuantilesMatchClosedFormsAndTables) {
+  // df = 1 (Cauchy): t = tan(pi (p - 1/2)); df = 2: t = (2p - 1) / sqrt(2 p (1 - p)).
+  for (double p : {0.6, 0.9, 0.975, 0.995, 0.9999}) {
+    EXPECT_NEAR(student_t_quantile(p, 1), std::tan(M_PI * (p - 0.5)), 1e-9 * std::tan(M_PI * (p - 0.5)));
+    EXPECT_NEAR(student_t_quantile(p, 2), (2 * p - 1) / std::sqrt(2 * p * (1 - p)), 1e-9);
+  }
+  EXPECT_NEAR(student_t_quantile(0.975, 1), 12.706, 5e-4);
+  EXPECT_NEAR(student_t_quantile(0.975, 2), 4.303, 5e-4);
+  // Tabulated values (e.g. NIST/SEMATECH e-Handbook, table 1.3.6.7.2).
+  EXPECT_NEAR(student_t_quantile(0.975, 3), 3.182446, 1e-6);
+  EXPECT_NEAR(student_t_quantile(0.975, 4), 2.776445, 1e-6);
+  EXPECT_NEAR(student_t_quantile(0.975, 10), 2.228139, 1e-6);
+  EXPECT_NEAR(student_t_quantile(0.975, 30), 2.042272, 1e-6);
+  EXPECT_NEAR(student_t_quantile(0.95, 5), 2.015048, 1e-6);
+  EXPECT_NEAR(student_t_quantile(0.995, 7), 3.499483, 1e-6);
+  EXPECT_NEAR(student_t_quantile(0.975, 1e7), 1.959964, 1e-5);  // -> the normal quantile
+  // Symmetry, the median, and the CDF inverts the quantile.
+  EXPECT_DOUBLE_EQ(student_t_quantile(0.025, 4), -student_t_quantile(0.975, 4));
+  EXPECT_EQ(student_t_quantile(0.5, 3), 0.0);
+  for (double df : {1.0, 2.5, 9.0, 100.0})
+    for (double p : {0.01, 0.3, 0.8, 0.975})
+      EXPECT_NEAR(student_t_cdf(student_t_quantile(p, df), df), p, 1e-12) << df << " " << p;
+  EXPECT_DOUBLE_EQ(student_t_cdf(0, 5), 0.5);
+  // Bad arguments are errors, not NaNs.
+  expect_error([] { student_t_quantile(1.0, 3); }, {"probability"});
+  expect_error([] { student_t_quantile(0.0, 3); }, {"probability"});
+  expect_error([] { student_t_quantile(0.9, 0); }, {"degrees of freedom"});
+  expect_error([] { student_t_quantile(NAN, 3); }, {"probability"});
+}
+
+TEST(Estimate, MeanSampleSdAndConfidenceIntervalByHand) {
+  const std::vector<double> four = {1, 2, 3, 4};
+  const Estimate e = estimate(four);
+  EXPECT_EQ(e.n, 4);
+  EXPECT_DOUBLE_EQ(e.mean, 2.5);
+  ASSERT_TRUE(e.sd && e.ci);
+  EXPECT_NEAR(*e.sd, std::sqrt(5.0 / 3.0), 1e-12);  // squares 2.25+0.25+0.25+2.25 = 5, / (n-1)
+  EXPECT_NEAR(*e.ci, 3.182446 * std::sqrt(5.0 / 3.0) / 2.0, 1e-5);  // t(0.975, 3) sd / sqrt(4)
+  EXPECT_NEAR(e.lower(), 2.5 - *e.ci, 1e-15);
+  EXPECT_NEAR(e.upper(), 2.5 + *e.ci, 1e-15);
+
+  const std::vector<double> two = {2, 4};  // sd sqrt(2); ci = t(0.975,1) sqrt(2)/sqrt(2)
+  EXPECT_NEAR(*estimate(two).ci, std::tan(M_PI * 0.475), 1e-9);
+
+  const std::vector<double> one = {0.7};  // one seed: a mean, no spread, no band
+  const Estimate single = estimate(one);
+  EXPECT_EQ(single.n, 1);
+  EXPECT_DOUBLE_EQ(single.mean, 0.7);
+  EXPECT_FALSE(single.sd);
+  EXPECT_FALSE(single.ci);
+  EXPECT_DOUBLE_EQ(single.lower(), 0.7);
+  EXPECT_DOUBLE_EQ(single.upper(), 0.7);
+
+  const std::vector<double> same = {3, 3, 3};
+  EXPECT_EQ(*estimate(same).ci, 0.0);
+  expect_error([] { estimate(std::vector<double>{}); }, {"no samples"});
+  expect_error([] { estimate(std::vector<double>{1, NAN}); }, {"non-finite"});
+  expect_error([] { estimate(std::vector<double>{1, INFINITY}); }, {"non-finite"});
+}
+
+TEST(AreaUnderCurve, IsTheMeanOverEvaluations) {
+  EXPECT_DOUBLE_EQ(area_under_curve(std::vector<double>{1, 2, 6}), 3.0);
+  EXPECT_DOUBLE_EQ(area_under_curve(std::vector<double>{-0.5}), -0.5);
+  expect_error([] { area_under_curve(std::vector<double>{}); }, {"empty"});
+}
+
+// ---- metrics.csv
+
+TEST(ReadMetrics, ReadsColumnsByNameInAnyOrderAndIgnoresTheRest) {
+  TempDir dir;
+  const fs::path csv = dir.path() / "metrics.csv";
+  // Reordered columns, a nan in a column the report does not read, CRLF, blanks and blank lines.
+  write(csv,
+        "avg_q, train_return ,iteration,avg_reward\r\n"
+        "-0.5,nan,2000,-0.04\r\n"
+        "\r\n"
+        " 1.25 ,inf, 4000 ,+2.5e-2\r\n"
+        "\n");
+  const Curve c = read_metrics(csv);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c.iteration, (std::vector<std::int64_t>{2000, 4000}));
+  EXPECT_EQ(c.avg_reward, (std::vector<double>{-0.04, 0.025}));
+  EXPECT_EQ(c.avg_q, (std::vector<double>{-0.5, 1.25}));
+
+  write(csv, "iteration,avg_reward,avg_q\n");  // an unfinished run: only the header
+  EXPECT_EQ(read_metrics(csv).size(), 0u);
+}
+
+TEST(ReadMetrics, EveryMalformedFileIsAnErrorNamingFileAndLine) {
+  TempDir dir;
+  const fs::path csv = dir.path() / "metrics.csv";
+  const std::string f = csv.string();
+  const std::string head = "iteration,avg_reward,avg_q,epsilon\n";
+  struct Case {
+    std::string text;
+    std::vector<std::string> parts;
+  };
+  const std::vector<Case> cases = {
+      {"", {f, "empty"}},
+      {"iteration,avg_q\n2000,1\n", {f, "line 1", "no column 'avg_reward'"}},
+      {"step,avg_reward,avg_q\n", {f, "line 1", "no column 'iteration'"}},
+      {head + "2000,0.1,0.2,1\n4000,0.1,0.2\n", {f, "line 3", "3 fields, the header has 4"}},
+      {head + "2000,0.1,0.2,1,9\n", {f, "line 2", "5 fields"}},
+      {head + "2000,abc,0.2,1\n", {f, "line 2", "column 'avg_reward'", "'abc' is not a number"}},
+      {head + "2000,,0.2,1\n", {f, "line 2", "column 'avg_reward'", "not a number"}},
+      {head + "2000,0.1,0.2,1\n4000,nan,0.2,1\n", {f, "line 3", "column 'avg_reward'", "not finite"}},
+      {head + "2000,0.1,inf,1\n", {f, "line 2", "column 'avg_q'", "not finite"}},
+      {head + "2000,0.1,-inf,1\n", {f, "line 2", "column 'avg_q'", "not finite"}},
+      {head + "2000,0.1,1e999,1\n", {f, "line 2", "column 'avg_q'", "not a number"}},
+      {head + "2000.5,0.1,0.2,1\n", {f, "line 2", "column 'iteration'", "not an integer"}},
+      {head + "x,0.1,0.2,1\n", {f, "line 2", "column 'iteration'", "not an integer"}},
+      {head + "4000,0.1,0.2,1\n2000,0.1,0.2,1\n", {f, "line 3", "iteration 2000 does not follow 4000"}},
+      {head + "2000,0.1,0.2,1\n2000,0.1,0.2,1\n", {f, "line 3", "does not follow"}},
+  };
+  for (const Case& c : cases) {
+    write(csv, c.text);
+    SCOPED_TRACE(c.text);
+    expect_error([&] { read_metrics(csv); }, c.parts);
+  }
+  expect_error([&] { read_metrics(dir.path() / "missing.csv"); }, {"cannot open", "missing.csv"});
+}
+
+// ---- grid scanning
+
+TEST(VariantNames, ArchitectureAndRuleFromTheThesisName) {
+  EXPECT_EQ(parse_variant_name("C-DACN-TD").architecture, Architecture::Consolidated);
+  EXPECT_EQ(parse_variant_name("C-DACN-TD").rule, "TD");
+  EXPECT_EQ(parse_variant_name("DACN-G").architecture, Architecture::Separate);
+  EXPECT_EQ(parse_variant_name("DACN-G").rule, "G");
+  EXPECT_EQ(parse_variant_name("DDPG").architecture, Architecture::Reference);
+  EXPECT_EQ(parse_variant_name("TD3").architecture, Architecture::Reference);
+  EXPECT_EQ(parse_variant_name("DACN-").architecture, Architecture::Reference);  // no rule
+  EXPECT_EQ(parse_variant_name("C-DACN").architecture, Architecture::Reference);
+}
+
+TEST(ScanGrid, FindsRunsInThesisOrderAndNotesWhatItLeavesOut) {
+  TempDir dir;
+  const fs::path g = dir.path();
+  const std::string rows = metrics({{10, 0, 0}});
+  for (const char* v : {"DDPG", "DACN-H", "C-DACN-H", "DACN-S", "C-DACN-G", "C-DACN-S", "C-DACN-TD",
+                        "C-DACN-X", "A2C"})
+    write(g / "b-state" / v / "seed0/metrics.csv", rows);
+  write(g / "a-pixels/C-DACN-G/seed10/metrics.csv", rows);
+  write(g / "a-pixels/C-DACN-G/seed2/metrics.csv", rows);
+  write(g / "a-pixels/C-DACN-G/seed3/metrics.csv", "iteration,avg_reward,avg_q\n");  // no rows
+  fs::create_directories(g / "a-pixels/C-DACN-G/seed4");                          // not started
+  write(g / "a-pixels/C-DACN-G/logs/x.txt", "");                                  // not a seed
+  write(g / "a-pixels/DACN-G/seed0/metrics.csv", "iteration,avg_reward,avg_q\n");  // nothing yet
+  write(g / ".hidden/C-DACN-G/seed0/metrics.csv", "garbage");                      // ignored
+  write(g / "report/data/x/seed0/metrics.csv", "garbage");                         // excluded
+  write(g / "grid.toml", "");                                                      // a file
+
+  const Grid grid = scan_grid(g, g / "report");
+  std::vector<std::string> names;
+  for (const auto& v : grid.variants) names.push_back(v.group + "/" + v.name);
+  EXPECT_EQ(names, (std::vector<std::string>{
+                       "a-pixels/C-DACN-G", "b-state/C-DACN-S", "b-state/C-DACN-TD",
+                       "b-state/C-DACN-G", "b-state/C-DACN-H", "b-state/C-DACN-X",
+                       "b-state/DACN-S", "b-state/DACN-H", "b-state/A2C", "b-state/DDPG"}));
+  const Variant& px = grid.variants[0];
+  ASSERT_EQ(px.runs.size(), 2u);
+  EXPECT_EQ(px.runs[0].seed, "seed2");  // by number, not by name
+  EXPECT_EQ(px.runs[1].seed, "seed10");
+  EXPECT_EQ(px.runs[1].seed_number, 10);
+
+  std::string notes;
+  for (const auto& n : grid.notes) notes += n + "\n";
+  EXPECT_NE(notes.find("seed3': metrics.csv has no rows"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("seed4': no metrics.csv"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("logs': not a seed<K> directory"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("DACN-G': no run with rows"), std::string::npos) << notes;
+  EXPECT_EQ(notes.find("hidden"), std::string::npos) << notes;
+  EXPECT_EQ(notes.find((g / "report").string()), std::string::npos) << notes;
+  EXPECT_EQ(grid.notes.size(), 5u) << notes;  // seed0 of DACN-G, seed3, seed4, logs, DACN-G
+}
+
+TEST(ScanGrid, BadGridsAreErrors) {
+  TempDir dir;
+  const fs::path g = dir.path();
+  expect_error([&] { scan_grid(g / "nope"); }, {"nope", "does not exist"});
+  write(g / "file", "x");
+  expect_error([&] { scan_grid(g / "file"); }, {"file", "not a directory"});
+  fs::create_directories(g / "empty/acrobot-state/C-DACN-G");
+  expect_error([&] { scan_grid(g / "empty"); }, {"has no runs", "seed<K>/metrics.csv"});
+  write(g / "unstarted/acrobot-state/C-DACN-G/seed0/metrics.csv", "iteration,avg_reward,avg_q\n");
+  expect_error([&] { scan_grid(g / "unstarted"); }, {"has no runs", "rows"});
+  write(g / "bad/acrobot-state/C-DACN-G/seed0/metrics.csv", "iteration,avg_reward,avg_q\n1,2\n");
+  expect_error([&] { scan_grid(g / "bad"); }, {"seed0/metrics.csv", "line 2", "2 fields"});
+  write(g / "nan/acrobot-state/C-DACN-G/seed1/metrics.csv", "iteration,avg_reward,avg_q\n1,2,nan\n");
+  expect_error([&] { scan_grid(g / "nan"); }, {"seed1/metrics.csv", "line 2", "avg_q", "not finite"});
+}
+
+// ---- combining seeds
+
+TEST(SummarizeVariant, HandComputedScoresOverSeeds) {
+  // Seed 0: rewards 0.1, 0.3, 0.2; seed 1: 0.3, 0.1, 0.4 at iterations 10, 20, 30.
+  const Variant v = variant_of({{{10, 20, 30}, {0.1, 0.3, 0.2}, {1, 2, 3}},
+                                {{10, 20, 30}, {0.3, 0.1, 0.4}, {3, 4, 5}}});
+  std::vector<std::string> notes;
+  const VariantSummary s = summarize_variant(v, notes);
+  EXPECT_TRUE(notes.empty());
+  EXPECT_EQ(s.seeds_used(), 2);
+  EXPECT_EQ(s.iterations, (std::vector<std::int64_t>{10, 20, 30}));
+  const double t1 = std::tan(M_PI * 0.475);  // t(0.975, 1); with 2 seeds ci = t1 |a - b| / 2
+  EXPECT_NEAR(s.final_reward.mean, 0.3, 1e-15);
+  EXPECT_NEAR(*s.final_reward.ci, t1 * 0.1, 1e-9);
+  EXPECT_NEAR(s.best_reward.mean, 0.35, 1e-15);  // best 0.3 and 0.4
+  EXPECT_NEAR(*s.best_reward.ci, t1 * 0.05, 1e-9);
+  EXPECT_NEAR(s.auc.mean, (0.2 + 0.8 / 3) / 2, 1e-15);  // AUC 0.6/3 and 0.8/3
+  EXPECT_NEAR(*s.auc.ci, t1 * (0.2 / 3) / 2, 1e-9);
+  ASSERT_EQ(s.reward.size(), 3u);
+  EXPECT_NEAR(s.reward[1].mean, 0.2, 1e-15);
+  EXPECT_NEAR(s.q[2].mean, 4, 1e-15);
+  EXPECT_NEAR(s.q[2].upper(), 4 + t1, 1e-9);
+}
+
+TEST(SummarizeVariant, UnequalSeedsUseTheEvaluationsAllHave) {
+  // Seed 1 stopped after 2 evaluations; seed 2 lacks iteration 10 (resumed elsewhere).
+  const Variant v = variant_of({{{10, 20, 30, 40}, {1, 2, 3, 4}, {0, 0, 0, 0}},
+                                {{10, 20}, {3, 4}, {0, 0}},
+                                {{20, 30}, {5, 9}, {0, 0}}});
+  std::vector<std::string> notes;
+  const VariantSummary s = summarize_variant(v, notes);
+  EXPECT_EQ(s.iterations, (std::vector<std::int64_t>{20}));
+  EXPECT_EQ(s.seeds_used(), 3);
+  EXPECT_DOUBLE_EQ(s.final_reward.mean, (2 + 4 + 5) / 3.0);
+  EXPECT_DOUBLE_EQ(s.auc.mean, (2 + 4 + 5) / 3.0);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("g/C-DACN-G: seeds differ"), std::string::npos) << notes[0];
+  EXPECT_NE(notes[0].find("seed0 40, seed1 20, seed2 30"), std::string::npos) << notes[0];
+  EXPECT_NE(notes[0].find("1 evaluations up to 20 that all 3 have"), std::string::npos) << notes[0];
+
+  // A shorter seed: the prefix the two share, and the scores over it only.
+  const Variant prefix = variant_of({{{10, 20, 30}, {1, 2, 9}, {0, 0, 0}}, {{10, 20}, {3, 6}, {0, 0}}});
+  const VariantSummary p = summarize_variant(prefix, notes);
+  EXPECT_EQ(p.iterations, (std::vector<std::int64_t>{10, 20}));
+  EXPECT_DOUBLE_EQ(p.final_reward.mean, 4);   // 2 and 6
+  EXPECT_DOUBLE_EQ(p.best_reward.mean, 4);    // 2 and 6, not 9
+  EXPECT_DOUBLE_EQ(p.auc.mean, (1.5 + 4.5) / 2);
+
+  const Variant disjoint = variant_of({{{10}, {1}, {0}}, {{20}, {1}, {0}}});
+  expect_error([&] { summarize_variant(disjoint, notes); }, {"g/C-DACN-G", "no evaluation"});
+}
+
+// ---- the table
+
+TEST(Table, MarkdownTextForATinyGrid) {
+  TempDir dir;
+  tiny_grid(dir.path());
+  std::vector<std::string> notes;
+  const auto summaries = summarize_grid(scan_grid(dir.path()), notes);
+  // C-DACN-S: final 0.3 and 0.5 -> 0.4 +- t(0.975,1) 0.1 = 1.2706; AUC 0.2 and 0.4.
+  // DACN-G (1 seed): final 0.05, best 0.2, AUC (-0.1 + 0.2 + 0.05) / 3 = 0.05.
+  EXPECT_EQ(markdown_table(summaries),
+            "| group | variant | seeds | iterations | final avg reward/step | best avg reward/step "
+            "| AUC (mean avg reward/step) |\n"
+            "|---|---|---:|---:|---:|---:|---:|\n"
+            "| g | C-DACN-S | 2 | 20 | 0.4000 ± 1.2706 | 0.4000 ± 1.2706 | 0.3000 ± 1.2706 |\n"
+            "| g | DACN-G | 1 | 30 | 0.0500 (no CI) | 0.2000 (no CI) | 0.0500 (no CI) |\n"
+            "| g | DDPG | 1 | 10 | 1.5000 (no CI) | 1.5000 (no CI) | 1.5000 (no CI) |\n");
+  EXPECT_EQ(format_estimate(Estimate{1, -0.00001, {}, {}}), "0.0000 (no CI)");  // no "-0.0000"
+}
+
+TEST(Figures, OnePerGroupAndArchitectureWithReferencesInEach) {
+  TempDir dir;
+  tiny_grid(dir.path());
+  write(dir.path() / "h/TD3/seed0/metrics.csv", metrics({{10, 1, 1}, {20, 2, 2}}));
+  std::vector<std::string> notes;
+  const auto summaries = summarize_grid(scan_grid(dir.path()), notes);
+  const auto figures = plan_figures(summaries);
+  ASSERT_EQ(figures.size(), 3u);
+  EXPECT_EQ(figures[0].stem, "g-consolidated");
+  EXPECT_EQ(figures[1].stem, "g-separate");
+  EXPECT_EQ(figures[2].stem, "h-reference");  // a group of only references
+  std::vector<std::string> lines;
+  for (const auto* s : figures[0].lines) lines.push_back(s->name);
+  EXPECT_EQ(lines, (std::vector<std::string>{"C-DACN-S", "DDPG"}));
+  lines.clear();
+  for (const auto* s : figures[1].lines) lines.push_back(s->name);
+  EXPECT_EQ(lines, (std::vector<std::string>{"DACN-G", "DDPG"}));
+
+  const std::string gp = gnuplot_script(figures[0]);
+  // The band only where there are 2+ seeds; the reference dashed; the PNG next to the script.
+  EXPECT_NE(gp.find("set output 'g-consolidated.png'"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("'data/g/C-DACN-S.dat' using 1:3:4 with filledcurves"), std::string::npos) << gp;
+  EXPECT_EQ(gp.find("'data/g/DDPG.dat' using 1:3:4 with filledcurves"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("'data/g/DDPG.dat' using 1:2 with points"), std::string::npos) << gp;  // 1 point
+  EXPECT_NE(gp.find("dt 2"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("title 'C-DACN-S (2 seeds)'"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("'data/g/C-DACN-S.dat' using 1:5 with lines"), std::string::npos) << gp;
+
+  // Data: iteration, reward mean lower upper, q mean lower upper.
+  const double t1 = std::tan(M_PI * 0.475);
+  const std::string dat = data_text(summaries[0]);
+  char expected[256];
+  std::snprintf(expected, sizeof expected, "10 0.2 %.10g %.10g 2 %.10g %.10g\n", 0.2 - 0.1 * t1,
+                0.2 + 0.1 * t1, 2 - t1, 2 + t1);
+  EXPECT_NE(dat.find(expected), std::string::npos) << dat << "\nexpected " << expected;
+  EXPECT_NE(data_text(summaries[2]).find("\n10 1.5 1.5 1.5 7 7 7\n"), std::string::npos);
+}
+
+// ---- the whole report, with the real gnuplot
+
+TEST(MakeReport, WritesPngsScriptsDataAndTableAndRefusesToOverwrite) {
+  TempDir dir;
+  const fs::path grid = dir.path() / "grid";
+  tiny_grid(grid);
+  ReportOptions o;
+  o.grid = grid;
+  const ReportResult r = make_report(o);
+  const fs::path out = grid / "report";
+  EXPECT_EQ(r.out, out);
+  EXPECT_EQ(r.figures, 2u);
+  for (const char* png : {"g-consolidated.png", "g-separate.png"}) {
+    EXPECT_TRUE(has_png_signature(out / png)) << png;
+    EXPECT_GT(fs::file_size(out / png), 10000u) << png;  // a drawn figure, not an empty canvas
+  }
+  for (const char* f : {"g-consolidated.gp", "g-separate.gp", "data/g/C-DACN-S.dat",
+                        "data/g/DACN-G.dat", "data/g/DDPG.dat"})
+    EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
+  EXPECT_EQ(slurp(out / "results.md"), r.markdown);
+  EXPECT_EQ(r.markdown.rfind("# Results: " + grid.string() + "\n", 0), 0u) << r.markdown;
+  EXPECT_NE(r.markdown.find("| g | C-DACN-S | 2 | 20 | 0.4000 ± 1.2706 |"), std::string::npos);
+  EXPECT_NE(r.markdown.find("![g: consolidated networks (C-DACN)](g-consolidated.png)"),
+            std::string::npos);
+  EXPECT_EQ(r.files.size(), 8u);
+  for (const auto& f : fs::recursive_directory_iterator(out))
+    EXPECT_NE(f.path().extension(), ".tmp") << f.path();
+  EXPECT_TRUE(r.notes.empty()) << r.notes.front();
+
+  // Again: every file exists -> refused, nothing changed.
+  const auto before = fs::last_write_time(out / "results.md");
+  expect_error([&] { make_report(o); },
+               {"'" + (out / "results.md").string() + "' already exists (use --force to overwrite it)"});
+  EXPECT_EQ(fs::last_write_time(out / "results.md"), before);
+  // Only some of the files exist (the others deleted): still refused.
+  fs::remove_all(out / "data");
+  fs::remove(out / "g-separate.png");
+  fs::remove(out / "results.md");
+  expect_error([&] { make_report(o); }, {"g-consolidated.png' already exists"});
+  fs::remove(out / "g-consolidated.png");
+  fs::remove(out / "g-consolidated.gp");
+  fs::remove(out / "g-separate.gp");
+  write(out / "data/g/DDPG.dat", "old");
+  expect_error([&] { make_report(o); }, {"DDPG.dat' already exists"});
+  EXPECT_EQ(slurp(out / "data/g/DDPG.dat"), "old");
+  EXPECT_FALSE(fs::exists(out / "results.md"));
+  // --force rewrites; the report folder inside the grid is not scanned as a group.
+  o.force = true;
+  const ReportResult again = make_report(o);
+  EXPECT_TRUE(has_png_signature(out / "g-separate.png"));
+  EXPECT_TRUE(again.notes.empty()) << again.notes.front();
+  EXPECT_EQ(again.markdown, r.markdown);
+
+  // A re-plot by hand from the folder draws the same figure (the data and script suffice).
+  fs::remove(out / "g-separate.png");
+  const std::string cmd = "cd '" + out.string() + "' && gnuplot g-separate.gp";
+  EXPECT_EQ(std::system(cmd.c_str()), 0);
+  EXPECT_TRUE(has_png_signature(out / "g-separate.png"));
+}
+
+TEST(MakeReport, MissingOrFailingGnuplotIsAnErrorAndWritesNothingBrokenUnderItsName) {
+  TempDir dir;
+  const fs::path grid = dir.path() / "grid";
+  tiny_grid(grid);
+  ReportOptions o;
+  o.grid = grid;
+  o.out = dir.path() / "out";
+  o.gnuplot = "cdacn-no-such-gnuplot";
+  expect_error([&] { make_report(o); }, {"cdacn-no-such-gnuplot", "not found", "gnuplot-nox"});
+  o.gnuplot = (dir.path() / "missing/gnuplot").string();
+  expect_error([&] { make_report(o); }, {"not found", "gnuplot-nox"});
+  EXPECT_FALSE(fs::exists(o.out)) << "checked before writing anything";
+
+  // A gnuplot that fails: the error carries its message, no PNG or results.md is left.
+  const fs::path fake = dir.path() / "fake-gnuplot";
+  write(fake, "#!/bin/sh\necho '         ^' >&2\necho 'line 3: no such terminal' >&2\nexit 3\n");
+  chmod(fake.c_str(), 0755);
+  o.gnuplot = fake.string();
+  expect_error([&] { make_report(o); },
+               {"gnuplot on", "g-consolidated.gp", "exit 3", "line 3: no such terminal"});
+  EXPECT_FALSE(fs::exists(o.out / "g-consolidated.png"));
+  EXPECT_FALSE(fs::exists(o.out / "results.md"));
+
+  // One that exits 0 but draws nothing is caught too.
+  write(fake, "#!/bin/sh\nexit 0\n");
+  o.force = true;
+  expect_error([&] { make_report(o); }, {"wrote no", "g-consolidated.png"});
+  // What a successful gnuplot says (warnings) becomes a note. It runs in the output folder.
+  write(fake, "#!/bin/sh\necho 'warning: skipped' >&2\nprintf x > \"${1%.gp}.png\"\n");
+  const ReportResult r = make_report(o);
+  ASSERT_EQ(r.notes.size(), 2u);
+  EXPECT_NE(r.notes[0].find("g-consolidated.gp': warning: skipped"), std::string::npos) << r.notes[0];
+}
+
+// ---- cdacn report, the process
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string out, err;
+};
+
+Result run_cdacn(const std::vector<std::string>& args, const fs::path& scratch) {
+  std::vector<std::string> argv_s = {CDACN_BINARY};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const std::string out = (scratch / "stdout").string(), err = (scratch / "stderr").string();
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, CDACN_BINARY, &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw std::runtime_error("posix_spawn failed for " CDACN_BINARY);
+  int ws = 0;
+  waitpid(pid, &ws, 0);
+  return {WIFEXITED(ws) ? WEXITSTATUS(ws) : -WTERMSIG(ws), slurp(out), slurp(err)};
+}
+
+}  // namespace
+
+TEST(ReportCli, BadGridExitsTwoGoodGridWritesFilesAndOverwriteIsRefused) {
+  TempDir dir;
+  const fs::path grid = dir.path() / "grid";
+  tiny_grid(grid);
+  write(grid / "g/C-DACN-S/seed2/metrics.csv", "iteration,avg_reward,avg_q\n");  // unfinished
+
+  Result r = run_cdacn({"report", (dir.path() / "nope").string()}, dir.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(r.err, "cdacn: error: grid directory '" + (dir.path() / "nope").string() +
+                       "' does not exist\n");
+
+  const fs::path out = dir.path() / "rep";
+  r = run_cdacn({"report", grid.string(), "--out", out.string()}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out, slurp(out / "results.md"));
+  EXPECT_NE(r.out.find("| g | C-DACN-S | 2 | 20 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("cdacn: note: skipping '" + (grid / "g/C-DACN-S/seed2").string() +
+                       "': metrics.csv has no rows yet"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("wrote 2 figure(s) and results.md to " + out.string()), std::string::npos);
+  EXPECT_TRUE(has_png_signature(out / "g-consolidated.png"));
+  EXPECT_TRUE(has_png_signature(out / "g-separate.png"));
+
+  r = run_cdacn({"report", grid.string(), "--out", out.string()}, dir.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(r.err.rfind("cdacn: error: '", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("already exists (use --force to overwrite it)\n"), std::string::npos);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+
+  r = run_cdacn({"report", grid.string(), "--out", out.string(), "--force"}, dir.path());
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out, slurp(out / "results.md"));
+}
