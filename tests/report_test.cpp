@@ -203,6 +203,27 @@ TEST(ReadMetrics, ReadsColumnsByNameInAnyOrderAndIgnoresTheRest) {
   EXPECT_EQ(read_metrics(csv).size(), 0u);
 }
 
+TEST(ReadMetrics, AnUnterminatedLastLineBeingWrittenIsLeftOutWithANote) {
+  TempDir dir;
+  const fs::path csv = dir.path() / "metrics.csv";
+  std::vector<std::string> notes;
+  write(csv, "iteration,avg_reward,avg_q\n2000,0.1,0.2\n4000,0.");  // the trainer mid-write
+  const Curve c = read_metrics(csv, &notes);
+  EXPECT_EQ(c.iteration, (std::vector<std::int64_t>{2000}));
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("line 3: 2 fields"), std::string::npos) << notes[0];
+  EXPECT_NE(notes[0].find("ignoring this unterminated last line"), std::string::npos) << notes[0];
+  // A complete last line without its newline is kept.
+  write(csv, "iteration,avg_reward,avg_q\n2000,0.1,0.2\n4000,0.3,0.4");
+  EXPECT_EQ(read_metrics(csv, &notes).avg_q, (std::vector<double>{0.2, 0.4}));
+  EXPECT_EQ(notes.size(), 1u);
+  // The same bad line with a newline, or before other lines, is an error.
+  write(csv, "iteration,avg_reward,avg_q\n2000,0.1,0.2\n4000,0.\n");
+  expect_error([&] { read_metrics(csv, &notes); }, {"line 3", "2 fields"});
+  write(csv, "iteration,avg_reward,avg_q\n4000,0.\n6000,0.1,0.2");
+  expect_error([&] { read_metrics(csv, &notes); }, {"line 2", "2 fields"});
+}
+
 TEST(ReadMetrics, EveryMalformedFileIsAnErrorNamingFileAndLine) {
   TempDir dir;
   const fs::path csv = dir.path() / "metrics.csv";

@@ -85,7 +85,7 @@ int rule_rank(const std::string& rule) {
 
 }  // namespace
 
-Curve read_metrics(const fs::path& csv) {
+Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
   const std::string name = "'" + csv.string() + "'";
   std::ifstream in(csv, std::ios::binary);
   if (!in) throw Error("cannot open " + name);
@@ -107,16 +107,13 @@ Curve read_metrics(const fs::path& csv) {
   const std::size_t c_q = column("avg_q");
 
   Curve curve;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (trim(line).empty()) continue;
-    const std::string where = name + " line " + std::to_string(line_no);
-    const std::vector<std::string_view> fields = split_fields(line);
+  const auto add_row = [&](const std::string& row, const std::string& where) {
+    const std::vector<std::string_view> fields = split_fields(row);
     if (fields.size() != header.size())
       throw Error(where + ": " + std::to_string(fields.size()) + " fields, the header has " +
                   std::to_string(header.size()));
     const auto real = [&](std::size_t c) {
-      const std::string field = "column '" + std::string(header[c]) + "'";
+      const std::string field = "column '" + header[c] + "'";
       const auto v = parse_whole<double>(fields[c]);
       if (!v) throw Error(where + " " + field + ": '" + std::string(fields[c]) + "' is not a number");
       if (!std::isfinite(*v))
@@ -131,9 +128,23 @@ Curve read_metrics(const fs::path& csv) {
     if (!curve.iteration.empty() && *iteration <= curve.iteration.back())
       throw Error(where + ": iteration " + std::to_string(*iteration) + " does not follow " +
                   std::to_string(curve.iteration.back()) + " (iterations must increase)");
+    const double reward = real(c_reward), q = real(c_q);
     curve.iteration.push_back(*iteration);
-    curve.avg_reward.push_back(real(c_reward));
-    curve.avg_q.push_back(real(c_q));
+    curve.avg_reward.push_back(reward);
+    curve.avg_q.push_back(q);
+  };
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (trim(line).empty()) continue;
+    const std::string where = name + " line " + std::to_string(line_no);
+    try {
+      add_row(line, where);
+    } catch (const Error& e) {
+      // A last line without its newline is one the trainer may be writing right now (a live
+      // grid): leave it out rather than fail; a bad line anywhere else is an error.
+      if (!in.eof()) throw;
+      if (notes) notes->push_back(std::string(e.what()) + "; ignoring this unterminated last line");
+    }
   }
   if (in.bad()) throw Error("cannot read " + name);
   return curve;
@@ -191,7 +202,7 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
           grid.notes.push_back("skipping '" + run_dir.string() + "': no metrics.csv (not started?)");
           continue;
         }
-        SeedRun run{run_dir.filename().string(), *number, run_dir, read_metrics(csv)};
+        SeedRun run{run_dir.filename().string(), *number, run_dir, read_metrics(csv, &grid.notes)};
         if (run.curve.size() == 0) {
           grid.notes.push_back("skipping '" + run_dir.string() +
                                "': metrics.csv has no rows yet");

@@ -24,7 +24,9 @@ struct Curve {
 // per evaluation. Blank lines are skipped. Error naming the file and the 1-based line for a
 // missing column, a row with the wrong number of fields, a value that is not a number (or not
 // an integer iteration), NaN/inf in a column it reads, or iterations that do not increase.
-Curve read_metrics(const std::filesystem::path& csv);
+// Except on the last line if it has no newline (a run writing it now): that line is left out,
+// with a note in `notes` (if given).
+Curve read_metrics(const std::filesystem::path& csv, std::vector<std::string>* notes = nullptr);
 
 enum class Architecture { Consolidated, Separate, Reference };
 
