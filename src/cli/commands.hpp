@@ -14,5 +14,6 @@ void add_check_command(CLI::App& app, int& status);    // check.cpp
 void add_train_command(CLI::App& app, int& status);    // train.cpp
 void add_eval_command(CLI::App& app, int& status);     // train.cpp
 void add_grid_command(CLI::App& app, int& status);     // grid.cpp
+void add_report_command(CLI::App& app, int& status);   // report.cpp
 
 }  // namespace cdacn::cli
