@@ -25,10 +25,10 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 
 # Two libraries, so code that needs no neural network (environments, rendering, replay)
 # builds, links and starts without LibTorch (a libtorch-linked test binary takes ~1-2 s to load).
-#   cdacn_core:   core/, env/, render/, agent/replay_memory  (no LibTorch)
+#   cdacn_core:   core/, env/, render/, teach/, agent/replay_memory  (no LibTorch)
 #   cdacn_engine: nn/, agent/ (learner, rules), train/       (LibTorch)
 file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/env/*.cpp src/render/*.cpp src/agent/replay_memory.cpp)
+  src/core/*.cpp src/env/*.cpp src/render/*.cpp src/teach/*.cpp src/agent/replay_memory.cpp)
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(cdacn_core PUBLIC
