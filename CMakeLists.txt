@@ -62,7 +62,7 @@ if(CDACN_BUILD_TESTS)
     target_compile_definitions(${name} PRIVATE
       CDACN_BINARY="$<TARGET_FILE:cdacn>"
       CDACN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-    if(name STREQUAL "cli_test" OR name STREQUAL "train_test")
+    if(name STREQUAL "cli_test" OR name STREQUAL "train_test" OR name STREQUAL "teach_cli_test")
       add_dependencies(${name} cdacn)  # runs the real binary
     endif()
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

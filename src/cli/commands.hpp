@@ -13,5 +13,8 @@ void add_demo_command(CLI::App& app, int& status);     // demo.cpp
 void add_check_command(CLI::App& app, int& status);    // check.cpp
 void add_train_command(CLI::App& app, int& status);    // train.cpp
 void add_eval_command(CLI::App& app, int& status);     // train.cpp
+void add_video_command(CLI::App& app, int& status);    // video_command.cpp
+void add_record_command(CLI::App& app, int& status);   // record.cpp
+void add_play_command(CLI::App& app, int& status);     // play.cpp
 
 }  // namespace cdacn::cli

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 
@@ -154,6 +155,15 @@ int frame_delay_cs(const env::EnvSpec& spec) {
   if (it == spec.config.end() || !it->is_number()) return 5;
   const double cs = std::round(it->get<double>() * 100.0);
   return static_cast<int>(std::clamp(cs, 2.0, 65535.0));
+}
+
+void prepare_output_file(const std::string& path, bool force) {
+  if (!force && std::filesystem::exists(path))
+    throw Error("'" + path + "' already exists (use --force to overwrite it)");
+  const auto parent = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  if (ec) throw Error("cannot create folder '" + parent.string() + "': " + ec.message());
 }
 
 std::int64_t default_video_steps(const env::EnvSpec& spec) {

@@ -75,6 +75,10 @@ int view_height(const env::EnvSpec& spec, View view);
 // at least 2 cs (browsers play shorter delays at 10 cs); 5 cs if the env has no dt.
 int frame_delay_cs(const env::EnvSpec& spec);
 
+// Refuses an existing file (Error "'FILE' already exists (use --force to overwrite it)")
+// unless force, and creates the file's missing parent folders.
+void prepare_output_file(const std::string& path, bool force);
+
 // Default episode length for videos: the env's time limit, at most 1000 steps.
 std::int64_t default_video_steps(const env::EnvSpec& spec);
 

@@ -26,16 +26,6 @@ struct RenderOptions {
   bool force = false;
 };
 
-// Refuses an existing file (unless --force) and creates the file's missing parent folders.
-void prepare_output_file(const std::string& path, bool force) {
-  if (!force && std::filesystem::exists(path))
-    throw Error("'" + path + "' already exists (use --force to overwrite it)");
-  const auto parent = std::filesystem::path(path).parent_path();
-  std::error_code ec;
-  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-  if (ec) throw Error("cannot create folder '" + parent.string() + "': " + ec.message());
-}
-
 int run(const RenderOptions& o) {
   const env::EnvInfo& info = o.env.info();
   const auto env = o.env.make();
