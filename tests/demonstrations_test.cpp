@@ -16,6 +16,7 @@
 
 #include "core/error.hpp"
 #include "env/bounce.hpp"
+#include "env/frame_stack.hpp"
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
 #include "teach/teacher.hpp"
@@ -314,6 +315,37 @@ TEST(Demonstrations, ScriptedEpisodesReplayToTheirReturnThroughAFile) {
       EXPECT_EQ(fresh->physical_state(), final_states[e]) << name << " episode " << e;
     }
   }
+}
+
+TEST(Demonstrations, ReplayThroughAFrameStackRebuildsThePixelObservations) {
+  // What a pixel trainer does: replay through its frame stack. The stacked frames after every
+  // step equal those of the recording run.
+  const auto env = env::make_env("bounce");
+  const auto controller = env::env_info("bounce").make_controller(*env);
+  env::FrameStack recording(*env, 4);
+  recording.reset(21);
+  DemoEpisode ep{21, {}, 0.0};
+  std::vector<std::vector<std::uint8_t>> frames;
+  std::vector<double> a(1);
+  for (int t = 0; t < 120; ++t) {
+    controller(*env, a);
+    ep.total_reward += recording.step(a).reward;
+    ep.actions.push_back(a);
+    frames.emplace_back(recording.size());
+    recording.observe(frames.back());
+  }
+  const auto fresh = env::make_env("bounce");
+  env::FrameStack stack(*fresh, 4);
+  std::size_t t = 0;
+  std::vector<std::uint8_t> seen(stack.size());
+  replay_episode([&](std::uint64_t s) { stack.reset(s); },
+                 [&](std::span<const double> x) { return stack.step(x); }, ep,
+                 [&](const env::StepResult&) {
+                   stack.observe(seen);
+                   EXPECT_EQ(seen, frames.at(t)) << "step " << t;
+                   ++t;
+                 });
+  EXPECT_EQ(t, 120u);
 }
 
 TEST(Demonstrations, TheScriptedBounceTeacherScores) {

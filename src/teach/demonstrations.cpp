@@ -280,15 +280,23 @@ void check_compatible(const Demonstrations& d, const env::EnvSpec& spec) {
 
 void replay_episode(env::Env& env, const DemoEpisode& ep,
                     const std::function<void(const env::StepResult&)>& on_step) {
-  env.reset(ep.seed);
+  replay_episode([&env](std::uint64_t seed) { env.reset(seed); },
+                 [&env](std::span<const double> a) { return env.step(a); }, ep, on_step);
+}
+
+void replay_episode(const ResetFn& reset, const StepFn& step, const DemoEpisode& ep,
+                    const std::function<void(const env::StepResult&)>& on_step) {
+  reset(ep.seed);
   double total = 0;
+  bool over = false;
   for (std::size_t t = 0; t < ep.actions.size(); ++t) {
-    if (env.episode_over())
+    if (over)
       throw Error("demonstration episode with seed " + std::to_string(ep.seed) + " ended after " +
                   std::to_string(t) + " of its " + std::to_string(ep.actions.size()) +
                   " steps on replay (recorded in another environment?)");
-    const env::StepResult r = env.step(ep.actions[t]);
+    const env::StepResult r = step(ep.actions[t]);
     total += r.reward;
+    over = r.done();
     if (on_step) on_step(r);
   }
   const double tolerance = 1e-9 * std::max({1.0, std::abs(total), std::abs(ep.total_reward)});

@@ -14,6 +14,7 @@
 // replay bit-exactly.
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -64,6 +65,16 @@ void check_compatible(const Demonstrations& d, const env::EnvSpec& spec);
 // more than 1e-9 relative (the environments are deterministic, so a mismatch means another
 // environment, another build of it, or a corrupted file).
 void replay_episode(env::Env& env, const DemoEpisode& ep,
+                    const std::function<void(const env::StepResult&)>& on_step);
+
+// The same through whatever wraps the env and must see every reset and step (an
+// env::FrameStack, a train::Observer): `reset(seed)` and `step(action)` must reset / step it.
+// For example, with an Observer `obs`:
+//   replay_episode([&](std::uint64_t s) { obs.reset(s); },
+//                  [&](std::span<const double> a) { return obs.step(a); }, ep, on_step);
+using ResetFn = std::function<void(std::uint64_t seed)>;
+using StepFn = std::function<env::StepResult(std::span<const double> action)>;
+void replay_episode(const ResetFn& reset, const StepFn& step, const DemoEpisode& ep,
                     const std::function<void(const env::StepResult&)>& on_step);
 
 // Sum of total_reward and of the episodes' lengths (for summaries).
