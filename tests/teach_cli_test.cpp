@@ -290,7 +290,7 @@ TEST(PlayCli, APersonPlaysTwoEpisodesQuitsAndEveryEpisodeReplays) {
   TempDir dir;
   const std::string out = dir.file("human.jsonl");
   // Sticky keys (--hold 0) make the recorded actions independent of timing.
-  PlaySession s({"play", "bounce", "--episodes", "2", "--seed", "3", "--steps", "40", "--fps",
+  PlaySession s({"play", "bounce", "--episodes", "2", "--seed", "3", "--steps", "60", "--fps",
                  "40", "--hold", "0", "--out", out},
                 dir.file("err"));
   ASSERT_TRUE(s.wait_for("bounce  episode 1/2  seed 3  press space to start"))
@@ -322,10 +322,10 @@ TEST(PlayCli, APersonPlaysTwoEpisodesQuitsAndEveryEpisodeReplays) {
   EXPECT_EQ(d.episodes[1].seed, 4u);
   const auto& first = d.episodes[0].actions;
   const auto& second = d.episodes[1].actions;
-  ASSERT_EQ(first.size(), 40u);  // finished at --steps
+  ASSERT_EQ(first.size(), 60u);  // finished at --steps
   EXPECT_EQ(first.back(), std::vector<double>{1.0});  // still right at the end
   EXPECT_GT(second.size(), 0u);
-  EXPECT_LT(second.size(), 40u);  // quit during it
+  EXPECT_LT(second.size(), 60u);  // quit during it
   EXPECT_EQ(second.back(), std::vector<double>{-1.0});
   for (const auto* ep : {&first, &second})
     for (const auto& a : *ep) EXPECT_TRUE(a[0] == -1.0 || a[0] == 0.0 || a[0] == 1.0);
