@@ -25,11 +25,12 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 
 # Two libraries, so code that needs no neural network (environments, rendering, replay)
 # builds, links and starts without LibTorch (a libtorch-linked test binary takes ~1-2 s to load).
-#   cdacn_core:   core/, env/, render/, report/, agent/replay_memory  (no LibTorch)
+#   cdacn_core:   core/, env/, render/, report/, teach/, agent/replay_memory, agent/exploration
+#                 (no LibTorch)
 #   cdacn_engine: nn/, agent/ (learner, rules), train/       (LibTorch)
 file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/env/*.cpp src/render/*.cpp src/report/*.cpp src/agent/replay_memory.cpp
-  src/agent/exploration.cpp)
+  src/core/*.cpp src/env/*.cpp src/render/*.cpp src/report/*.cpp src/teach/*.cpp
+  src/agent/replay_memory.cpp src/agent/exploration.cpp)
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(cdacn_core PUBLIC
@@ -55,7 +56,7 @@ if(CDACN_BUILD_TESTS)
   set(CDACN_TORCH_TESTS actor_rules_test baselines_test checkpoint_test grid_test learner_test
     train_test)
   # Tests that run the real `cdacn` binary.
-  set(CDACN_CLI_TESTS checkpoint_test cli_test grid_test report_test train_test)
+  set(CDACN_CLI_TESTS checkpoint_test cli_test grid_test report_test teach_cli_test train_test)
   foreach(src ${CDACN_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})

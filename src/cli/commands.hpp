@@ -15,5 +15,8 @@ void add_train_command(CLI::App& app, int& status);    // train.cpp
 void add_eval_command(CLI::App& app, int& status);     // train.cpp
 void add_grid_command(CLI::App& app, int& status);     // grid.cpp
 void add_report_command(CLI::App& app, int& status);   // report.cpp
+void add_video_command(CLI::App& app, int& status);    // video_command.cpp
+void add_record_command(CLI::App& app, int& status);   // record.cpp
+void add_play_command(CLI::App& app, int& status);     // play.cpp
 
 }  // namespace cdacn::cli
