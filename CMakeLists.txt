@@ -54,6 +54,7 @@ if(CDACN_BUILD_TESTS)
   file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
   # Tests of the learning system link LibTorch; the others only the core library.
   set(CDACN_TORCH_TESTS actor_rules_test baselines_test checkpoint_test grid_test learner_test
+    teacher_training_test
     train_test)
   # Tests that run the real `cdacn` binary.
   set(CDACN_CLI_TESTS checkpoint_test cli_test grid_test report_test teach_cli_test train_test)

@@ -104,6 +104,18 @@ class ReplayMemory {
     std::vector<float> terminated;    // size: 1 = terminal, do not bootstrap; 0 otherwise
                                       // (a time-limit truncation is 0: bootstrap through it)
     std::vector<std::int64_t> index;  // transition serial of each sample (0 = first added)
+
+    // Appends the samples of `other` (a batch of a memory with the same sizes): one minibatch
+    // drawn from two memories, e.g. agent experience and demonstrations.
+    void append(const Batch& other) {
+      size += other.size;
+      obs.insert(obs.end(), other.obs.begin(), other.obs.end());
+      next_obs.insert(next_obs.end(), other.next_obs.begin(), other.next_obs.end());
+      action.insert(action.end(), other.action.begin(), other.action.end());
+      reward.insert(reward.end(), other.reward.begin(), other.reward.end());
+      terminated.insert(terminated.end(), other.terminated.begin(), other.terminated.end());
+      index.insert(index.end(), other.index.begin(), other.index.end());
+    }
   };
 
   // Slack for episode-final frames (see frame_slots()). With this default, `capacity`

@@ -30,6 +30,7 @@ struct TrainOptions {
   std::vector<std::string> set;
   std::string out;
   std::string resume;
+  std::string demonstrations;
   bool print_config = false;
 };
 
@@ -51,6 +52,7 @@ train::TrainConfig resolve(const TrainOptions& o) {
     const auto [k, v] = parse_override(s);
     cfg.set(k, v);
   }
+  if (!o.demonstrations.empty()) cfg.set("run.demonstrations", o.demonstrations);
   cfg.validate();
   return cfg;
 }
@@ -158,9 +160,13 @@ void add_train_command(CLI::App& app, int& status) {
   cmd->add_option("--out", opts->out,
                   "output directory (must not exist or be empty; default runs/<preset>-...)");
   cmd->add_flag("--print-config", opts->print_config, "print the resolved config and exit");
+  cmd->add_option("--demonstrations", opts->demonstrations,
+                  "teacher file (cdacn record / play) prefilling replay memory; mix it into "
+                  "every minibatch with --set agent.demo_fraction=F");
   auto* resume = cmd->add_option("--resume", opts->resume,
                                  "continue the run in this directory from its checkpoint");
-  for (const char* other : {"--preset", "--config", "--set", "--out", "--print-config"})
+  for (const char* other :
+       {"--preset", "--config", "--set", "--out", "--print-config", "--demonstrations"})
     resume->excludes(other);
   cmd->callback([opts, &status] { status = run_train(*opts); });
 }

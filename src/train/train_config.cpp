@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 #include <toml++/toml.h>
 
 #include "core/error.hpp"
 #include "env/registry.hpp"
+#include "teach/demonstrations.hpp"
 
 namespace cdacn::train {
 
@@ -63,11 +65,18 @@ ParamSet TrainConfig::params() {
       .integer("agent.policy_delay", policy_delay, 1, 1'000'000, "actor update every d critic updates")
       .real("agent.target_noise", target_noise, 0.0, 10.0, "target-policy smoothing std (0: off)")
       .real("agent.target_noise_clip", target_noise_clip, 0.0, 10.0, "smoothing noise clip")
-      .real("agent.critic_weight_decay", critic_weight_decay, 0.0, 1.0, "critic L2 penalty");
+      .real("agent.critic_weight_decay", critic_weight_decay, 0.0, 1.0, "critic L2 penalty")
+      .real("agent.demo_fraction", demo_fraction, 0.0, 0.99,
+            "share of each minibatch drawn from the demonstrations (0: prefill only)");
   return p;
 }
 
 void TrainConfig::set(const std::string& key, const std::string& value) {
+  if (key == "run.demonstrations") {  // a path: the one free-text setting
+    // Absolute, so a resumed run (from any working directory) reads the same file.
+    demonstrations = value.empty() ? value : std::filesystem::absolute(value).lexically_normal().string();
+    return;
+  }
   if (key.rfind("env.", 0) == 0) {
     if (key.size() == 4) throw Error("empty environment setting name in '" + key + "'");
     env_settings.emplace_back(key.substr(4), value);
@@ -84,7 +93,12 @@ void TrainConfig::validate() const {
   if (target_period == 0 && tau == 0)
     throw Error("agent.target_period = 0 and agent.tau = 0: the target networks would never "
                 "update (set one of them)");
-  env::make_env(env, env_settings);  // throws for unknown or out-of-range env.* settings
+  const auto e = env::make_env(env, env_settings);  // throws for bad env.* settings
+  if (!demonstrations.empty()) {
+    teach::check_compatible(teach::read_demonstrations(demonstrations), e->spec());
+  } else if (demo_fraction > 0) {
+    throw Error("agent.demo_fraction > 0 needs run.demonstrations (a teacher file)");
+  }
 }
 
 agent::LearnerConfig TrainConfig::learner_config() const {
@@ -182,6 +196,7 @@ std::string TrainConfig::to_toml() const {
     (p.name.rfind("run.", 0) == 0 ? run : agent).emplace_back(name, values[p.name]);
   }
   // The environment's full resolved settings, not only the overrides.
+  if (!demonstrations.empty()) run.emplace_back("demonstrations", demonstrations);
   const auto env = env::make_env(this->env, env_settings);
   for (const auto& [key, value] : env->spec().config.items()) envt.emplace_back(key, value);
   std::ostringstream os;

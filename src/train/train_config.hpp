@@ -24,6 +24,7 @@ struct TrainConfig {
   std::int64_t eval_steps = 2'000;
   std::int64_t threads = 0;  // torch intra-op threads; 0 = auto (see resolved_threads)
   std::int64_t checkpoint_every = 10'000;  // iterations between checkpoints (0: only on stop)
+  std::string demonstrations;  // teacher file (docs/teachers.md) prefilling replay; "" none
   // [agent]
   std::string rule = "G";
   bool consolidated = true;
@@ -56,6 +57,7 @@ struct TrainConfig {
   double target_noise = 0;              // target-policy smoothing std (0: off)
   double target_noise_clip = 0.5;
   double critic_weight_decay = 0;
+  double demo_fraction = 0;  // share of every minibatch drawn from the demonstrations (0: prefill only)
   // [env]: passed to the environment's own settings table (validated by it).
   Overrides env_settings;
 

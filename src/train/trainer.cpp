@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include "agent/replay_memory.hpp"
@@ -11,6 +12,7 @@
 #include "core/error.hpp"
 #include "core/rng.hpp"
 #include "env/registry.hpp"
+#include "teach/demonstrations.hpp"
 
 namespace cdacn::train {
 
@@ -118,6 +120,15 @@ agent::TrainBatch as_tensors(typename agent::ReplayMemory<T>::Batch& b, const Ob
 }
 
 nlohmann::json rng_json(const Rng& r) { return r.state(); }
+
+// FNV-1a of a file's bytes: a resumed run must read the same demonstrations file.
+std::uint64_t file_fingerprint(const std::string& path) {
+  std::ifstream is(path, std::ios::binary);
+  if (!is) throw Error("cannot read " + path);
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (char c; is.get(c);) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ULL;
+  return h;
+}
 Rng::State rng_state(const nlohmann::json& j) { return j.get<Rng::State>(); }
 
 // One run of Algorithm 2. Everything the loop carries from one iteration to the next is a
@@ -136,6 +147,11 @@ class Run {
         explorer_(cfg.exploration_config(), static_cast<std::size_t>(env_->spec().action_dim)) {
     env_->rng().reseed(static_cast<std::uint64_t>(cfg.seed));
     begin_episode();
+    if (!cfg.demonstrations.empty()) {
+      demos_ = teach::read_demonstrations(cfg.demonstrations);
+      teach::check_compatible(*demos_, env_->spec());
+      demo_fingerprint_ = file_fingerprint(cfg.demonstrations);
+    }
     const std::int64_t n = env_->spec().action_dim;
     learner_ = std::make_unique<agent::Learner>(cfg.net_config(obs_.obs_dim(), n),
                                                 cfg.learner_config());
@@ -160,6 +176,31 @@ class Run {
     episode_actions_.clear();
     obs_.reset();
     explorer_.episode_start();
+  }
+
+  // SPEC section 6: the teacher's episodes, replayed in a separate env instance (the training
+  // env's state and RNG stay untouched), go into each memory as ordinary transitions.
+  template <class T>
+  void add_demonstrations(const std::vector<agent::ReplayMemory<T>*>& memories) {
+    const auto demo_env = env::make_env(cfg_.env, cfg_.env_settings);
+    Observer o(*demo_env, cfg_.pixels(), static_cast<int>(cfg_.frames));
+    std::vector<float> action_f(static_cast<std::size_t>(demo_env->spec().action_dim));
+    for (const auto& ep : demos_->episodes) {
+      std::size_t i = 0;
+      teach::replay_episode(
+          [&](std::uint64_t seed) {
+            o.reset(seed);
+            for (auto* m : memories) m->begin_episode(latest_frame<T>(o));
+          },
+          [&](std::span<const double> a) { return o.step(a); }, ep,
+          [&](const env::StepResult& r) {
+            const auto& a = ep.actions[i++];
+            for (std::size_t k = 0; k < a.size(); ++k) action_f[k] = static_cast<float>(a[k]);
+            for (auto* m : memories)
+              m->add(action_f, static_cast<float>(r.reward), r.terminated, r.truncated,
+                     latest_frame<T>(o));
+          });
+    }
   }
 
   double seconds() const {
@@ -201,6 +242,7 @@ class Run {
         {"learner_updates", learner_->updates()},
         {"noise_rng", rng_json(learner_->noise_rng())},
         {"wall_seconds", seconds()},
+        {"demonstrations_fingerprint", demo_fingerprint_},
         {"files",
          {{"metrics.csv", fs::file_size(out / "metrics.csv")},
           {"episodes.csv", fs::file_size(out / "episodes.csv")},
@@ -271,6 +313,9 @@ class Run {
       learner_->set_updates(p.at("learner_updates"));
       learner_->noise_rng().set_state(rng_state(p.at("noise_rng")));
       wall_offset_ = p.at("wall_seconds");
+      if (p.at("demonstrations_fingerprint").get<std::uint64_t>() != demo_fingerprint_)
+        throw Error("the demonstrations file " + cfg_.demonstrations +
+                    " changed since the checkpoint was written");
       // The current training episode: same RNG state before its reset, same actions.
       env_->rng().set_state(rng_state(p.at("episode_rng")));
       begin_episode();
@@ -300,9 +345,27 @@ class Run {
     const std::int64_t stack = cfg_.pixels() ? cfg_.frames : 1;
     agent::ReplayMemory<T> replay(cfg_.replay_capacity, obs_.frame_size(), stack, n);
     typename agent::ReplayMemory<T>::Batch batch;
+    // Demonstrations: prefilled into replay (a fresh run; a resumed one has them in its
+    // checkpoint) and, with demo_fraction > 0, also kept in a memory of their own that supplies
+    // that share of every minibatch.
+    std::unique_ptr<agent::ReplayMemory<T>> demo_replay;
+    typename agent::ReplayMemory<T>::Batch demo_batch;
+    if (demos_ && cfg_.demo_fraction > 0) {
+      demo_replay = std::make_unique<agent::ReplayMemory<T>>(
+          teach::total_steps(*demos_) + 1, obs_.frame_size(), stack, n);
+      add_demonstrations<T>({demo_replay.get()});
+    }
+    const std::int64_t demo_samples =
+        demo_replay ? std::min<std::int64_t>(std::llround(cfg_.demo_fraction * cfg_.batch_size),
+                                             cfg_.batch_size - 1)
+                    : 0;
     const auto checkpoint = resume ? find_checkpoint(out_) : std::nullopt;
-    if (checkpoint) restore(replay, *checkpoint);
-    else replay.begin_episode(latest_frame<T>(obs_));
+    if (checkpoint) {
+      restore(replay, *checkpoint);
+    } else {
+      if (demos_) add_demonstrations<T>({&replay});
+      replay.begin_episode(latest_frame<T>(obs_));
+    }
     open_outputs(checkpoint.has_value());
     start_ = std::chrono::steady_clock::now();
 
@@ -337,7 +400,11 @@ class Run {
 
       // Steps 3-7: sample and update, once replay holds the warm-up.
       if (replay.size() >= cfg_.warmup) {
-        replay.sample(rng_, cfg_.batch_size, batch);
+        replay.sample(rng_, cfg_.batch_size - demo_samples, batch);
+        if (demo_samples > 0) {
+          demo_replay->sample(rng_, demo_samples, demo_batch);
+          batch.append(demo_batch);
+        }
         acc_.add(learner_->update(as_tensors<T>(batch, obs_, stack, n)));
       }
       // Step 8: hard target copy every C iterations.
@@ -392,6 +459,8 @@ class Run {
   Rng::State episode_rng_{};
   std::vector<std::vector<double>> episode_actions_;
   double wall_offset_ = 0;
+  std::optional<teach::Demonstrations> demos_;
+  std::uint64_t demo_fingerprint_ = 0;
   std::chrono::steady_clock::time_point start_;
   MetricsRow last_;
   bool have_last_ = false;

@@ -1,0 +1,140 @@
+// Learning from a teacher (SPEC section 6, issue 4): `train --demonstrations FILE` prefills
+// replay memory with the teacher's transitions and, with agent.demo_fraction, mixes them into
+// every minibatch; both resume exactly, and a wrong or changed file is a clear error.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "env/registry.hpp"
+#include "teach/demonstrations.hpp"
+#include "train/trainer.hpp"
+
+namespace cdacn::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string temp_dir() {
+  std::string tmpl = (fs::temp_directory_path() / "cdacn-teacher-XXXXXX").string();
+  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
+  return tmpl;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream is(p, std::ios::binary);
+  std::stringstream ss;
+  ss << is.rdbuf();
+  return ss.str();
+}
+
+std::vector<std::string> last_row(const fs::path& csv) {
+  std::istringstream in(read(csv));
+  std::string line, last;
+  while (std::getline(in, line)) last = line;
+  std::vector<std::string> f;
+  std::istringstream row(last);
+  for (std::string x; std::getline(row, x, ',');) f.push_back(x);
+  return f;
+}
+
+// Two pendulum episodes (400 transitions) of a constant-torque "teacher".
+std::string write_demos(const std::string& dir, double torque = 0.5) {
+  const auto env = env::make_env("pendulum");
+  teach::Demonstrations d;
+  d.env = "pendulum";
+  d.env_config = env->spec().config;
+  d.teacher = "scripted";
+  for (std::uint64_t seed : {7u, 8u}) {
+    teach::DemoEpisode ep;
+    ep.seed = seed;
+    env->reset(seed);
+    for (int t = 0; t < 200; ++t) {
+      ep.actions.push_back({torque});
+      ep.total_reward += env->step(ep.actions.back()).reward;
+    }
+    d.episodes.push_back(ep);
+  }
+  const std::string path = dir + "/demos.jsonl";
+  teach::write_demonstrations(d, path, true);
+  return path;
+}
+
+TrainConfig small(const std::string& demos) {
+  TrainConfig c = preset("quick");
+  c.iterations = 300;
+  c.eval_every = 100;
+  c.eval_steps = 50;
+  c.warmup = 400;
+  c.eps_decay = 300;
+  c.checkpoint_every = 0;
+  c.set("run.demonstrations", demos);
+  return c;
+}
+
+TEST(TeacherTraining, PrefilledReplayLetsLearningStartAtOnce) {
+  const std::string root = temp_dir();
+  const std::string demos = write_demos(root);
+  TrainConfig with = small(demos);
+  ASSERT_TRUE(train(with, root + "/with").finished);
+  // 400 teacher transitions meet the warm-up of 400: every one of the 300 iterations updates.
+  EXPECT_EQ(last_row(root + "/with/metrics.csv")[10], "300");
+  TrainConfig without = small("");
+  without.warmup = 100;
+  ASSERT_TRUE(train(without, root + "/without").finished);
+  EXPECT_EQ(last_row(root + "/without/metrics.csv")[10], "201");  // iterations 100..300
+  // The training env is untouched by the replayed demonstrations: same training episodes.
+  EXPECT_EQ(read(root + "/with/episodes.csv").substr(0, 40),
+            read(root + "/without/episodes.csv").substr(0, 40));
+  fs::remove_all(root);
+}
+
+TEST(TeacherTraining, MixingIsDeterministicChangesLearningAndResumesExactly) {
+  const std::string root = temp_dir();
+  const std::string demos = write_demos(root);
+  TrainConfig mix = small(demos);
+  mix.demo_fraction = 0.25;
+  ASSERT_TRUE(train(mix, root + "/a").finished);
+  ASSERT_TRUE(train(mix, root + "/b").finished);
+  EXPECT_EQ(read(root + "/a/metrics.csv"), read(root + "/b/metrics.csv"));
+  ASSERT_TRUE(train(small(demos), root + "/prefill").finished);
+  EXPECT_NE(read(root + "/a/metrics.csv"), read(root + "/prefill/metrics.csv"));
+
+  TrainHooks stop;
+  stop.stop_requested = [](std::int64_t done) { return done == 130; };
+  EXPECT_FALSE(train(mix, root + "/resumed", stop).finished);
+  ASSERT_TRUE(resume(root + "/resumed").finished);
+  EXPECT_EQ(read(root + "/a/metrics.csv"), read(root + "/resumed/metrics.csv"));
+
+  // A demonstrations file changed after the checkpoint: refused, nothing changed.
+  EXPECT_FALSE(train(mix, root + "/changed", stop).finished);
+  write_demos(root, -0.5);
+  const std::string before = read(root + "/changed/metrics.csv");
+  EXPECT_THROW(resume(root + "/changed"), Error);
+  EXPECT_EQ(read(root + "/changed/metrics.csv"), before);
+  fs::remove_all(root);
+}
+
+TEST(TeacherTraining, BadDemonstrationSettingsAreErrors) {
+  const std::string root = temp_dir();
+  const std::string demos = write_demos(root);
+  TrainConfig other_env = small(demos);
+  other_env.env = "acrobot";
+  EXPECT_THROW(other_env.validate(), Error);
+  TrainConfig other_settings = small(demos);
+  other_settings.set("env.max_torque", "1.5");
+  EXPECT_THROW(other_settings.validate(), Error);
+  EXPECT_THROW(small(root + "/missing.jsonl").validate(), Error);
+  TrainConfig fraction = small("");
+  fraction.demo_fraction = 0.5;
+  EXPECT_THROW(fraction.validate(), Error);
+  // The path is stored absolute in config.toml, so a resume from elsewhere finds it.
+  EXPECT_TRUE(fs::path(small(demos).demonstrations).is_absolute());
+  EXPECT_NE(small(demos).to_toml().find("demonstrations = \"" + demos + "\""), std::string::npos);
+  fs::remove_all(root);
+}
+
+}  // namespace
+}  // namespace cdacn::train
