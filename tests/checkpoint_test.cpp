@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "core/error.hpp"
+#include "test_util.hpp"
 #include "train/checkpoint.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
@@ -25,18 +26,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string temp_dir() {
-  std::string tmpl = (fs::temp_directory_path() / "cdacn-ckpt-XXXXXX").string();
-  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-  return tmpl;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream is(p, std::ios::binary);
-  std::stringstream ss;
-  ss << is.rdbuf();
-  return ss.str();
-}
+std::string temp_dir() { return cdacn::testing::make_temp_dir("cdacn-ckpt"); }
+std::string read(const fs::path& p) { return cdacn::testing::read_file(p); }
 
 // 900 pendulum iterations: episodes of 200 steps, evaluations every 150, so a stop at 430 is
 // mid-episode and mid-interval.

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "core/error.hpp"
+#include "test_util.hpp"
 #include "train/grid.hpp"
 
 namespace cdacn::train {
@@ -23,18 +24,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string temp_dir() {
-  std::string tmpl = (fs::temp_directory_path() / "cdacn-grid-XXXXXX").string();
-  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-  return tmpl;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream is(p, std::ios::binary);
-  std::stringstream ss;
-  ss << is.rdbuf();
-  return ss.str();
-}
+std::string temp_dir() { return cdacn::testing::make_temp_dir("cdacn-grid"); }
+std::string read(const fs::path& p) { return cdacn::testing::read_file(p); }
 
 TEST(GridPlan, TheThesisGridIsSixteenRunsPerSeed) {
   GridSpec spec;  // defaults: the thesis

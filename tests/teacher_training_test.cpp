@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "test_util.hpp"
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
 #include "train/trainer.hpp"
@@ -17,18 +18,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string temp_dir() {
-  std::string tmpl = (fs::temp_directory_path() / "cdacn-teacher-XXXXXX").string();
-  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-  return tmpl;
-}
-
-std::string read(const fs::path& p) {
-  std::ifstream is(p, std::ios::binary);
-  std::stringstream ss;
-  ss << is.rdbuf();
-  return ss.str();
-}
+std::string temp_dir() { return cdacn::testing::make_temp_dir("cdacn-teacher"); }
+std::string read(const fs::path& p) { return cdacn::testing::read_file(p); }
 
 std::vector<std::string> last_row(const fs::path& csv) {
   std::istringstream in(read(csv));
