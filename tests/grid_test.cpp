@@ -93,6 +93,11 @@ TEST(GridPlan, BadSpecsAreErrors) {
   s = {};
   s.seeds = {};
   expect_error(s);
+  s = {};
+  s.rules = {};  // no rules and no baselines: nothing to run
+  expect_error(s);
+  s.baselines = {"td3"};  // baselines only: fine
+  EXPECT_EQ(plan_grid(s, "g").size(), 2u);
 }
 
 TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {

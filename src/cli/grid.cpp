@@ -57,7 +57,8 @@ train::GridSpec make_spec(const GridOptions& o) {
   train::GridSpec s;
   s.envs = split_list(o.envs, "--envs");
   s.observation = o.observation;
-  s.rules = split_list(o.rules, "--rules");
+  // "none": only the baselines (e.g. to add them beside an existing thesis grid).
+  s.rules = o.rules == "none" ? std::vector<std::string>{} : split_list(o.rules, "--rules");
   s.consolidated.clear();
   for (const auto& a : split_list(o.arch, "--arch")) {
     if (a != "consolidated" && a != "separate")
@@ -219,7 +220,8 @@ void add_grid_command(CLI::App& app, int& status) {
       ->required();
   cmd->add_option("--envs", o->envs, "comma-separated environments (default acrobot,bounce)");
   cmd->add_option("--observation", o->observation, "pixels (default) or state");
-  cmd->add_option("--rules", o->rules, "comma-separated actor rules (default S,TD,G,H)");
+  cmd->add_option("--rules", o->rules,
+                  "comma-separated actor rules (default S,TD,G,H; none: only --baselines)");
   cmd->add_option("--arch", o->arch, "consolidated,separate (default both)");
   cmd->add_option("--baselines", o->baselines, "reference algorithms to add: ddpg,td3");
   cmd->add_option("--seeds", o->seeds, "number of seeds, 0..K-1 (default 1)");

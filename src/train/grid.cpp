@@ -81,7 +81,8 @@ void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
 
 std::vector<GridRun> plan_grid(const GridSpec& spec, const std::string& root) {
   require_unique(spec.envs, "environments");
-  require_unique(spec.rules, "rules");
+  if (spec.rules.empty() && spec.baselines.empty()) throw Error("grid: no rules and no baselines");
+  if (!spec.rules.empty()) require_unique(spec.rules, "rules");
   require_unique(spec.consolidated, "architectures");
   require_unique(spec.seeds, "seeds");
   if (!spec.baselines.empty()) require_unique(spec.baselines, "baselines");
