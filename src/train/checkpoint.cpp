@@ -79,4 +79,43 @@ void remove_checkpoints(const fs::path& run) {
   for (const fs::path& dir : {current(run), previous(run), building(run)}) fs::remove_all(dir);
 }
 
+void save_learner_state(agent::Learner& learner, const fs::path& file) {
+  torch::serialize::OutputArchive archive, online, target, actor_opt, critic_opt;
+  learner.online()->save(online);
+  learner.target()->save(target);
+  learner.actor_optimizer().save(actor_opt);
+  learner.critic_optimizer().save(critic_opt);
+  archive.write("online", online);
+  archive.write("target", target);
+  archive.write("actor_optimizer", actor_opt);
+  archive.write("critic_optimizer", critic_opt);
+  archive.save_to(file.string());
+}
+
+void load_learner_state(agent::Learner& learner, const fs::path& file) {
+  try {
+    torch::serialize::InputArchive archive, online, target, actor_opt, critic_opt;
+    archive.load_from(file.string());
+    archive.read("online", online);
+    archive.read("target", target);
+    archive.read("actor_optimizer", actor_opt);
+    archive.read("critic_optimizer", critic_opt);
+    learner.online()->load(online);
+    learner.target()->load(target);
+    learner.actor_optimizer().load(actor_opt);
+    learner.critic_optimizer().load(critic_opt);
+  } catch (const c10::Error& e) {
+    const std::string what = e.what_without_backtrace();
+    throw Error("cannot load " + file.string() + ": " + what.substr(0, what.find('\n')));
+  }
+}
+
+std::uint64_t file_fingerprint(const std::string& path) {
+  std::ifstream is(path, std::ios::binary);
+  if (!is) throw Error("cannot read " + path);
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (char c; is.get(c);) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ULL;
+  return h;
+}
+
 }  // namespace cdacn::train

@@ -6,9 +6,13 @@
 // RUN/checkpoint.tmp/ and then renamed into place, so RUN/checkpoint is always either the
 // previous complete checkpoint or the new complete one; a kill at any moment leaves one of
 // them (or RUN/checkpoint.old during the swap, which find_checkpoint also accepts).
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <string>
+
+#include "agent/learner.hpp"
 
 namespace cdacn::train {
 
@@ -23,5 +27,14 @@ std::optional<std::filesystem::path> find_checkpoint(const std::filesystem::path
 
 // Removes every checkpoint directory of a run (after it finished: model.pt is what stays).
 void remove_checkpoints(const std::filesystem::path& run_dir);
+
+// The learner's online and target networks and both optimisers' states, in one LibTorch
+// archive. Loading needs a learner of the same architecture: Error naming the file otherwise,
+// or for a corrupt file.
+void save_learner_state(agent::Learner& learner, const std::filesystem::path& file);
+void load_learner_state(agent::Learner& learner, const std::filesystem::path& file);
+
+// FNV-1a of a file's bytes (a resumed run must read the same demonstrations file).
+std::uint64_t file_fingerprint(const std::string& path);
 
 }  // namespace cdacn::train

@@ -119,17 +119,6 @@ agent::TrainBatch as_tensors(typename agent::ReplayMemory<T>::Batch& b, const Ob
   return t;
 }
 
-nlohmann::json rng_json(const Rng& r) { return r.state(); }
-
-// FNV-1a of a file's bytes: a resumed run must read the same demonstrations file.
-std::uint64_t file_fingerprint(const std::string& path) {
-  std::ifstream is(path, std::ios::binary);
-  if (!is) throw Error("cannot read " + path);
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (char c; is.get(c);) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ULL;
-  return h;
-}
-Rng::State rng_state(const nlohmann::json& j) { return j.get<Rng::State>(); }
 
 // One run of Algorithm 2. Everything the loop carries from one iteration to the next is a
 // member, so a checkpoint can hold it and a resumed run continues exactly where it stopped.
@@ -235,12 +224,12 @@ class Run {
         {"episode_length", ep_length_},
         {"accumulator", {acc_.critic, acc_.actor, acc_.active, acc_.returns, acc_.updates,
                          acc_.actor_updates, acc_.episodes}},
-        {"agent_rng", rng_json(rng_)},
+        {"agent_rng", rng_.state()},
         {"episode_rng", episode_rng_},
         {"episode_actions", episode_actions_},
         {"ou_state", explorer_.ou().state()},
         {"learner_updates", learner_->updates()},
-        {"noise_rng", rng_json(learner_->noise_rng())},
+        {"noise_rng", learner_->noise_rng().state()},
         {"wall_seconds", seconds()},
         {"demonstrations_fingerprint", demo_fingerprint_},
         {"files",
@@ -248,16 +237,7 @@ class Run {
           {"episodes.csv", fs::file_size(out / "episodes.csv")},
           {"timing.csv", fs::file_size(out / "timing.csv")}}}};
     write_checkpoint(out, [&](const fs::path& dir) {
-      torch::serialize::OutputArchive archive, online, target, actor_opt, critic_opt;
-      learner_->online()->save(online);
-      learner_->target()->save(target);
-      learner_->actor_optimizer().save(actor_opt);
-      learner_->critic_optimizer().save(critic_opt);
-      archive.write("online", online);
-      archive.write("target", target);
-      archive.write("actor_optimizer", actor_opt);
-      archive.write("critic_optimizer", critic_opt);
-      archive.save_to((dir / "state.pt").string());
+      save_learner_state(*learner_, dir / "state.pt");
       std::ofstream replay_file(dir / "replay.bin", std::ios::binary);
       replay.save(replay_file);
       std::ofstream progress(dir / "progress.json");
@@ -280,22 +260,7 @@ class Run {
     if (p.value("config", "") != cfg_.to_toml())
       throw Error("checkpoint in " + dir.string() + " was written for another configuration "
                   "(environment, network or settings differ from " + out_ + "/config.toml)");
-    try {
-      torch::serialize::InputArchive archive, online, target, actor_opt, critic_opt;
-      archive.load_from((dir / "state.pt").string());
-      archive.read("online", online);
-      archive.read("target", target);
-      archive.read("actor_optimizer", actor_opt);
-      archive.read("critic_optimizer", critic_opt);
-      learner_->online()->load(online);
-      learner_->target()->load(target);
-      learner_->actor_optimizer().load(actor_opt);
-      learner_->critic_optimizer().load(critic_opt);
-    } catch (const c10::Error& e) {
-      const std::string what = e.what_without_backtrace();
-      throw Error("cannot load " + (dir / "state.pt").string() + ": " +
-                  what.substr(0, what.find('\n')));
-    }
+    load_learner_state(*learner_, dir / "state.pt");
     std::ifstream replay_file(dir / "replay.bin", std::ios::binary);
     replay.load(replay_file);
     try {
@@ -309,15 +274,15 @@ class Run {
                          a.at(2).get<double>(),       a.at(3).get<double>(),
                          a.at(4).get<std::int64_t>(), a.at(5).get<std::int64_t>(),
                          a.at(6).get<std::int64_t>()};
-      rng_.set_state(rng_state(p.at("agent_rng")));
+      rng_.set_state(p.at("agent_rng").get<Rng::State>());
       learner_->set_updates(p.at("learner_updates"));
-      learner_->noise_rng().set_state(rng_state(p.at("noise_rng")));
+      learner_->noise_rng().set_state(p.at("noise_rng").get<Rng::State>());
       wall_offset_ = p.at("wall_seconds");
       if (p.at("demonstrations_fingerprint").get<std::uint64_t>() != demo_fingerprint_)
         throw Error("the demonstrations file " + cfg_.demonstrations +
                     " changed since the checkpoint was written");
       // The current training episode: same RNG state before its reset, same actions.
-      env_->rng().set_state(rng_state(p.at("episode_rng")));
+      env_->rng().set_state(p.at("episode_rng").get<Rng::State>());
       begin_episode();
       for (const auto& action : p.at("episode_actions")) {
         const auto r = obs_.step(action.get<std::vector<double>>());
