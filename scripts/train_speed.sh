@@ -15,7 +15,7 @@ for threads in 1 2; do
       --set run.eval_steps=1 --set agent.eps_start=0 --set agent.eps_end=0 --set agent.warmup=32 \
       --set agent.batch_size=32 --set agent.consolidated=$variant --set run.threads=$threads \
       --out "$out" 2>/dev/null
-    secs=$(tail -1 "$out/metrics.csv" | awk -F, '{print $NF}')
+    secs=$(tail -1 "$out/timing.csv" | cut -d, -f2)
     name=$([ "$variant" = true ] && echo C-DACN-G || echo DACN-G)
     awk -v p="$preset" -v n="$name" -v t="$threads" -v i="$iters" -v s="$secs" \
       'BEGIN { printf "%s %s threads=%d: %d iterations in %.2f s = %.1f it/s\n", p, n, t, i, s, i / s }'

@@ -29,6 +29,7 @@
 #include <nlohmann/json.hpp>
 
 #include "env/registry.hpp"
+#include "test_util.hpp"
 #include "teach/demonstrations.hpp"
 
 extern char** environ;
@@ -39,31 +40,12 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "cdacn_teach_XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
+std::string slurp(const std::string& path) { return cdacn::testing::read_file(path); }
+using cdacn::testing::lines_of;
 
- private:
-  fs::path path_;
+struct TempDir : cdacn::testing::TempDir {
+  TempDir() : cdacn::testing::TempDir("cdacn_teach") {}
 };
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-std::vector<std::string> lines_of(const std::string& text) {
-  std::vector<std::string> lines;
-  std::istringstream in(text);
-  for (std::string l; std::getline(in, l);) lines.push_back(l);
-  return lines;
-}
 
 struct Result {
   int status = -1;  // exit status; -signal if killed
