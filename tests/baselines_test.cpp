@@ -189,6 +189,8 @@ TEST(Baselines, PresetsCarryThePapersSwitchesAndNames) {
   EXPECT_EQ(ddpg.tau, 0.001);
   EXPECT_FALSE(ddpg.twin_critics);
   EXPECT_EQ(ddpg.policy_delay, 1);
+  EXPECT_EQ(ddpg.actor_lr, 1e-4);  // the paper's, a tenth of the critic's
+  EXPECT_EQ(ddpg.critic_lr, 1e-3);
   const auto td3 = train::preset("td3");
   EXPECT_EQ(td3.variant(), "TD3");
   EXPECT_TRUE(td3.twin_critics);

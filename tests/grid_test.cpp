@@ -114,6 +114,12 @@ TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {
   fs::create_directories(runs[1].dir);
   std::ofstream(runs[1].dir + "/config.toml") << runs[1].config.to_toml();
   std::ofstream(runs[1].dir + "/model.pt") << "x";
+  // A run written before a key existed (the key missing from its file) still matches.
+  std::string older = runs[1].config.to_toml();
+  const auto at = older.find("demo_fraction = 0.0\n");
+  ASSERT_NE(at, std::string::npos);
+  older.erase(at, std::string("demo_fraction = 0.0\n").size());
+  std::ofstream(runs[1].dir + "/config.toml") << older;
   runs = plan_grid(spec, root);
   EXPECT_EQ(runs[0].status, RunStatus::Interrupted);
   EXPECT_EQ(runs[1].status, RunStatus::Finished);

@@ -45,13 +45,6 @@ void require_unique(const std::vector<T>& v, const std::string& what) {
     throw Error("grid: " + what + " listed twice");
 }
 
-std::string read_file(const fs::path& p) {
-  std::ifstream is(p);
-  std::stringstream ss;
-  ss << is.rdbuf();
-  return ss.str();
-}
-
 void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
              const std::string& root, std::int64_t seed) {
   c.seed = seed;
@@ -64,7 +57,11 @@ void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
   r.dir = (fs::path(root) / r.group / r.variant / ("seed" + std::to_string(seed))).string();
   const fs::path cfg = fs::path(r.dir) / "config.toml";
   if (fs::exists(cfg)) {
-    if (read_file(cfg) != c.to_toml())
+    // Compared as resolved configs, not text: a key added by a later version of cdacn (absent
+    // from an older run's file) takes its default, which reproduces the older behaviour.
+    TrainConfig existing;
+    load_toml(existing, cfg.string());
+    if (existing.to_toml() != c.to_toml())
       throw Error("grid: " + r.dir + " holds a run with another configuration than this grid's "
                   "(use another --out, or the same options as before)");
     r.status = fs::exists(fs::path(r.dir) / "model.pt") ? RunStatus::Finished

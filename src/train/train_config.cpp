@@ -259,6 +259,10 @@ TrainConfig baseline_preset(const std::string& name) {
   c.features = 400;
   c.head_hidden = 300;
   apply_baseline(c, name);
+  // DDPG's paper steps the actor ten times more slowly than the critic (1e-4 vs 1e-3). With
+  // RL Zoo's 1e-3 for both, one seed in five saturated its tanh actor at +-1 within the first
+  // 1,000 updates and never recovered (docs/baselines.md).
+  if (name == "ddpg") c.actor_lr = 1e-4;
   return c;
 }
 }  // namespace
