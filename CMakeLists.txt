@@ -27,7 +27,7 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 # builds, links and starts without LibTorch (a libtorch-linked test binary takes ~1-2 s to load).
 #   cdacn_core:   core/, env/, render/, report/, teach/, agent/replay_memory, agent/exploration
 #                 (no LibTorch)
-#   cdacn_engine: nn/, agent/ (learner, rules), train/       (LibTorch)
+#   cdacn_engine: nn/, agent/ (learner, rules), train/, bench/ (LibTorch)
 file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
   src/core/*.cpp src/env/*.cpp src/render/*.cpp src/report/*.cpp src/teach/*.cpp
   src/agent/replay_memory.cpp src/agent/exploration.cpp)
@@ -36,7 +36,8 @@ target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(cdacn_core PUBLIC
   nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus PNG::PNG GIF::GIF)
 
-file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp src/train/*.cpp)
+file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp src/train/*.cpp
+  src/bench/*.cpp)
 list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/replay_memory.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/exploration.cpp)
 add_library(cdacn_engine ${CDACN_ENGINE_SOURCES})
@@ -45,6 +46,8 @@ target_link_libraries(cdacn_engine PUBLIC cdacn_core ${TORCH_LIBRARIES})
 file(GLOB CDACN_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(cdacn ${CDACN_CLI_SOURCES})
 target_link_libraries(cdacn PRIVATE cdacn_engine CLI11::CLI11)
+# `cdacn bench` finds bench/reference.py in the source tree it was built from.
+target_compile_definitions(cdacn PRIVATE CDACN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 if(CDACN_BUILD_TESTS)
   enable_testing()
@@ -53,11 +56,11 @@ if(CDACN_BUILD_TESTS)
   # One executable per tests/<name>_test.cpp, so a broken area does not hide the others.
   file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
   # Tests of the learning system link LibTorch; the others only the core library.
-  set(CDACN_TORCH_TESTS actor_rules_test baselines_test checkpoint_test grid_test learner_test
+  set(CDACN_TORCH_TESTS actor_rules_test baselines_test bench_test checkpoint_test grid_test learner_test
     teacher_training_test
     train_test)
   # Tests that run the real `cdacn` binary.
-  set(CDACN_CLI_TESTS checkpoint_test cli_test grid_test report_test teach_cli_test train_test)
+  set(CDACN_CLI_TESTS bench_test checkpoint_test cli_test grid_test report_test teach_cli_test train_test)
   foreach(src ${CDACN_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
@@ -80,5 +83,5 @@ if(CDACN_BUILD_BENCH)
   find_package(benchmark REQUIRED)      # libbenchmark-dev
   file(GLOB CDACN_BENCH_SOURCES CONFIGURE_DEPENDS bench/*_bench.cpp)
   add_executable(cdacn_bench ${CDACN_BENCH_SOURCES})
-  target_link_libraries(cdacn_bench PRIVATE cdacn_core benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(cdacn_bench PRIVATE cdacn_engine benchmark::benchmark benchmark::benchmark_main)
 endif()

@@ -15,6 +15,7 @@ PACKAGES=(
   libgtest-dev          # tests
   libbenchmark-dev      # micro-benchmarks
   gnuplot-nox           # cdacn report: figures (PNG)
+  python3-torch         # cdacn bench: the PyTorch-Python reference (bench/reference.py)
 )
 
 missing=()

@@ -54,6 +54,35 @@ TEST(Networks, PixelShapesFollowFigure5) {
   EXPECT_EQ(nn::parameter_count(*separate), 2 * torso + heads);
 }
 
+TEST(Networks, ChannelsLastIsTheSameMathsAsNchw) {
+  // run.channels_last only reorders the conv input: outputs and gradients agree with the NCHW
+  // path to fp32 rounding (the sums are taken in another order, so not bit for bit).
+  torch::manual_seed(3);
+  nn::NetConfig c;
+  c.pixels = true;
+  c.action_dim = 2;
+  nn::ActorCritic fast(c);
+  c.channels_last = false;
+  nn::ActorCritic plain(c);
+  plain->copy_from(*fast);
+  const auto obs = torch::randint(0, 256, {8, 4, 84, 84}, torch::kUInt8);
+  const auto a = torch::rand({8, 2}) * 2 - 1;
+  const auto loss = [&](nn::ActorCritic& net) {
+    const auto f = net->features(obs);
+    return net->q(f.critic, a).sum() + net->pi(f.actor).pow(2).sum();
+  };
+  const auto lf = loss(fast), lp = loss(plain);
+  EXPECT_NEAR(lf.item<double>(), lp.item<double>(), 1e-5 * std::abs(lp.item<double>()) + 1e-6);
+  lf.backward();
+  lp.backward();
+  const auto pf = fast->parameters(), pp = plain->parameters();
+  ASSERT_EQ(pf.size(), pp.size());
+  for (std::size_t i = 0; i < pf.size(); ++i) {
+    const double scale = pp[i].grad().abs().max().item<double>() + 1e-12;
+    EXPECT_LT((pf[i].grad() - pp[i].grad()).abs().max().item<double>() / scale, 1e-4) << i;
+  }
+}
+
 TEST(Networks, StateTorsoAndBadConfig) {
   nn::NetConfig c = state_net(true);
   c.state_hidden = {64};

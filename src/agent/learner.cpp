@@ -66,7 +66,8 @@ Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
   // Eq. (1) target from the frozen copies: y = r + gamma Q-(s', pi-(s')); for TD3 the target
   // action is smoothed and Q- is the smaller of the two target critics.
   {
-    torch::NoGradGuard no_grad;
+    // Inference mode: no autograd bookkeeping at all for the target networks' forward pass.
+    c10::InferenceMode inference;
     const auto next = target_->features(b.next_obs);
     torch::Tensor next_a = target_->pi(next.actor);
     if (cfg_.target_noise > 0)
@@ -75,6 +76,7 @@ Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
     if (target_->twin()) next_q = clipped_double_q(next_q, target_->q2(next.critic2, next_a));
     t.y = critic_target(b.reward, b.terminated, cfg_.gamma, next_q);
   }
+  t.y = t.y.clone();  // an ordinary tensor: inference tensors must not enter the autograd graph
 
   const auto f = online_->features(b.obs);  // one torso pass when consolidated
   t.q_a = online_->q(f.critic, b.action);

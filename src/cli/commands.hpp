@@ -18,5 +18,6 @@ void add_report_command(CLI::App& app, int& status);   // report.cpp
 void add_video_command(CLI::App& app, int& status);    // video_command.cpp
 void add_record_command(CLI::App& app, int& status);   // record.cpp
 void add_play_command(CLI::App& app, int& status);     // play.cpp
+void add_bench_command(CLI::App& app, int& status);    // bench.cpp
 
 }  // namespace cdacn::cli

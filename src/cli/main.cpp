@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   add_video_command(app, status);
   add_record_command(app, status);
   add_play_command(app, status);
+  add_bench_command(app, status);
   // CLI11 would report an unknown command as "A subcommand is required"; name it instead.
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;

@@ -17,7 +17,7 @@ torch::nn::LeakyReLU leaky(double slope) {
 }
 }  // namespace
 
-TorsoImpl::TorsoImpl(const NetConfig& c) : pixels_(c.pixels) {
+TorsoImpl::TorsoImpl(const NetConfig& c) : pixels_(c.pixels), channels_last_(c.channels_last) {
   namespace tnn = torch::nn;
   if (c.pixels) {
     if (c.frames < 1) throw Error("network: frames must be >= 1");
@@ -46,7 +46,12 @@ TorsoImpl::TorsoImpl(const NetConfig& c) : pixels_(c.pixels) {
 }
 
 torch::Tensor TorsoImpl::forward(const torch::Tensor& obs) {
-  if (pixels_) return layers_->forward(obs.to(torch::kFloat32).div(255.0));
+  if (pixels_) {
+    // Reorder the uint8 frames (a quarter of the float bytes); to() keeps the layout.
+    const torch::Tensor x =
+        channels_last_ ? obs.contiguous(torch::MemoryFormat::ChannelsLast) : obs;
+    return layers_->forward(x.to(torch::kFloat32).div(255.0));
+  }
   return layers_->forward(obs);
 }
 

@@ -32,6 +32,11 @@ struct NetConfig {
   std::int64_t head_hidden = 128;
   std::vector<std::int64_t> state_hidden{};  // extra hidden layers of the state torso
   double leaky_slope = 0.01;
+  // Pixel input reordered to channels-last (NHWC) before the first conv, so oneDNN runs every
+  // conv, forward and backward, without reordering (1.3x faster per update, docs/benchmarks.md).
+  // The same maths; the sums are taken in another order, so results differ from NCHW in the
+  // last bits of fp32 (tests/networks_test.cpp bounds the difference).
+  bool channels_last = true;
 };
 
 // The conv or fully connected feature extractor. Pixel input is uint8 (or float in [0, 255])
@@ -42,7 +47,7 @@ class TorsoImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& obs);
 
  private:
-  bool pixels_;
+  bool pixels_, channels_last_;
   torch::nn::Sequential layers_;
 };
 TORCH_MODULE(Torso);

@@ -31,6 +31,8 @@ ParamSet TrainConfig::params() {
       .integer("run.eval_every", eval_every, 1, big, "iterations between evaluations")
       .integer("run.eval_steps", eval_steps, 1, big, "greedy steps per evaluation")
       .integer("run.threads", threads, 0, 256, "torch intra-op threads (0: 1 for state, 2 for pixels)")
+      .boolean("run.channels_last", channels_last,
+               "conv torso in channels-last layout (faster; rounds differently from NCHW)")
       .integer("run.checkpoint_every", checkpoint_every, 0, big,
                "iterations between checkpoints (0: only when stopped)")
       .choice("agent.rule", rule, {"S", "TD", "G", "H"}, "actor update rule (eq. 2-5)")
@@ -140,6 +142,7 @@ nn::NetConfig TrainConfig::net_config(std::int64_t obs_dim, std::int64_t action_
   c.critics = twin_critics ? 2 : 1;
   c.features = features;
   c.head_hidden = head_hidden;
+  c.channels_last = channels_last;
   return c;
 }
 

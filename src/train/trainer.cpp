@@ -8,7 +8,9 @@
 #include <sstream>
 
 #include "agent/replay_memory.hpp"
+#include "train/batch_tensors.hpp"
 #include "train/checkpoint.hpp"
+#include "core/allocator.hpp"
 #include "core/error.hpp"
 #include "core/rng.hpp"
 #include "env/registry.hpp"
@@ -102,22 +104,6 @@ std::span<const T> latest_frame(const Observer& o) {
   else return o.latest_state();
 }
 
-template <class T>
-agent::TrainBatch as_tensors(typename agent::ReplayMemory<T>::Batch& b, const Observer& o,
-                             std::int64_t frames, std::int64_t action_dim) {
-  const std::int64_t n = b.size;
-  const auto dtype = std::is_same_v<T, std::uint8_t> ? torch::kUInt8 : torch::kFloat32;
-  const std::vector<std::int64_t> shape =
-      o.pixels() ? std::vector<std::int64_t>{n, frames, env::kPixelSize, env::kPixelSize}
-                 : std::vector<std::int64_t>{n, o.obs_dim()};
-  agent::TrainBatch t;
-  t.obs = torch::from_blob(b.obs.data(), shape, dtype);
-  t.next_obs = torch::from_blob(b.next_obs.data(), shape, dtype);
-  t.action = torch::from_blob(b.action.data(), {n, action_dim}, torch::kFloat32);
-  t.reward = torch::from_blob(b.reward.data(), {n, 1}, torch::kFloat32);
-  t.terminated = torch::from_blob(b.terminated.data(), {n, 1}, torch::kFloat32);
-  return t;
-}
 
 
 // One run of Algorithm 2. Everything the loop carries from one iteration to the next is a
@@ -370,7 +356,7 @@ class Run {
           demo_replay->sample(rng_, demo_samples, demo_batch);
           batch.append(demo_batch);
         }
-        acc_.add(learner_->update(as_tensors<T>(batch, obs_, stack, n)));
+        acc_.add(learner_->update(as_tensors<T>(batch, obs_.pixels(), stack, obs_.obs_dim(), n)));
       }
       // Step 8: hard target copy every C iterations.
       if (cfg_.target_period > 0 && (t + 1) % cfg_.target_period == 0) learner_->sync_target();
@@ -460,11 +446,16 @@ EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
   return e;
 }
 
+void configure_compute(const TrainConfig& config) {
+  keep_freed_memory();
+  torch::set_num_threads(config.resolved_threads());
+}
+
 TrainOutcome train(const TrainConfig& config, const std::string& out_dir,
                    const TrainHooks& hooks) {
   config.validate();
   prepare_output_dir(out_dir);
-  torch::set_num_threads(config.resolved_threads());
+  configure_compute(config);
   torch::manual_seed(static_cast<std::uint64_t>(config.seed));
   write_file_atomically(fs::path(out_dir) / "config.toml", config.to_toml());
   Run run(config, out_dir, hooks);
@@ -481,7 +472,7 @@ TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks) {
   config.validate();
   if (fs::exists(fs::path(run_dir) / "model.pt")) return {true, config.iterations, true};
   find_checkpoint(run_dir);  // a corrupt checkpoint is an error before anything is touched
-  torch::set_num_threads(config.resolved_threads());
+  configure_compute(config);
   torch::manual_seed(static_cast<std::uint64_t>(config.seed));
   Run run(config, run_dir, hooks);
   return run.run(true);
@@ -495,7 +486,7 @@ LoadedRun load_run(const std::string& run_dir) {
   LoadedRun r;
   load_toml(r.config, cfg_path.string());
   r.config.validate();
-  torch::set_num_threads(r.config.resolved_threads());  // before any tensor work
+  configure_compute(r.config);
   const auto env = env::make_env(r.config.env, r.config.env_settings);
   const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
   r.learner = std::make_unique<agent::Learner>(

@@ -60,6 +60,10 @@ struct TrainOutcome {
 TrainOutcome train(const TrainConfig& config, const std::string& out_dir,
                    const TrainHooks& hooks = {});
 
+// What every entry point does before any tensor work: glibc keeps freed memory for reuse
+// (core/allocator.hpp) and torch gets the run's intra-op thread count (run.threads).
+void configure_compute(const TrainConfig& config);
+
 // Continues the run in `run_dir` from its latest checkpoint (or from the start if it has none)
 // with its own config.toml. The finished run's metrics.csv and episodes.csv are byte for byte
 // those of a run straight through. Error for a missing or non-run directory or a corrupt or

@@ -1,0 +1,394 @@
+#include "bench/bench.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "agent/learner.hpp"
+#include "agent/replay_memory.hpp"
+#include "core/error.hpp"
+#include "core/rng.hpp"
+#include "env/registry.hpp"
+#include "train/batch_tensors.hpp"
+#include "train/observer.hpp"
+#include "train/trainer.hpp"
+
+namespace cdacn::bench {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+void check_counts(std::int64_t iterations, int repeats) {
+  if (iterations < 1) throw Error("bench: iterations must be >= 1");
+  if (repeats < 1) throw Error("bench: repeats must be >= 1");
+}
+
+std::int64_t obs_dim_of(const train::TrainConfig& c) {
+  return static_cast<std::int64_t>(env::make_env(c.env, c.env_settings)->spec().observation.size());
+}
+
+std::int64_t action_dim_of(const train::TrainConfig& c) {
+  return env::make_env(c.env, c.env_settings)->spec().action_dim;
+}
+
+// A replay memory of `n` transitions of random frames (uniform bytes) or states (standard
+// normal), uniform actions and normal rewards, in episodes of 200 transitions.
+template <class T>
+agent::ReplayMemory<T> filled_memory(std::int64_t n, std::int64_t frame_size,
+                                     std::int64_t stack, std::int64_t action_dim) {
+  agent::ReplayMemory<T> m(n, frame_size, stack, action_dim);
+  Rng rng(7);
+  std::vector<T> frame(static_cast<std::size_t>(frame_size));
+  std::vector<float> action(static_cast<std::size_t>(action_dim));
+  const auto refill = [&] {
+    for (T& x : frame) {
+      if constexpr (std::is_same_v<T, std::uint8_t>) x = static_cast<T>(rng.below(256));
+      else x = static_cast<T>(rng.normal());
+    }
+  };
+  refill();
+  m.begin_episode(frame);
+  for (std::int64_t i = 0; i < n; ++i) {
+    refill();
+    for (float& a : action) a = static_cast<float>(rng.uniform(-1.0, 1.0));
+    const bool end = (i + 1) % 200 == 0;
+    m.add(action, static_cast<float>(rng.normal()), false, end, frame);
+    if (end) m.begin_episode(frame);
+  }
+  return m;
+}
+
+// Shell-quotes one argument for popen(): 'it''s' style.
+std::string quoted(const std::string& s) {
+  std::string out = "'";
+  for (char ch : s) out += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return out + "'";
+}
+
+}  // namespace
+
+train::TrainConfig variant_config(const std::string& env, const std::string& observation,
+                                  const std::string& variant) {
+  if (observation != "pixels" && observation != "state")
+    throw Error("unknown observation '" + observation + "' (known: pixels, state)");
+  train::TrainConfig c;
+  c.env = env;
+  c.observation = observation;
+  std::string name = variant;
+  const bool consolidated = name.rfind("C-", 0) == 0;
+  if (consolidated) name = name.substr(2);
+  if (name == "DDPG" || name == "TD3") {
+    train::apply_baseline(c, name == "DDPG" ? "ddpg" : "td3");
+    c.consolidated = consolidated;
+  } else if (name.rfind("DACN-", 0) == 0 &&
+             (name == "DACN-S" || name == "DACN-TD" || name == "DACN-G" || name == "DACN-H")) {
+    c.rule = name.substr(5);
+    c.consolidated = consolidated;
+  } else {
+    throw Error("unknown variant '" + variant +
+                "' (known: C-DACN-<rule> or DACN-<rule> with rule S, TD, G or H; DDPG, C-DDPG, "
+                "TD3, C-TD3)");
+  }
+  c.validate();
+  return c;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) throw Error("median of no samples");
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+// The replay memory and learner of one SyntheticLearner; T is the frame element type.
+struct SyntheticLearner::State {
+  virtual ~State() = default;
+  virtual void iteration() = 0;
+};
+
+namespace {
+template <class T>
+struct SyntheticState : SyntheticLearner::State {
+  SyntheticState(const train::TrainConfig& cfg, std::int64_t memory)
+      : c(cfg),
+        obs_dim(obs_dim_of(cfg)),
+        n(action_dim_of(cfg)),
+        stack(cfg.pixels() ? cfg.frames : 1),
+        replay(filled_memory<T>(memory, cfg.pixels() ? env::kPixelCount : obs_dim, stack, n)),
+        learner(cfg.net_config(obs_dim, n), cfg.learner_config()) {}
+
+  void iteration() override {
+    replay.sample(rng, 1, batch);  // a stored observation to act on
+    learner.act(train::as_tensors<T>(batch, c.pixels(), stack, obs_dim, n).obs);
+    replay.sample(rng, c.batch_size, batch);
+    learner.update(train::as_tensors<T>(batch, c.pixels(), stack, obs_dim, n));
+    if (c.target_period > 0 && ++t % c.target_period == 0) learner.sync_target();
+  }
+
+  train::TrainConfig c;
+  std::int64_t obs_dim, n, stack, t = 0;
+  agent::ReplayMemory<T> replay;
+  agent::Learner learner;
+  typename agent::ReplayMemory<T>::Batch batch;
+  Rng rng{11};
+};
+}  // namespace
+
+SyntheticLearner::SyntheticLearner(const train::TrainConfig& c, std::int64_t memory) {
+  if (memory < c.batch_size) throw Error("bench: the replay memory must hold at least a batch");
+  if (c.pixels()) s_ = std::make_unique<SyntheticState<std::uint8_t>>(c, memory);
+  else s_ = std::make_unique<SyntheticState<float>>(c, memory);
+}
+
+SyntheticLearner::~SyntheticLearner() = default;
+
+void SyntheticLearner::run(std::int64_t iterations) {
+  for (std::int64_t i = 0; i < iterations; ++i) s_->iteration();
+}
+
+std::vector<double> learner_rates(const train::TrainConfig& c, std::int64_t iterations,
+                                  int repeats, std::int64_t memory) {
+  check_counts(iterations, repeats);
+  SyntheticLearner learner(c, memory);
+  learner.run(5);  // warm-up: first-call allocations, oneDNN primitive creation
+  std::vector<double> rates;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = Clock::now();
+    learner.run(iterations);
+    rates.push_back(static_cast<double>(iterations) / seconds_since(start));
+  }
+  return rates;
+}
+
+std::vector<double> training_rates(const train::TrainConfig& base, std::int64_t iterations,
+                                   int repeats) {
+  check_counts(iterations, repeats);
+  train::TrainConfig c = base;
+  c.iterations = iterations;
+  c.eval_every = iterations;
+  c.eval_steps = 1;
+  c.eps_start = c.eps_end = 0;
+  c.random_steps = 0;
+  c.warmup = c.batch_size;
+  c.checkpoint_every = 0;
+  std::vector<double> rates;
+  for (int r = 0; r < repeats; ++r) {
+    const fs::path dir = fs::temp_directory_path() /
+                         ("cdacn-bench-" + std::to_string(::getpid()) + "-" + std::to_string(r));
+    fs::remove_all(dir);
+    double wall = 0;
+    train::TrainHooks hooks;
+    hooks.on_eval = [&](const train::MetricsRow& row) { wall = row.wall_seconds; };
+    try {
+      train::train(c, dir.string(), hooks);
+    } catch (...) {
+      fs::remove_all(dir);
+      throw;
+    }
+    fs::remove_all(dir);
+    rates.push_back(static_cast<double>(iterations) / wall);
+  }
+  return rates;
+}
+
+std::vector<double> act_latency_us(const train::TrainConfig& c, int calls, int repeats) {
+  check_counts(calls, repeats);
+  const auto env = env::make_env(c.env, c.env_settings);
+  train::Observer obs(*env, c.pixels(), static_cast<int>(c.frames));
+  obs.reset(0);
+  agent::Learner learner(c.net_config(obs.obs_dim(), env->spec().action_dim),
+                         c.learner_config());
+  const torch::Tensor x = obs.tensor();
+  for (int i = 0; i < 10; ++i) learner.act(x);
+  std::vector<double> out;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = Clock::now();
+    for (int i = 0; i < calls; ++i) learner.act(x);
+    out.push_back(1e6 * seconds_since(start) / calls);
+  }
+  return out;
+}
+
+std::vector<double> env_rates(const std::string& name, bool render, std::int64_t steps,
+                              int repeats) {
+  check_counts(steps, repeats);
+  const auto env = env::make_env(name);
+  env->reset(0);
+  const auto dim = static_cast<std::size_t>(env->spec().action_dim);
+  constexpr std::size_t kTable = 4096;  // a power of two: the index wraps with a mask
+  Rng rng(12345);
+  std::vector<double> actions(kTable * dim);
+  for (double& a : actions) a = rng.uniform(-1.0, 1.0);
+  std::vector<float> state(env->spec().observation.size());
+  std::vector<std::uint8_t> frame(env::kPixelCount);
+  std::uint64_t sink = 0;  // keeps the observations alive for the optimiser
+  std::vector<double> rates;
+  std::size_t i = 0;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = Clock::now();
+    for (std::int64_t k = 0; k < steps; ++k) {
+      const auto res = env->step({&actions[i * dim], dim});
+      i = (i + 1) & (kTable - 1);
+      if (render) {
+        env->render_gray(frame);
+        sink += frame[static_cast<std::size_t>(k) % frame.size()];
+      } else {
+        env->observe(state);
+        sink += static_cast<std::uint64_t>(state[0] > 0);
+      }
+      if (res.done()) env->reset();
+    }
+    rates.push_back(static_cast<double>(steps) / seconds_since(start));
+  }
+  if (sink == 1) std::fputc('\0', stderr);  // practically never; makes `sink` observable
+  return rates;
+}
+
+double replay_bytes_per_transition(const train::TrainConfig& c, std::int64_t capacity) {
+  const std::int64_t n = action_dim_of(c);
+  const std::int64_t bytes =
+      c.pixels() ? agent::ReplayMemory<std::uint8_t>::bytes_for(capacity, env::kPixelCount,
+                                                                c.frames, n)
+                 : agent::ReplayMemory<float>::bytes_for(capacity, obs_dim_of(c), 1, n);
+  return static_cast<double>(bytes) / static_cast<double>(capacity);
+}
+
+Reference parse_reference_output(const std::string& text) {
+  Reference r;
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception&) {
+    r.why = "the reference printed no JSON result";
+    return r;
+  }
+  if (!j.is_object()) {
+    r.why = "the reference's result is not a JSON object";
+    return r;
+  }
+  if (j.contains("error") && j["error"].is_string()) {
+    r.why = j["error"].get<std::string>();
+    return r;
+  }
+  const auto rates = j.find("iterations_per_second");
+  if (rates == j.end() || !rates->is_array() || rates->empty()) {
+    r.why = "the reference's result has no iterations_per_second";
+    return r;
+  }
+  for (const auto& x : *rates) {
+    if (!x.is_number() || !std::isfinite(x.get<double>()) || x.get<double>() <= 0) {
+      r.why = "the reference's iterations_per_second holds a value that is not a positive number";
+      r.rates.clear();
+      return r;
+    }
+    r.rates.push_back(x.get<double>());
+  }
+  r.version = j.value("torch", "");
+  r.available = true;
+  return r;
+}
+
+bool reference_supports(const train::TrainConfig& c) {
+  return !c.twin_critics && c.tau == 0 && c.policy_delay == 1 && c.target_noise == 0 &&
+         c.critic_weight_decay == 0 && c.routing == "both" && c.features == 256 &&
+         c.head_hidden == 128 && c.batch_size == 32 && c.frames == 4;
+}
+
+Reference run_reference(const std::string& python, const std::string& script,
+                        const train::TrainConfig& c, std::int64_t obs_dim,
+                        std::int64_t action_dim, std::int64_t iterations, int repeats) {
+  check_counts(iterations, repeats);
+  Reference r;
+  if (!reference_supports(c)) {
+    r.why = "the reference implements the thesis's variants only (not " + c.variant() + ")";
+    return r;
+  }
+  if (python.find('/') != std::string::npos && !fs::exists(python)) {
+    r.why = "no Python interpreter at " + python;
+    return r;
+  }
+  if (!fs::exists(script)) {
+    r.why = "no reference script at " + script;
+    return r;
+  }
+  const std::string cmd =
+      quoted(python) + " " + quoted(script) + " --observation " + c.observation + " --arch " +
+      (c.consolidated ? "consolidated" : "separate") + " --rule " + c.rule + " --obs-dim " +
+      std::to_string(obs_dim) + " --action-dim " + std::to_string(action_dim) + " --threads " +
+      std::to_string(c.resolved_threads()) + " --iterations " + std::to_string(iterations) +
+      " --repeats " + std::to_string(repeats) + " --target-period " +
+      std::to_string(c.target_period > 0 ? c.target_period : 512) + " 2>&1";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  if (!pipe) {
+    r.why = "cannot start " + python;
+    return r;
+  }
+  std::string out;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, pipe.get())) out += buf;
+  const int status = pclose(pipe.release());
+  // The result is the last line; anything before it (warnings) is ignored.
+  std::string last = out;
+  while (!last.empty() && last.back() == '\n') last.pop_back();
+  last = last.substr(last.find_last_of('\n') == std::string::npos ? 0 : last.find_last_of('\n') + 1);
+  r = parse_reference_output(last);
+  if (!r.available && status != 0 && r.why.rfind("the reference printed no JSON", 0) == 0)
+    r.why = "the reference failed: " + (last.empty() ? "no output" : last);
+  return r;
+}
+
+double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
+                       std::int64_t action_dim) {
+  // Multiply-adds per sample of each part of the networks (src/nn/networks.cpp).
+  double torso = 0, first = 0;
+  if (c.pixels()) {
+    first = 20.0 * 20 * 64 * (c.frames * 8 * 8);   // conv 8x8/4 -> 64x20x20
+    torso = first + 9.0 * 9 * 64 * (64 * 4 * 4)     // conv 4x4/2 -> 64x9x9
+            + 7.0 * 7 * 64 * (64 * 3 * 3)           // conv 3x3/1 -> 64x7x7
+            + 64.0 * 7 * 7 * c.features;            // fc -> features
+  } else {
+    first = static_cast<double>(obs_dim) * c.features;
+    torso = first;
+  }
+  const double h = static_cast<double>(c.head_hidden), f = static_cast<double>(c.features);
+  const double n = static_cast<double>(action_dim);
+  const double actor = f * h + h * n, critic = (f + n) * h + h;
+  const double torsos = c.consolidated ? 1 : 2;  // forward passes through torsos per batch
+  const double per_sample =
+      2 * (torsos * torso + actor + critic)        // target and online forward
+      + (c.rule == "G" || c.rule == "H" ? 2 * critic : critic)  // Q(s, pi(s)) [+ dQ/da]
+      + 2 * (actor + critic)                       // weight and input gradients of the heads
+      + torsos * (2 * torso - first);              // torso gradients (no input gradient)
+  return 2 * (per_sample * static_cast<double>(c.batch_size) + torso + actor);  // + act
+}
+
+std::string machine_description() {
+  std::string model = "unknown CPU";
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(cpuinfo, line)) {
+    if (line.rfind("model name", 0) == 0 && line.find(':') != std::string::npos) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  }
+  return model + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores";
+}
+
+}  // namespace cdacn::bench

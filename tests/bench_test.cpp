@@ -1,0 +1,247 @@
+// `cdacn bench` (src/bench/bench.cpp, src/cli/bench.cpp): variant names, the FLOP count by
+// hand, replay bytes, the PyTorch-Python reference's protocol (a stand-in script and the real
+// bench/reference.py), and the command's bad-input handling. Speed itself is never asserted.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "bench/bench.hpp"
+#include "core/allocator.hpp"
+#include "core/error.hpp"
+#include "test_util.hpp"
+#include "train/trainer.hpp"
+
+namespace cdacn::bench {
+namespace {
+
+using cdacn::testing::TempDir;
+namespace fs = std::filesystem;
+
+struct Output {
+  int status;
+  std::string text;  // stdout and stderr
+};
+
+Output run_cdacn(const std::string& args) {
+  std::FILE* p = popen((std::string(CDACN_BINARY) + " " + args + " 2>&1").c_str(), "r");
+  Output o{-1, ""};
+  if (!p) return o;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, p)) o.text += buf;
+  const int rc = pclose(p);
+  o.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  return o;
+}
+
+const std::string kReference = std::string(CDACN_SOURCE_DIR) + "/bench/reference.py";
+
+TEST(BenchVariants, NamesMapToTheLearnerSwitches) {
+  auto c = variant_config("acrobot", "pixels", "C-DACN-S");
+  EXPECT_TRUE(c.consolidated);
+  EXPECT_EQ(c.rule, "S");
+  EXPECT_TRUE(c.pixels());
+  EXPECT_EQ(c.variant(), "C-DACN-S");
+  c = variant_config("bounce", "state", "DACN-TD");
+  EXPECT_FALSE(c.consolidated);
+  EXPECT_EQ(c.rule, "TD");
+  EXPECT_EQ(c.env, "bounce");
+  c = variant_config("pendulum", "state", "TD3");
+  EXPECT_TRUE(c.twin_critics);
+  EXPECT_FALSE(c.consolidated);
+  EXPECT_EQ(c.variant(), "TD3");
+  c = variant_config("pendulum", "state", "C-DDPG");
+  EXPECT_GT(c.tau, 0);
+  EXPECT_TRUE(c.consolidated);
+  EXPECT_EQ(c.variant(), "C-DDPG");
+}
+
+TEST(BenchVariants, UnknownNamesAreErrors) {
+  for (const char* bad : {"", "C-DACN-X", "dacn-g", "C-", "DACN-", "C-C-DACN-G", "SAC"}) {
+    try {
+      variant_config("acrobot", "pixels", bad);
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("unknown variant"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(variant_config("acrobot", "rgb", "C-DACN-G"), Error);
+  EXPECT_THROW(variant_config("no-such-env", "state", "C-DACN-G"), Error);
+}
+
+TEST(BenchStatistics, MedianOfOddAndEvenCounts) {
+  EXPECT_DOUBLE_EQ(median({3, 1, 2}), 2);
+  EXPECT_DOUBLE_EQ(median({4, 1, 3, 2}), 2.5);
+  EXPECT_DOUBLE_EQ(median({7}), 7);
+  EXPECT_THROW(median({}), Error);
+}
+
+TEST(BenchArithmetic, PixelIterationFlopsByHand) {
+  // Multiply-adds per sample: torso Mt = conv1 20*20*64*256 (M1 = 6,553,600) + conv2
+  // 9*9*64*1024 (5,308,416) + conv3 7*7*64*576 (1,806,336) + fc 3136*256 (802,816)
+  // = 14,471,168; actor head Ma = 256*128 + 128 = 32,896; critic head Mc = 257*128 + 128
+  // = 33,024. Per sample: target + online forward 2 (Mt + Ma + Mc) = 29,074,176; Q(s, pi) and
+  // dQ/da 2 Mc = 66,048; head gradients 2 (Ma + Mc) = 131,840; torso gradients 2 Mt - M1 =
+  // 22,388,736; total 51,660,800. Batch 32 plus the act (Mt + Ma), times 2 FLOP:
+  // 2 * (51,660,800 * 32 + 14,504,064) = 3,335,299,328.
+  const auto c = variant_config("acrobot", "pixels", "C-DACN-G");
+  EXPECT_DOUBLE_EQ(iteration_flops(c, 6, 1), 3'335'299'328.0);
+  // The S rule needs Q(s, pi) but no dQ/da: 33,024 fewer per sample.
+  const auto s = variant_config("acrobot", "pixels", "C-DACN-S");
+  EXPECT_DOUBLE_EQ(iteration_flops(s, 6, 1), 3'335'299'328.0 - 2.0 * 33'024 * 32);
+  // Separate: a second torso in both forward passes and in the gradients.
+  const auto d = variant_config("acrobot", "pixels", "DACN-G");
+  EXPECT_DOUBLE_EQ(iteration_flops(d, 6, 1),
+                   3'335'299'328.0 + 2.0 * 32 * (2 * 14'471'168.0 + 2 * 14'471'168.0 - 6'553'600));
+}
+
+TEST(BenchReplay, PixelTransitionsFitTheBudget) {
+  const auto c = variant_config("acrobot", "pixels", "C-DACN-G");
+  const double b = replay_bytes_per_transition(c, 100'000);
+  // Each frame is stored once (84*84 bytes) plus history and episode-end slack, and per
+  // transition its action, reward and flags: between one frame and the 0.8 GB / 100k bar.
+  EXPECT_GT(b, 84.0 * 84);
+  EXPECT_LT(b * 100'000, 0.8e9);
+  const auto s = variant_config("acrobot", "state", "C-DACN-G");
+  EXPECT_LT(replay_bytes_per_transition(s, 100'000), 100);
+}
+
+TEST(BenchReference, ParsesTheResultLine) {
+  auto r = parse_reference_output(R"({"torch": "1.13.0a0", "iterations_per_second": [10, 12.5]})");
+  ASSERT_TRUE(r.available) << r.why;
+  EXPECT_EQ(r.rates, (std::vector<double>{10, 12.5}));
+  EXPECT_EQ(r.version, "1.13.0a0");
+  r = parse_reference_output(R"({"error": "cannot import torch"})");
+  EXPECT_FALSE(r.available);
+  EXPECT_EQ(r.why, "cannot import torch");
+  for (const char* bad : {"", "Traceback (most recent call last):", "[1, 2]", "{}",
+                          R"({"iterations_per_second": []})", R"({"iterations_per_second": [1, -2]})",
+                          R"({"iterations_per_second": ["fast"]})"}) {
+    r = parse_reference_output(bad);
+    EXPECT_FALSE(r.available) << bad;
+    EXPECT_FALSE(r.why.empty()) << bad;
+    EXPECT_TRUE(r.rates.empty()) << bad;
+  }
+}
+
+TEST(BenchReference, RunsAStandInScriptAndReportsFailures) {
+  TempDir dir;
+  const auto c = variant_config("acrobot", "state", "C-DACN-G");
+  // The stand-in echoes its arguments into the result, so the command line is checked too.
+  const std::string ok = dir.write("ok.py",
+      "import json, sys\n"
+      "print('a warning line')\n"
+      "print(json.dumps({'torch': 'x', 'iterations_per_second': [1.5, 2.5], 'argv': sys.argv[1:]}))\n");
+  auto r = run_reference("/usr/bin/python3", ok, c, 4, 1, 7, 2);
+  ASSERT_TRUE(r.available) << r.why;
+  EXPECT_EQ(r.rates, (std::vector<double>{1.5, 2.5}));
+
+  const std::string fails = dir.write("fails.py", "import sys\nprint('boom')\nsys.exit(1)\n");
+  r = run_reference("/usr/bin/python3", fails, c, 4, 1, 7, 2);
+  EXPECT_FALSE(r.available);
+  EXPECT_EQ(r.why, "the reference failed: boom");
+
+  r = run_reference("/no/such/python3", ok, c, 4, 1, 7, 2);
+  EXPECT_FALSE(r.available);
+  EXPECT_NE(r.why.find("no Python interpreter"), std::string::npos);
+  r = run_reference("/usr/bin/python3", dir.file("missing.py"), c, 4, 1, 7, 2);
+  EXPECT_NE(r.why.find("no reference script"), std::string::npos);
+  r = run_reference("/usr/bin/python3", ok, variant_config("pendulum", "state", "TD3"), 3, 1, 7, 2);
+  EXPECT_FALSE(r.available);
+  EXPECT_NE(r.why.find("thesis's variants only"), std::string::npos);
+}
+
+TEST(BenchReference, TheRealReferenceRunsWithDebiansTorch) {
+  // scripts/setup.sh installs python3-torch, so the reference must run, not be skipped.
+  auto c = variant_config("acrobot", "state", "DACN-H");
+  const auto r = run_reference("/usr/bin/python3", kReference, c, 4, 1, 20, 2);
+  ASSERT_TRUE(r.available) << r.why;
+  ASSERT_EQ(r.rates.size(), 2u);
+  for (double x : r.rates) EXPECT_GT(x, 0);
+}
+
+TEST(BenchMeasurements, EveryMeasurementGivesOnePositiveSamplePerRepeat) {
+  auto c = variant_config("acrobot", "state", "C-DACN-G");
+  train::configure_compute(c);
+  const auto all_positive = [](const std::vector<double>& v, std::size_t n) {
+    if (v.size() != n) return false;
+    for (double x : v)
+      if (!(x > 0) || !std::isfinite(x)) return false;
+    return true;
+  };
+  EXPECT_TRUE(all_positive(learner_rates(c, 20, 3), 3));
+  EXPECT_TRUE(all_positive(act_latency_us(c, 20, 2), 2));
+  EXPECT_TRUE(all_positive(env_rates("bounce", true, 1000, 2), 2));
+  EXPECT_TRUE(all_positive(env_rates("acrobot", false, 1000, 1), 1));
+  const auto before = std::distance(fs::directory_iterator(fs::temp_directory_path()),
+                                    fs::directory_iterator());
+  EXPECT_TRUE(all_positive(training_rates(c, 50, 2), 2));
+  const auto after = std::distance(fs::directory_iterator(fs::temp_directory_path()),
+                                   fs::directory_iterator());
+  EXPECT_LE(after, before);  // the temporary run directories are removed
+  EXPECT_THROW(learner_rates(c, 0, 1), Error);
+  EXPECT_THROW(learner_rates(c, 10, 0), Error);
+  EXPECT_THROW(SyntheticLearner(c, 8), Error);  // fewer transitions than a batch
+  EXPECT_THROW(env_rates("nope", false, 10, 1), Error);
+}
+
+TEST(BenchAllocator, GlibcAcceptsTheSettings) { EXPECT_TRUE(keep_freed_memory()); }
+
+TEST(BenchCommand, PrintsTheSectionsAndWritesJson) {
+  TempDir dir;
+  const std::string json = dir.file("bench.json");
+  const auto o = run_cdacn("bench --observation state --only learner,reference,replay "
+                           "--iterations 20 --repeats 2 --json " + json);
+  ASSERT_EQ(o.status, 0) << o.text;
+  EXPECT_NE(o.text.find("acrobot state C-DACN-G, 1 thread(s)"), std::string::npos) << o.text;
+  EXPECT_NE(o.text.find("learner iteration (synthetic, batch 32)"), std::string::npos);
+  EXPECT_NE(o.text.find("C++ / Python (medians)"), std::string::npos) << o.text;
+  EXPECT_NE(o.text.find("replay bytes per transition (state)"), std::string::npos);
+  EXPECT_EQ(o.text.find("training iteration"), std::string::npos);  // not asked for
+  const auto j = nlohmann::json::parse(cdacn::testing::read_file(json));
+  EXPECT_EQ(j.at("learner_iterations_per_second").size(), 2u);
+  EXPECT_EQ(j.at("reference_iterations_per_second").size(), 2u);
+  EXPECT_GT(j.at("ratio_to_reference").get<double>(), 0);
+  EXPECT_EQ(j.at("threads").get<int>(), 1);
+}
+
+TEST(BenchCommand, BadInputIsOneLineAndNothingIsOverwritten) {
+  TempDir dir;
+  const std::string existing = dir.write("old.json", "keep me\n");
+  const struct {
+    std::string args, message;
+  } cases[] = {
+      {"bench --variant C-DACN-X", "unknown variant 'C-DACN-X'"},
+      {"bench --observation rgb", "unknown observation 'rgb'"},
+      {"bench --env nowhere", "nowhere"},
+      {"bench --only learner,speed", "--only: unknown section 'speed'"},
+      {"bench --repeats 0", "--repeats"},
+      {"bench --threads -1", "--threads"},
+      {"bench --set agent.gamma=2", "agent.gamma"},
+      {"bench --only replay --json " + existing, "already exists"},
+  };
+  for (const auto& c : cases) {
+    const auto o = run_cdacn(c.args);
+    EXPECT_EQ(o.status, 2) << c.args << ": " << o.text;
+    EXPECT_NE(o.text.find(c.message), std::string::npos) << c.args << ": " << o.text;
+    EXPECT_EQ(std::count(o.text.begin(), o.text.end(), '\n'), 1) << c.args << ": " << o.text;
+  }
+  EXPECT_EQ(cdacn::testing::read_file(existing), "keep me\n");
+}
+
+TEST(BenchCommand, AMissingReferenceIsReportedNotFatal) {
+  const auto o = run_cdacn("bench --observation state --only reference --iterations 5 "
+                           "--repeats 1 --python /no/such/python3");
+  EXPECT_EQ(o.status, 0) << o.text;
+  EXPECT_NE(o.text.find("not available: no Python interpreter at /no/such/python3"),
+            std::string::npos)
+      << o.text;
+}
+
+}  // namespace
+}  // namespace cdacn::bench
