@@ -153,7 +153,12 @@ TEST(BenchReference, RunsAStandInScriptAndReportsFailures) {
   EXPECT_NE(r.why.find("no reference script"), std::string::npos);
   r = run_reference("/usr/bin/python3", ok, variant_config("pendulum", "state", "TD3"), 3, 1, 7, 2);
   EXPECT_FALSE(r.available);
-  EXPECT_NE(r.why.find("thesis's variants only"), std::string::npos);
+  EXPECT_NE(r.why.find("thesis's variants in fp32 only"), std::string::npos);
+  auto low = c;
+  low.precision = "bf16";
+  r = run_reference("/usr/bin/python3", ok, low, 4, 1, 7, 2);
+  EXPECT_FALSE(r.available);
+  EXPECT_NE(r.why.find("in bf16"), std::string::npos) << r.why;
 }
 
 TEST(BenchReference, TheRealReferenceRunsWithDebiansTorch) {
@@ -198,7 +203,7 @@ TEST(BenchCommand, PrintsTheSectionsAndWritesJson) {
   const auto o = run_cdacn("bench --observation state --only learner,reference,replay "
                            "--iterations 20 --repeats 2 --json " + json);
   ASSERT_EQ(o.status, 0) << o.text;
-  EXPECT_NE(o.text.find("acrobot state C-DACN-G, 1 thread(s)"), std::string::npos) << o.text;
+  EXPECT_NE(o.text.find("acrobot state C-DACN-G fp32, 1 thread(s)"), std::string::npos) << o.text;
   EXPECT_NE(o.text.find("learner iteration (synthetic, batch 32)"), std::string::npos);
   EXPECT_NE(o.text.find("C++ / Python (medians)"), std::string::npos) << o.text;
   EXPECT_NE(o.text.find("replay bytes per transition (state)"), std::string::npos);

@@ -3,6 +3,8 @@
 // that one actor step moves pi(s) along deltaA while critic steps reduce the TD error.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "agent/learner.hpp"
 #include "core/error.hpp"
 #include "nn/networks.hpp"
@@ -216,6 +218,54 @@ TEST(Learner, DeltaAIsAConstantNoActorGradientReachesTheCritic) {
     const auto g = item.value().grad();
     EXPECT_TRUE(!g.defined() || g.abs().sum().item<float>() == 0.0f) << item.key();
   }
+}
+
+TEST(Learner, Bf16ModeStillLearnsAndKeepsFp32State) {
+  // run.precision = "bf16": conv/linear layers in bfloat16, everything the learner keeps in
+  // fp32. The critic still fits a fixed batch and the actor still moves along deltaA.
+  for (bool pixels : {false, true}) {
+    torch::manual_seed(3);
+    nn::NetConfig net = state_net(true);
+    TrainBatch batch = random_batch(16, 5, 2);
+    if (pixels) {
+      net.pixels = true;
+      batch.obs = torch::randint(0, 256, {16, 4, 84, 84}, torch::kUInt8);
+      batch.next_obs = torch::randint(0, 256, {16, 4, 84, 84}, torch::kUInt8);
+    }
+    LearnerConfig lc;
+    lc.critic_lr = 1e-3;
+    lc.actor_lr = 1e-3;
+    lc.bf16 = true;
+    Learner learner(net, lc);
+    const auto t = learner.compute_terms(batch);
+    for (const auto& x : {t.y, t.q_a, t.pi, t.delta_a, t.critic_loss, t.actor_loss})
+      EXPECT_EQ(x.scalar_type(), torch::kFloat32) << "pixels " << pixels;
+    const auto pi0 = learner.act(batch.obs);
+    EXPECT_EQ(pi0.scalar_type(), torch::kFloat32);
+    const double first = learner.update(batch).critic_loss;
+    double last = first;
+    for (int i = 0; i < 60; ++i) last = learner.update(batch).critic_loss;
+    EXPECT_TRUE(std::isfinite(last));
+    EXPECT_LT(last, 0.5 * first) << "pixels " << pixels;
+    for (const auto& p : learner.online()->parameters()) EXPECT_EQ(p.scalar_type(), torch::kFloat32);
+    // Evaluation in the mode: finite values, actions in range.
+    const auto probe = learner.act_and_value(batch.obs);
+    EXPECT_TRUE(torch::isfinite(probe.q).all().item<bool>());
+    EXPECT_LE(probe.action.abs().max().item<float>(), 1.0f);
+  }
+  // And the difference from fp32 is bfloat16-sized: visible, but small.
+  torch::manual_seed(4);
+  const auto batch = random_batch(16, 5, 2);
+  LearnerConfig lc;
+  Learner exact(state_net(true), lc);
+  lc.bf16 = true;
+  Learner low(state_net(true), lc);
+  low.online()->copy_from(*exact.online());
+  low.sync_target();
+  const auto qe = exact.compute_terms(batch).q_a, ql = low.compute_terms(batch).q_a;
+  const double diff = (qe - ql).abs().max().item<double>(), scale = qe.abs().max().item<double>();
+  EXPECT_GT(diff, 0.0);
+  EXPECT_LT(diff, 0.05 * scale + 1e-3);
 }
 
 TEST(Learner, SameSeedSameUpdates) {

@@ -1,5 +1,7 @@
 #include "agent/learner.hpp"
 
+#include <ATen/autocast_mode.h>
+
 #include "core/error.hpp"
 
 namespace cdacn::agent {
@@ -26,6 +28,29 @@ torch::Tensor target_shift_loss(const torch::Tensor& pi, const torch::Tensor& de
 }
 
 namespace {
+// CPU autocast to bfloat16 for the scope (what `with torch.autocast("cpu")` does in Python);
+// does nothing when off.
+class Bf16Autocast {
+ public:
+  explicit Bf16Autocast(bool on) : on_(on) {
+    if (!on_) return;
+    was_enabled_ = at::autocast::is_cpu_enabled();
+    at::autocast::set_cpu_enabled(true);
+    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+    at::autocast::increment_nesting();
+  }
+  ~Bf16Autocast() {
+    if (!on_) return;
+    if (at::autocast::decrement_nesting() == 0) at::autocast::clear_cache();
+    at::autocast::set_cpu_enabled(was_enabled_);
+  }
+  Bf16Autocast(const Bf16Autocast&) = delete;
+  Bf16Autocast& operator=(const Bf16Autocast&) = delete;
+
+ private:
+  bool on_, was_enabled_ = false;
+};
+
 torch::optim::Adam make_adam(std::vector<torch::Tensor> params, double lr,
                              double weight_decay = 0) {
   if (!(lr > 0)) throw Error("learning rate must be > 0");
@@ -62,6 +87,7 @@ torch::Tensor Learner::smoothing_noise(const torch::Tensor& like) {
 }
 
 Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
+  const Bf16Autocast precision(cfg_.bf16);
   Terms t;
   // Eq. (1) target from the frozen copies: y = r + gamma Q-(s', pi-(s')); for TD3 the target
   // action is smoothed and Q- is the smaller of the two target critics.
@@ -72,23 +98,25 @@ Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
     torch::Tensor next_a = target_->pi(next.actor);
     if (cfg_.target_noise > 0)
       next_a = smoothed_target_action(next_a, smoothing_noise(next_a), cfg_.target_noise_clip);
-    torch::Tensor next_q = target_->q(next.critic, next_a);
-    if (target_->twin()) next_q = clipped_double_q(next_q, target_->q2(next.critic2, next_a));
+    torch::Tensor next_q = target_->q(next.critic, next_a).to(torch::kFloat32);
+    if (target_->twin())
+      next_q = clipped_double_q(next_q, target_->q2(next.critic2, next_a).to(torch::kFloat32));
     t.y = critic_target(b.reward, b.terminated, cfg_.gamma, next_q);
   }
   t.y = t.y.clone();  // an ordinary tensor: inference tensors must not enter the autograd graph
 
   const auto f = online_->features(b.obs);  // one torso pass when consolidated
-  t.q_a = online_->q(f.critic, b.action);
+  // Terms are fp32 in either precision (.to() is a no-op in fp32).
+  t.q_a = online_->q(f.critic, b.action).to(torch::kFloat32);
   t.delta_c = t.y - t.q_a;
   t.critic_loss = 0.5 * t.delta_c.pow(2).mean();
   if (online_->twin()) {
-    t.q2_a = online_->q2(f.critic2, b.action);
+    t.q2_a = online_->q2(f.critic2, b.action).to(torch::kFloat32);
     t.delta_c2 = t.y - t.q2_a;
     t.critic_loss = t.critic_loss + 0.5 * t.delta_c2.pow(2).mean();
   }
   if (!with_actor) return t;
-  t.pi = online_->pi(f.actor);
+  t.pi = online_->pi(f.actor).to(torch::kFloat32);
 
   // Q(s, pi(s)) and dQ/da at a = pi(s): the critic evaluated at the policy's action, with no
   // gradient into any parameter (deltaA is a constant, SPEC step 6).
@@ -102,10 +130,10 @@ Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
     const torch::Tensor pi_in = in.pi.clone().requires_grad_(true);
     const torch::Tensor q_pi = online_->q(critic_features, pi_in);
     in.dq_da = torch::autograd::grad({q_pi.sum()}, {pi_in})[0];
-    in.q_pi = q_pi.detach();
+    in.q_pi = q_pi.detach().to(torch::kFloat32);
   } else {
     torch::NoGradGuard no_grad;
-    in.q_pi = online_->q(critic_features, in.pi);
+    in.q_pi = online_->q(critic_features, in.pi).to(torch::kFloat32);
   }
   t.delta_a = actor_direction(cfg_.rule, in, cfg_.guards);
   t.actor_loss = target_shift_loss(t.pi, t.delta_a);
@@ -136,14 +164,16 @@ UpdateStats Learner::update(const TrainBatch& b) {
 
 torch::Tensor Learner::act(const torch::Tensor& obs) {
   c10::InferenceMode guard;
-  return online_->act(obs);
+  const Bf16Autocast precision(cfg_.bf16);
+  return online_->act(obs).to(torch::kFloat32);
 }
 
 Learner::Evaluation Learner::act_and_value(const torch::Tensor& obs) {
   c10::InferenceMode guard;
+  const Bf16Autocast precision(cfg_.bf16);
   const auto f = online_->features(obs);
-  const torch::Tensor a = online_->pi(f.actor);
-  return {a, online_->q(f.critic, a)};
+  const torch::Tensor a = online_->pi(f.actor).to(torch::kFloat32);
+  return {a, online_->q(f.critic, a).to(torch::kFloat32)};
 }
 
 }  // namespace cdacn::agent

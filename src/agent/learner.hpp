@@ -32,6 +32,11 @@ struct LearnerConfig {
   double target_noise_clip = 0.5;  // the noise is clipped to [-c, c]
   double critic_weight_decay = 0;  // L2 penalty on the critic's parameters (Adam weight_decay)
   std::uint64_t seed = 0;          // of the smoothing noise
+  // Lower-precision mode (run.precision = "bf16"): convolutions and linear layers run in
+  // bfloat16 under CPU autocast, forward and backward, on every pass (update, act, evaluation).
+  // Parameters, Adam state, the TD target and the losses stay fp32. Not the thesis's fp32
+  // results: bfloat16 keeps 8 significant bits (docs/benchmarks.md, "bf16").
+  bool bf16 = false;
 };
 
 // A minibatch as tensors: obs/next_obs [B, ...] (uint8 frames or float state), action [B, N],

@@ -305,7 +305,7 @@ Reference parse_reference_output(const std::string& text) {
 }
 
 bool reference_supports(const train::TrainConfig& c) {
-  return !c.twin_critics && c.tau == 0 && c.policy_delay == 1 && c.target_noise == 0 &&
+  return c.precision == "fp32" && !c.twin_critics && c.tau == 0 && c.policy_delay == 1 && c.target_noise == 0 &&
          c.critic_weight_decay == 0 && c.routing == "both" && c.features == 256 &&
          c.head_hidden == 128 && c.batch_size == 32 && c.frames == 4;
 }
@@ -316,7 +316,8 @@ Reference run_reference(const std::string& python, const std::string& script,
   check_counts(iterations, repeats);
   Reference r;
   if (!reference_supports(c)) {
-    r.why = "the reference implements the thesis's variants only (not " + c.variant() + ")";
+    r.why = "the reference implements the thesis's variants in fp32 only (not " + c.variant() +
+            (c.precision == "fp32" ? "" : " in " + c.precision) + ")";
     return r;
   }
   if (python.find('/') != std::string::npos && !fs::exists(python)) {

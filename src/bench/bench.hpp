@@ -75,7 +75,7 @@ Reference parse_reference_output(const std::string& text);
 Reference run_reference(const std::string& python, const std::string& script,
                         const train::TrainConfig& c, std::int64_t obs_dim,
                         std::int64_t action_dim, std::int64_t iterations, int repeats);
-// The reference can only run the thesis's variants (one critic, hard target copies).
+// The reference can only run the thesis's variants (one critic, hard target copies) in fp32.
 bool reference_supports(const train::TrainConfig& c);
 
 // Floating-point operations of one learner iteration (multiply-add = 2), counted from the

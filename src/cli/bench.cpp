@@ -117,10 +117,12 @@ int run_bench(const BenchOptions& o) {
                         {"env", c.env},
                         {"observation", c.observation},
                         {"variant", c.variant()},
+                        {"precision", c.precision},
                         {"threads", c.resolved_threads()},
                         {"repeats", o.repeats}};
-  std::printf("cdacn bench: %s %s %s, %d thread(s); %s; %s\n", c.env.c_str(),
-              c.observation.c_str(), c.variant().c_str(), c.resolved_threads(),
+  std::printf("cdacn bench: %s %s %s %s, %d thread(s); %s; %s\n", c.env.c_str(),
+              c.observation.c_str(), c.variant().c_str(), c.precision.c_str(),
+              c.resolved_threads(),
               bench::machine_description().c_str(), utc_now().c_str());
   double learner_median = 0;
   if (want("learner")) {

@@ -31,6 +31,8 @@ ParamSet TrainConfig::params() {
       .integer("run.eval_every", eval_every, 1, big, "iterations between evaluations")
       .integer("run.eval_steps", eval_steps, 1, big, "greedy steps per evaluation")
       .integer("run.threads", threads, 0, 256, "torch intra-op threads (0: 1 for state, 2 for pixels)")
+      .choice("run.precision", precision, {"fp32", "bf16"},
+              "fp32 (the thesis), or bf16 autocast of conv/linear layers (faster, lower precision)")
       .boolean("run.channels_last", channels_last,
                "conv torso in channels-last layout (faster; rounds differently from NCHW)")
       .integer("run.checkpoint_every", checkpoint_every, 0, big,
@@ -117,6 +119,7 @@ agent::LearnerConfig TrainConfig::learner_config() const {
   c.target_noise_clip = target_noise_clip;
   c.critic_weight_decay = critic_weight_decay;
   c.seed = static_cast<std::uint64_t>(seed) ^ 0x5eed5eedULL;
+  c.bf16 = precision == "bf16";
   return c;
 }
 

@@ -23,9 +23,11 @@ struct TrainConfig {
   std::int64_t eval_every = 2'000;
   std::int64_t eval_steps = 2'000;
   std::int64_t threads = 0;  // torch intra-op threads; 0 = auto (see resolved_threads)
-  // Pixel torso in channels-last (NHWC) layout: oneDNN's convolutions run 1.3x faster
+  // Pixel torso in channels-last (NHWC) layout: oneDNN's convolutions run 1.2-1.5x faster
   // (docs/benchmarks.md); false gives the NCHW path, which sums in another order.
   bool channels_last = true;
+  // "fp32", or "bf16": conv and linear layers in bfloat16 under CPU autocast (LearnerConfig::bf16).
+  std::string precision = "fp32";
   std::int64_t checkpoint_every = 10'000;  // iterations between checkpoints (0: only on stop)
   std::string demonstrations;  // teacher file (docs/teachers.md) prefilling replay; "" none
   // [agent]
