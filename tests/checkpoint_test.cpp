@@ -15,6 +15,8 @@
 #include <sstream>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "core/error.hpp"
 #include "test_util.hpp"
 #include "train/checkpoint.hpp"
@@ -156,6 +158,25 @@ TEST_F(BadCheckpoint, ConfigurationChanged) {
   cfg.replace(at, 19, "consolidated = false");
   std::ofstream(fs::path(run_) / "config.toml") << cfg;
   expect_refused("another configuration");
+}
+
+TEST_F(BadCheckpoint, ACheckpointFromBeforeANewKeyStillResumes) {
+  // A checkpoint written before run.channels_last and run.precision existed lacks them in its
+  // copy of the config; they take their defaults, so it still belongs to this run.
+  std::string progress = read(ckpt("progress.json"));
+  for (const std::string key : {"channels_last = true\\n", "precision = \\\"fp32\\\"\\n"}) {
+    const auto at = progress.find(key);
+    ASSERT_NE(at, std::string::npos) << key << " in " << progress.substr(0, 400);
+    progress.erase(at, key.size());
+  }
+  std::ofstream(ckpt("progress.json")) << progress;
+  auto manifest = nlohmann::json::parse(read(ckpt("manifest.json")));  // its size changed
+  manifest["files"]["progress.json"] = progress.size();
+  std::ofstream(ckpt("manifest.json")) << manifest.dump(1) << '\n';
+  const std::string straight = root_ + "/straight";
+  ASSERT_TRUE(train(small(), straight).finished);
+  ASSERT_TRUE(resume(run_).finished);
+  expect_same_results(straight, run_);
 }
 
 TEST_F(BadCheckpoint, CheckpointOfAnotherEnvironment) {

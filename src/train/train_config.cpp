@@ -324,17 +324,9 @@ std::string toml_value_text(const toml::node& node, const std::string& where) {
 }
 }  // namespace
 
-void load_toml(TrainConfig& base, const std::string& path) {
-  toml::table root;
-  try {
-    root = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    const auto& src = e.source();
-    std::string what(e.description());
-    if (src.path && src.begin.line > 0)
-      throw Error("config " + path + " line " + std::to_string(src.begin.line) + ": " + what);
-    throw Error("config " + path + ": " + what);
-  }
+namespace {
+// Applies every key of a parsed config (`path` names its source in errors).
+void apply_toml(TrainConfig& base, const toml::table& root, const std::string& path) {
   for (const auto& [section_key, section] : root) {
     const std::string section_name(section_key.str());
     const auto* table = section.as_table();
@@ -353,6 +345,28 @@ void load_toml(TrainConfig& base, const std::string& path) {
       }
     }
   }
+}
+
+template <class Parse>
+toml::table parse_or_throw(Parse&& parse, const std::string& path) {
+  try {
+    return parse();
+  } catch (const toml::parse_error& e) {
+    const auto& src = e.source();
+    std::string what(e.description());
+    if (src.begin.line > 0)
+      throw Error("config " + path + " line " + std::to_string(src.begin.line) + ": " + what);
+    throw Error("config " + path + ": " + what);
+  }
+}
+}  // namespace
+
+void load_toml(TrainConfig& base, const std::string& path) {
+  apply_toml(base, parse_or_throw([&] { return toml::parse_file(path); }, path), path);
+}
+
+void load_toml_text(TrainConfig& base, const std::string& text, const std::string& name) {
+  apply_toml(base, parse_or_throw([&] { return toml::parse(text, name); }, name), name);
 }
 
 }  // namespace cdacn::train

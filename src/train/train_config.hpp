@@ -102,5 +102,7 @@ TrainConfig preset(const std::string& name);  // Error for an unknown name
 // Reads a TOML file on top of `base`; Error naming the file (and line) on any problem:
 // unreadable, malformed, unknown table or key, wrong type, out-of-range value.
 void load_toml(TrainConfig& base, const std::string& path);
+// The same for TOML text (a checkpoint's copy of its config); `name` stands for the path.
+void load_toml_text(TrainConfig& base, const std::string& text, const std::string& name);
 
 }  // namespace cdacn::train

@@ -8,13 +8,13 @@
 #include <sstream>
 
 #include "agent/replay_memory.hpp"
-#include "train/batch_tensors.hpp"
-#include "train/checkpoint.hpp"
 #include "core/allocator.hpp"
 #include "core/error.hpp"
 #include "core/rng.hpp"
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
+#include "train/batch_tensors.hpp"
+#include "train/checkpoint.hpp"
 
 namespace cdacn::train {
 
@@ -103,8 +103,6 @@ std::span<const T> latest_frame(const Observer& o) {
   if constexpr (std::is_same_v<T, std::uint8_t>) return o.latest_pixels();
   else return o.latest_state();
 }
-
-
 
 // One run of Algorithm 2. Everything the loop carries from one iteration to the next is a
 // member, so a checkpoint can hold it and a resumed run continues exactly where it stopped.
@@ -243,7 +241,16 @@ class Run {
     } catch (const nlohmann::json::exception&) {
       throw Error("checkpoint " + (dir / "progress.json").string() + " is corrupt");
     }
-    if (p.value("config", "") != cfg_.to_toml())
+    // Compared as resolved configs, not as text: a checkpoint written before a key existed
+    // holds that key's default (e.g. run.channels_last) and still belongs to this run.
+    TrainConfig stored;
+    bool same = false;
+    try {
+      load_toml_text(stored, p.value("config", ""), (dir / "progress.json").string());
+      same = stored.to_toml() == cfg_.to_toml();
+    } catch (const Error&) {
+    }
+    if (!same)
       throw Error("checkpoint in " + dir.string() + " was written for another configuration "
                   "(environment, network or settings differ from " + out_ + "/config.toml)");
     load_learner_state(*learner_, dir / "state.pt");
@@ -356,7 +363,8 @@ class Run {
           demo_replay->sample(rng_, demo_samples, demo_batch);
           batch.append(demo_batch);
         }
-        acc_.add(learner_->update(as_tensors<T>(batch, obs_.pixels(), stack, obs_.obs_dim(), n)));
+        const auto tensors = as_tensors<T>(batch, obs_.pixels(), stack, obs_.obs_dim(), n);
+        acc_.add(learner_->update(tensors));
       }
       // Step 8: hard target copy every C iterations.
       if (cfg_.target_period > 0 && (t + 1) % cfg_.target_period == 0) learner_->sync_target();
