@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -183,12 +184,12 @@ TEST(BenchMeasurements, EveryMeasurementGivesOnePositiveSamplePerRepeat) {
   EXPECT_TRUE(all_positive(act_latency_us(c, 20, 2), 2));
   EXPECT_TRUE(all_positive(env_rates("bounce", true, 1000, 2), 2));
   EXPECT_TRUE(all_positive(env_rates("acrobot", false, 1000, 1), 1));
-  const auto before = std::distance(fs::directory_iterator(fs::temp_directory_path()),
-                                    fs::directory_iterator());
   EXPECT_TRUE(all_positive(training_rates(c, 50, 2), 2));
-  const auto after = std::distance(fs::directory_iterator(fs::temp_directory_path()),
-                                   fs::directory_iterator());
-  EXPECT_LE(after, before);  // the temporary run directories are removed
+  // Its temporary run directories (cdacn-bench-<pid>-<repeat>) are removed. Only this
+  // process's names are checked: tests running in parallel make their own temporary dirs.
+  const std::string mine = "cdacn-bench-" + std::to_string(::getpid()) + "-";
+  for (const auto& entry : fs::directory_iterator(fs::temp_directory_path()))
+    EXPECT_NE(entry.path().filename().string().rfind(mine, 0), 0u) << entry.path();
   EXPECT_THROW(learner_rates(c, 0, 1), Error);
   EXPECT_THROW(learner_rates(c, 10, 0), Error);
   EXPECT_THROW(SyntheticLearner(c, 8), Error);  // fewer transitions than a batch

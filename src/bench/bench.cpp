@@ -30,6 +30,9 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
+// env_rates() stores a digest of the observations here, so they cannot be optimised away.
+volatile std::uint64_t g_env_sink = 0;
+
 double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
@@ -237,7 +240,7 @@ std::vector<double> env_rates(const std::string& name, bool render, std::int64_t
   for (double& a : actions) a = rng.uniform(-1.0, 1.0);
   std::vector<float> state(env->spec().observation.size());
   std::vector<std::uint8_t> frame(env::kPixelCount);
-  std::uint64_t sink = 0;  // keeps the observations alive for the optimiser
+  std::uint64_t sink = 0;  // digest of the observations, stored in g_env_sink
   std::vector<double> rates;
   std::size_t i = 0;
   for (int r = 0; r < repeats; ++r) {
@@ -256,7 +259,7 @@ std::vector<double> env_rates(const std::string& name, bool render, std::int64_t
     }
     rates.push_back(static_cast<double>(steps) / seconds_since(start));
   }
-  if (sink == 1) std::fputc('\0', stderr);  // practically never; makes `sink` observable
+  g_env_sink = sink;
   return rates;
 }
 
@@ -345,9 +348,9 @@ Reference run_reference(const std::string& python, const std::string& script,
   while (std::fgets(buf, sizeof buf, pipe.get())) out += buf;
   const int status = pclose(pipe.release());
   // The result is the last line; anything before it (warnings) is ignored.
-  std::string last = out;
-  while (!last.empty() && last.back() == '\n') last.pop_back();
-  last = last.substr(last.find_last_of('\n') == std::string::npos ? 0 : last.find_last_of('\n') + 1);
+  while (!out.empty() && out.back() == '\n') out.pop_back();
+  const std::size_t newline = out.find_last_of('\n');
+  const std::string last = newline == std::string::npos ? out : out.substr(newline + 1);
   r = parse_reference_output(last);
   if (!r.available && status != 0 && r.why.rfind("the reference printed no JSON", 0) == 0)
     r.why = "the reference failed: " + (last.empty() ? "no output" : last);
