@@ -56,7 +56,7 @@ if(CDACN_BUILD_TESTS)
   # One executable per tests/<name>_test.cpp, so a broken area does not hide the others.
   file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
   # Tests of the learning system link LibTorch; the others only the core library.
-  set(CDACN_TORCH_TESTS actor_rules_test baselines_test bench_test checkpoint_test grid_test learner_test
+  set(CDACN_TORCH_TESTS actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
     teacher_training_test
     train_test)
   # Tests that run the real `cdacn` binary.

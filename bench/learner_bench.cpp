@@ -9,6 +9,7 @@
 #include <torch/torch.h>
 
 #include "bench/bench.hpp"
+#include "env/registry.hpp"
 #include "train/trainer.hpp"
 
 namespace {
@@ -24,7 +25,43 @@ void BM_LearnerIteration(benchmark::State& state, const std::string& observation
   state.SetItemsProcessed(state.iterations());
 }
 
+// Acting at batch 1 (inference mode): `Learner::act`, which runs the actor's path only, against
+// what acting cost while it ran every torso (`features()`, then the actor head): for separate
+// networks that was a second, discarded conv stack per environment step.
+//   Act/<observation>/<variant>/<actor-path|all-torsos>/threads:<n>
+void BM_Act(benchmark::State& state, const std::string& observation, const std::string& variant,
+            bool all_torsos) {
+  auto c = cdacn::bench::variant_config("acrobot", observation, variant);
+  c.threads = state.range(0);
+  cdacn::train::configure_compute(c);
+  const auto env = cdacn::env::make_env(c.env, c.env_settings);
+  const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
+  cdacn::agent::Learner learner(c.net_config(obs_dim, env->spec().action_dim),
+                                c.learner_config());
+  const auto x = c.pixels() ? torch::randint(0, 256, {1, c.frames, 84, 84}, torch::kUInt8)
+                            : torch::randn({1, obs_dim});
+  const auto act = [&] {
+    if (!all_torsos) return learner.act(x);
+    c10::InferenceMode guard;
+    return learner.online()->pi(learner.online()->features(x).actor);
+  };
+  for (int i = 0; i < 10; ++i) act();
+  for (auto _ : state) benchmark::DoNotOptimize(act());
+}
+
 const bool registered = [] {
+  for (const char* obs : {"pixels", "state"})
+    for (const char* variant : {"C-DACN-G", "DACN-G"})
+      for (bool all : {false, true})
+        benchmark::RegisterBenchmark((std::string("Act/") + obs + "/" + variant + "/" +
+                                      (all ? "all-torsos" : "actor-path"))
+                                         .c_str(),
+                                     BM_Act, std::string(obs), std::string(variant), all)
+            ->ArgName("threads")
+            ->Arg(1)
+            ->Arg(2)
+            ->UseRealTime()
+            ->Unit(benchmark::kMicrosecond);
   for (const char* obs : {"pixels", "state"})
     for (const char* variant : {"C-DACN-G", "DACN-G"})
       benchmark::RegisterBenchmark(

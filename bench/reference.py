@@ -57,8 +57,10 @@ class ActorCritic(nn.Module):
     def q(self, f, a):
         return self.critic(torch.cat([f, a], 1))
 
-    def actor_parameters(self):
-        return list(self.actor.parameters()) + ([] if self.consolidated else list(self.torso.parameters()))
+    def actor_parameters(self, two_adam=False):
+        # With two Adam updates the shared torso is in the actor's optimiser too.
+        shares = not self.consolidated or two_adam
+        return list(self.actor.parameters()) + (list(self.torso.parameters()) if shares else [])
 
     def critic_parameters(self):
         torso = self.torso if self.consolidated else self.critic_torso
@@ -98,6 +100,8 @@ def main():
     p.add_argument("--memory", type=int, default=5000, help="transitions in the filled memory")
     p.add_argument("--target-period", type=int, default=512)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--torso-update", choices=["two-adam", "summed"], default="two-adam",
+                   help="shared torso: an actor and a critic Adam step, or one Adam on the sum")
     a = p.parse_args()
     if a.threads < 1 or a.iterations < 1 or a.repeats < 1 or a.memory < 2:
         p.error("--threads, --iterations, --repeats must be >= 1 and --memory >= 2")
@@ -119,7 +123,8 @@ def main():
     target.load_state_dict(online.state_dict())
     for q in target.parameters():
         q.requires_grad_(False)
-    actor_opt = torch.optim.Adam(online.actor_parameters(), lr=lr)
+    two_adam = a.arch == "consolidated" and a.torso_update == "two-adam"
+    actor_opt = torch.optim.Adam(online.actor_parameters(two_adam), lr=lr)
     critic_opt = torch.optim.Adam(online.critic_parameters(), lr=lr)
 
     def iteration(t):
@@ -152,9 +157,21 @@ def main():
         actor_loss = 0.5 * (pi - (pi_d + da)).pow(2).sum(1).mean()
         actor_opt.zero_grad()
         critic_opt.zero_grad()
-        (critic_loss + actor_loss).backward()
-        actor_opt.step()
-        critic_opt.step()
+        if two_adam:  # steps 6 and 7 as two updates, both gradients at the same parameters
+            kappa = [q for g in actor_opt.param_groups for q in g["params"]]
+            theta = [q for g in critic_opt.param_groups for q in g["params"]]
+            g_actor = torch.autograd.grad(actor_loss, kappa, retain_graph=True, allow_unused=True)
+            g_critic = torch.autograd.grad(critic_loss, theta, allow_unused=True)
+            for q, g in zip(kappa, g_actor):
+                q.grad = g
+            actor_opt.step()
+            for q, g in zip(theta, g_critic):
+                q.grad = g
+            critic_opt.step()
+        else:
+            (critic_loss + actor_loss).backward()
+            actor_opt.step()
+            critic_opt.step()
         stats = (critic_loss.item(), q_a.detach().mean().item(), actor_loss.item(),
                  (da != 0).any(1).float().mean().item())
         if (t + 1) % a.target_period == 0:  # step 8
@@ -172,6 +189,7 @@ def main():
     print(json.dumps({"implementation": "pytorch-python", "torch": torch.__version__,
                       "python": sys.version.split()[0], "threads": a.threads,
                       "observation": a.observation, "arch": a.arch, "rule": a.rule,
+                      "torso_update": a.torso_update,
                       "iterations": a.iterations, "iterations_per_second": rates}))
 
 

@@ -89,13 +89,19 @@ TEST(BenchArithmetic, PixelIterationFlopsByHand) {
   // = 33,024. Per sample: target + online forward 2 (Mt + Ma + Mc) = 29,074,176; Q(s, pi) and
   // dQ/da 2 Mc = 66,048; head gradients 2 (Ma + Mc) = 131,840; torso gradients 2 Mt - M1 =
   // 22,388,736; total 51,660,800. Batch 32 plus the act (Mt + Ma), times 2 FLOP:
-  // 2 * (51,660,800 * 32 + 14,504,064) = 3,335,299,328.
+  // 2 * (51,660,800 * 32 + 14,504,064) = 3,335,299,328 with one torso backward (one Adam on
+  // the summed gradient); the thesis's two Adam updates backpropagate the torso once per loss:
+  // + 2 * 32 * 22,388,736 = 1,432,879,104, so 4,768,178,432.
+  auto summed = variant_config("acrobot", "pixels", "C-DACN-G");
+  summed.torso_update = "summed";
+  EXPECT_DOUBLE_EQ(iteration_flops(summed, 6, 1), 3'335'299'328.0);
   const auto c = variant_config("acrobot", "pixels", "C-DACN-G");
-  EXPECT_DOUBLE_EQ(iteration_flops(c, 6, 1), 3'335'299'328.0);
+  EXPECT_EQ(c.torso_update, "two-adam");
+  EXPECT_DOUBLE_EQ(iteration_flops(c, 6, 1), 4'768'178'432.0);
   // The S rule needs Q(s, pi) but no dQ/da: 33,024 fewer per sample.
   const auto s = variant_config("acrobot", "pixels", "C-DACN-S");
-  EXPECT_DOUBLE_EQ(iteration_flops(s, 6, 1), 3'335'299'328.0 - 2.0 * 33'024 * 32);
-  // Separate: a second torso in both forward passes and in the gradients.
+  EXPECT_DOUBLE_EQ(iteration_flops(s, 6, 1), 4'768'178'432.0 - 2.0 * 33'024 * 32);
+  // Separate: a second torso in both forward passes, each torso backpropagated once.
   const auto d = variant_config("acrobot", "pixels", "DACN-G");
   EXPECT_DOUBLE_EQ(iteration_flops(d, 6, 1),
                    3'335'299'328.0 + 2.0 * 32 * (2 * 14'471'168.0 + 2 * 14'471'168.0 - 6'553'600));

@@ -179,6 +179,50 @@ TEST_F(BadCheckpoint, ACheckpointFromBeforeANewKeyStillResumes) {
   expect_same_results(straight, run_);
 }
 
+// Deletes `key` (as it appears in the text) from a checkpoint's progress.json and fixes the
+// manifest's size for it.
+void erase_from_progress(const fs::path& checkpoint, const std::string& key) {
+  std::string progress = read(checkpoint / "progress.json");
+  const auto at = progress.find(key);
+  ASSERT_NE(at, std::string::npos) << key;
+  progress.erase(at, key.size());
+  std::ofstream(checkpoint / "progress.json") << progress;
+  auto manifest = nlohmann::json::parse(read(checkpoint / "manifest.json"));
+  manifest["files"]["progress.json"] = progress.size();
+  std::ofstream(checkpoint / "manifest.json") << manifest.dump(1) << '\n';
+}
+
+// A run made before agent.torso_update existed (its config.toml and checkpoint lack the key)
+// could only have been "summed": it resumes as "summed", exactly.
+TEST(Resume, ARunFromBeforeTheTorsoUpdateKeyResumesAsSummed) {
+  const std::string root = temp_dir();
+  TrainConfig c = small();
+  c.torso_update = "summed";
+  ASSERT_TRUE(train(c, root + "/straight").finished);
+  const fs::path run = root + "/old";
+  ASSERT_FALSE(train(c, run.string(), stop_at(430)).finished);
+  std::string cfg = read(run / "config.toml");
+  const std::string line = "torso_update = \"summed\"\n";
+  ASSERT_NE(cfg.find(line), std::string::npos);
+  cfg.erase(cfg.find(line), line.size());
+  std::ofstream(run / "config.toml") << cfg;
+  erase_from_progress(run / "checkpoint", "torso_update = \\\"summed\\\"\\n");
+  EXPECT_EQ(load_recorded_config((run / "config.toml").string()).torso_update, "summed");
+  ASSERT_TRUE(resume(run.string()).finished);
+  expect_same_results(root + "/straight", run);
+  // A default run is "two-adam", so its results differ.
+  ASSERT_TRUE(train(small(), root + "/two-adam").finished);
+  EXPECT_NE(read(root + "/two-adam/metrics.csv"), read(run / "metrics.csv"));
+  fs::remove_all(root);
+}
+
+// Never a silent change of mode: a checkpoint that can only be "summed" does not resume a run
+// whose config.toml says "two-adam".
+TEST_F(BadCheckpoint, ASummedCheckpointUnderATwoAdamConfig) {
+  erase_from_progress(fs::path(run_) / "checkpoint", "torso_update = \\\"two-adam\\\"\\n");
+  expect_refused("another configuration");
+}
+
 TEST_F(BadCheckpoint, CheckpointOfAnotherEnvironment) {
   const std::string other = root_ + "/other";
   TrainConfig c = small();
@@ -224,10 +268,11 @@ std::string quick_args(const std::string& out) {
          "--set run.eval_steps=100 --set run.checkpoint_every=300 --out " + out;
 }
 
-pid_t spawn(const std::string& args, const std::string& log) {
+// `env` is put before the command ("CDACN_PAUSE_AT=... ").
+pid_t spawn(const std::string& args, const std::string& log, const std::string& env = "") {
   const pid_t pid = fork();
   if (pid == 0) {
-    const std::string cmd = std::string("exec ") + CDACN_BINARY + " train " + args + " >" + log +
+    const std::string cmd = env + "exec " + CDACN_BINARY + " train " + args + " >" + log +
                             " 2>&1";
     execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
     _exit(127);
@@ -260,15 +305,20 @@ TEST(ResumeCli, KilledOrTerminatedRunsResumeToTheSameResult) {
   EXPECT_EQ(run_cli("train --resume " + root + "/killed"), 0);
   expect_same_results(root + "/straight", root + "/killed");
 
-  const pid_t term = spawn(quick_args(root + "/term"), root + "/term.log");
-  wait_for(root + "/term/metrics.csv");
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // SIGTERM at a known moment: the run waits after iteration 1,234 (CDACN_PAUSE_AT) until the
+  // signal arrives, so it cannot finish first.
+  const std::string marker = root + "/term.paused";
+  const pid_t term = spawn(quick_args(root + "/term"), root + "/term.log",
+                           "CDACN_PAUSE_AT=1234:" + marker + " ");
+  wait_for(marker);
   kill(term, SIGTERM);
   waitpid(term, &st, 0);
-  if (WIFEXITED(st) && WEXITSTATUS(st) == 0) GTEST_SKIP() << "finished before SIGTERM arrived";
   ASSERT_TRUE(WIFEXITED(st));
   EXPECT_EQ(WEXITSTATUS(st), 128 + SIGTERM);
+  EXPECT_NE(read(root + "/term.log").find("stopped at iteration 1234"), std::string::npos)
+      << read(root + "/term.log");
   EXPECT_NE(read(root + "/term.log").find("--resume"), std::string::npos);
+  EXPECT_EQ(nlohmann::json::parse(read(root + "/term/checkpoint/progress.json"))["iteration"], 1234);
   EXPECT_EQ(run_cli("train --resume " + root + "/term"), 0);
   expect_same_results(root + "/straight", root + "/term");
 

@@ -15,6 +15,8 @@
 #include <sstream>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "core/error.hpp"
 #include "test_util.hpp"
 #include "train/grid.hpp"
@@ -158,24 +160,35 @@ TEST(GridCli, StoppedAndRestartedGridEqualsOneStraightThrough) {
   const std::string root = temp_dir();
   ASSERT_EQ(run_cli(std::string(kTinyGrid) + root + "/straight"), 0);
 
+  // Every run of the grid waits after iteration 700 (CDACN_PAUSE_AT) until a signal arrives,
+  // so the grid is stopped at a known moment and cannot finish first.
+  const std::string marker = root + "/paused";
   const pid_t pid = fork();
   if (pid == 0) {
-    const std::string cmd = std::string("exec ") + CDACN_BINARY + " " + kTinyGrid + root +
-                            "/stopped >/dev/null 2>&1";
+    const std::string cmd = "CDACN_PAUSE_AT=700:" + marker + " exec " + CDACN_BINARY + " " +
+                            kTinyGrid + root + "/stopped >/dev/null 2>&1";
     execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
-  // Stop the grid once its first runs have written a checkpoint.
-  const fs::path probe = fs::path(root) / "stopped/pendulum-state/C-DACN-G/seed0/checkpoint";
   const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(3);
-  while (!fs::exists(probe) && std::chrono::steady_clock::now() < until)
+  while (!fs::exists(marker) && std::chrono::steady_clock::now() < until)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(fs::exists(marker)) << "no run of the grid reached iteration 700";
   kill(pid, SIGINT);
   int st = 0;
   waitpid(pid, &st, 0);
   ASSERT_TRUE(WIFEXITED(st));
-  if (WEXITSTATUS(st) == 0) GTEST_SKIP() << "the grid finished before it could be stopped";
   EXPECT_EQ(WEXITSTATUS(st), 128 + SIGINT);
+  // The run that paused wrote its checkpoint at exactly iteration 700 (a run started beside it
+  // stops wherever it is, at 700 or before).
+  int at_pause = 0;
+  for (const auto& e : fs::recursive_directory_iterator(fs::path(root) / "stopped"))
+    if (e.path().filename() == "progress.json") {
+      const auto iteration = nlohmann::json::parse(read(e.path()))["iteration"].get<int>();
+      EXPECT_LE(iteration, 700) << e.path();
+      at_pause += iteration == 700;
+    }
+  EXPECT_GE(at_pause, 1);
   EXPECT_FALSE(fs::exists(fs::path(root) / "stopped/pendulum-state/C-DACN-G/seed0/model.pt"));
 
   ASSERT_EQ(run_cli(std::string(kTinyGrid) + root + "/stopped"), 0);  // continues

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "agent/learner.hpp"
 #include "core/error.hpp"
@@ -290,6 +291,203 @@ TEST(Learner, RejectsBadHyperParameters) {
   lc.actor_lr = 1e-3;
   lc.gamma = 1.5;
   EXPECT_THROW(Learner(state_net(true), lc), Error);
+}
+
+// Eq. (1) is computed from the frozen copies: after updates without a sync, y is
+// r + gamma (1 - terminated) Q-(s', pi-(s')) of the target networks, not of the online ones.
+TEST(Learner, CriticTargetUsesTheTargetNetworks) {
+  for (bool consolidated : {true, false}) {
+    torch::manual_seed(11);
+    LearnerConfig lc;
+    lc.actor_lr = lc.critic_lr = 1e-2;
+    lc.gamma = 0.9;
+    Learner learner(state_net(consolidated), lc);
+    const auto batch = random_batch(16, 5, 2);
+    for (int i = 0; i < 5; ++i) learner.update(random_batch(16, 5, 2));
+    const auto by_hand = [&](nn::ActorCritic& net) {
+      torch::NoGradGuard no_grad;
+      const auto f = net->features(batch.next_obs);
+      const auto next_q = net->q(f.critic, net->pi(f.actor));
+      return batch.reward + 0.9 * (1 - batch.terminated) * next_q;
+    };
+    const auto y = learner.compute_terms(batch).y;
+    EXPECT_TRUE(torch::allclose(y, by_hand(learner.target()), 1e-6, 1e-6));
+    EXPECT_FALSE(torch::allclose(y, by_hand(learner.online()), 1e-4, 1e-4));  // they differ
+    // A terminal sample's target is its reward.
+    const auto term = batch.terminated.squeeze(1) > 0.5;
+    ASSERT_GT(term.sum().item<int>(), 0);
+    EXPECT_TRUE(torch::equal(y.squeeze(1).index({term}), batch.reward.squeeze(1).index({term})));
+  }
+}
+
+// Q(s, a) of the online critic, evaluated by hand.
+torch::Tensor q_of(Learner& learner, const torch::Tensor& obs, const torch::Tensor& a) {
+  torch::NoGradGuard no_grad;
+  return learner.online()->q(learner.online()->features(obs).critic, a);
+}
+
+// G and H use dQ/da at a = pi(s): it equals a central finite difference of Q(s, .) there, and
+// q_pi is Q(s, pi(s)).
+TEST(Learner, ActionGradientIsTheFiniteDifferenceOfQAtPi) {
+  for (auto rule : {ActorRule::Gradient, ActorRule::Hybrid}) {
+    for (bool consolidated : {true, false}) {
+      torch::manual_seed(12);
+      LearnerConfig lc;
+      lc.rule = rule;
+      Learner learner(state_net(consolidated), lc);
+      const auto batch = random_batch(32, 5, 2);
+      const auto t = learner.compute_terms(batch);
+      const auto pi = t.pi.detach();
+      EXPECT_TRUE(torch::allclose(t.q_pi, q_of(learner, batch.obs, pi), 1e-6, 1e-7));
+      // The difference quotient in float64 on a copy of the critic, with a step small enough
+      // not to straddle a leaky ReLU's kink.
+      nn::ActorCritic dbl(learner.online()->config());
+      dbl->to(torch::kFloat64);
+      dbl->copy_from(*learner.online());
+      const auto obs = batch.obs.to(torch::kFloat64);
+      const auto pi64 = pi.to(torch::kFloat64);
+      const auto q64 = [&](const torch::Tensor& a) {
+        torch::NoGradGuard no_grad;
+        return dbl->q(dbl->features(obs).critic, a);
+      };
+      const double h = 1e-6;
+      torch::Tensor fd = torch::zeros_like(pi64);
+      for (int i = 0; i < 2; ++i) {
+        auto e = torch::zeros_like(pi64);
+        e.select(1, i).fill_(h);
+        fd.select(1, i).copy_(((q64(pi64 + e) - q64(pi64 - e)) / (2 * h)).squeeze(1));
+      }
+      ASSERT_TRUE(t.dq_da.defined());
+      const double scale = fd.abs().max().item<double>();
+      ASSERT_GT(scale, 1e-3);
+      EXPECT_LT((t.dq_da.to(torch::kFloat64) - fd).abs().max().item<double>(), 1e-4 * scale);
+      // And it is what the rule used: all of deltaA for G, the samples with q_a <= q_pi for H.
+      const auto g_rows = rule == ActorRule::Gradient
+                              ? torch::ones({32}, torch::kBool)
+                              : (t.q_a <= t.q_pi).squeeze(1).detach();
+      ASSERT_GT(g_rows.sum().item<int>(), 0);
+      EXPECT_TRUE(torch::equal(t.delta_a.index({g_rows}), t.dq_da.index({g_rows})));
+    }
+  }
+}
+
+// The Adam state (first moment) an optimiser keeps for parameter p; undefined if none.
+torch::Tensor adam_first_moment(torch::optim::Adam& opt, const torch::Tensor& p) {
+  const auto key = c10::guts::to_string(p.unsafeGetTensorImpl());
+  const auto it = opt.state().find(key);
+  if (it == opt.state().end()) return {};
+  return static_cast<torch::optim::AdamParamState&>(*it->second).exp_avg();
+}
+
+struct TorsoGradients {
+  std::unique_ptr<Learner> learner;
+  std::vector<torch::Tensor> torso, critic_head, actor_loss_on_torso, critic_loss_on_torso,
+      critic_loss_on_critic_head, before;
+};
+
+// One update of a consolidated network (routing both) in `mode`, with every gradient taken
+// one loss at a time beforehand, at the same parameters.
+TorsoGradients one_update(TorsoUpdate mode, double actor_lr = 1e-4, double critic_lr = 1e-3) {
+  torch::manual_seed(13);
+  LearnerConfig lc;
+  lc.torso_update = mode;
+  lc.actor_lr = actor_lr;
+  lc.critic_lr = critic_lr;
+  lc.rule = ActorRule::Sample;
+  TorsoGradients g;
+  g.learner = std::make_unique<Learner>(state_net(true), lc);
+  Learner& learner = *g.learner;
+  const auto batch = random_batch(32, 5, 2);
+  for (const auto& item : learner.online()->named_parameters()) {
+    if (item.key().rfind("torso.", 0) == 0) g.torso.push_back(item.value());
+    if (item.key().rfind("critic.", 0) == 0) g.critic_head.push_back(item.value());
+  }
+  const auto t = learner.compute_terms(batch);
+  g.actor_loss_on_torso = torch::autograd::grad({t.actor_loss}, g.torso, {}, true);
+  g.critic_loss_on_torso = torch::autograd::grad({t.critic_loss}, g.torso, {}, true);
+  g.critic_loss_on_critic_head = torch::autograd::grad({t.critic_loss}, g.critic_head);
+  for (const auto& p : g.torso) g.before.push_back(p.detach().clone());
+  learner.update(batch);
+  return g;
+}
+
+TEST(Learner, SummedTorsoUpdateTakesTheSumOfBothGradientsInTheCriticsAdam) {
+  const auto g = one_update(TorsoUpdate::Summed);
+  Learner* learner = g.learner.get();
+  EXPECT_FALSE(learner->torso_in_both_optimizers());
+  for (std::size_t i = 0; i < g.torso.size(); ++i) {
+    const auto sum = g.actor_loss_on_torso[i] + g.critic_loss_on_torso[i];
+    EXPECT_TRUE(torch::allclose(g.torso[i].grad(), sum, 1e-5, 1e-8)) << i;
+    // Only the critic's Adam holds the torso: its first moment is (1 - beta1) * the sum.
+    EXPECT_FALSE(adam_first_moment(learner->actor_optimizer(), g.torso[i]).defined());
+    EXPECT_TRUE(torch::allclose(adam_first_moment(learner->critic_optimizer(), g.torso[i]),
+                                0.1 * sum, 1e-5, 1e-9));
+  }
+}
+
+TEST(Learner, TwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
+  const double beta = 1e-4, alpha = 1e-3;  // distinct step sizes: each step is identifiable
+  const auto g = one_update(TorsoUpdate::TwoAdam, beta, alpha);
+  Learner* learner = g.learner.get();
+  EXPECT_TRUE(learner->torso_in_both_optimizers());
+  std::int64_t checked = 0;
+  for (std::size_t i = 0; i < g.torso.size(); ++i) {
+    const auto ga = g.actor_loss_on_torso[i], gc = g.critic_loss_on_torso[i];
+    ASSERT_GT(ga.abs().sum().item<double>(), 0.0);
+    EXPECT_TRUE(torch::allclose(adam_first_moment(learner->actor_optimizer(), g.torso[i]),
+                                0.1 * ga, 1e-5, 1e-10)) << i;
+    EXPECT_TRUE(torch::allclose(adam_first_moment(learner->critic_optimizer(), g.torso[i]),
+                                0.1 * gc, 1e-5, 1e-10)) << i;
+    // Adam's first step moves a coordinate by lr * g / |g| (bias-corrected, eps 1e-8), so the
+    // torso moves by -(beta sign(dL_A) + alpha sign(dL_C)) wherever both gradients are clear
+    // of eps; one Adam on the sum would give -alpha sign(dL_A + dL_C).
+    const auto clear = (ga.abs() > 1e-5) & (gc.abs() > 1e-5);
+    const auto expected = -(beta * ga.sign() + alpha * gc.sign());
+    const auto moved = g.torso[i].detach() - g.before[i];
+    EXPECT_TRUE(torch::allclose(moved.index({clear}), expected.index({clear}), 1e-3, 1e-9)) << i;
+    checked += clear.sum().item<std::int64_t>();
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST(Learner, TheCriticHeadNeverReceivesAnActorGradient) {
+  for (auto mode : {TorsoUpdate::TwoAdam, TorsoUpdate::Summed}) {
+    const auto g = one_update(mode);
+    for (std::size_t i = 0; i < g.critic_head.size(); ++i)
+      EXPECT_TRUE(torch::allclose(g.critic_head[i].grad(), g.critic_loss_on_critic_head[i],
+                                  1e-6, 1e-9))
+          << to_string(mode) << " " << i;
+  }
+}
+
+TEST(Learner, TorsoUpdateModeOnlyMattersForASharedTorsoTrainedByBoth) {
+  for (auto routing : {nn::TorsoRouting::CriticOnly, nn::TorsoRouting::ActorOnly}) {
+    Learner l(state_net(true, routing), LearnerConfig{});
+    EXPECT_FALSE(l.torso_in_both_optimizers());
+  }
+  Learner separate(state_net(false), LearnerConfig{});
+  EXPECT_FALSE(separate.torso_in_both_optimizers());
+  EXPECT_EQ(parse_torso_update("two-adam"), TorsoUpdate::TwoAdam);
+  EXPECT_EQ(parse_torso_update("summed"), TorsoUpdate::Summed);
+  EXPECT_EQ(to_string(TorsoUpdate::TwoAdam), "two-adam");
+  EXPECT_THROW(parse_torso_update("adam"), Error);
+}
+
+// Acting with separate networks runs the actor's torso only: the critic's torso may hold
+// anything (here NaN) without changing pi(s).
+TEST(Networks, ActingRunsOnlyTheActorsPath) {
+  torch::manual_seed(14);
+  nn::ActorCritic net(state_net(false));
+  const auto obs = torch::randn({4, 5});
+  const auto before = net->act(obs);
+  {
+    torch::NoGradGuard no_grad;
+    for (const auto& item : net->named_parameters())
+      if (item.key().rfind("critic_torso.", 0) == 0) item.value().fill_(NAN);
+  }
+  const auto after = net->act(obs);
+  EXPECT_TRUE(torch::equal(before, after));
+  EXPECT_TRUE(torch::isfinite(after).all().item<bool>());
 }
 
 }  // namespace

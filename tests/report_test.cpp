@@ -269,6 +269,12 @@ TEST(VariantNames, ArchitectureAndRuleFromTheThesisName) {
   EXPECT_EQ(parse_variant_name("TD3").architecture, Architecture::Reference);
   EXPECT_EQ(parse_variant_name("DACN-").architecture, Architecture::Reference);  // no rule
   EXPECT_EQ(parse_variant_name("C-DACN").architecture, Architecture::Reference);
+  // One Adam on the summed gradient: the same rule and architecture, marked.
+  EXPECT_EQ(parse_variant_name("C-DACN-S-summed").architecture, Architecture::Consolidated);
+  EXPECT_EQ(parse_variant_name("C-DACN-S-summed").rule, "S");
+  EXPECT_TRUE(parse_variant_name("C-DACN-S-summed").summed);
+  EXPECT_FALSE(parse_variant_name("C-DACN-S").summed);
+  EXPECT_EQ(parse_variant_name("C-DACN-summed").architecture, Architecture::Reference);
 }
 
 TEST(ScanGrid, FindsRunsInThesisOrderAndNotesWhatItLeavesOut) {
@@ -350,6 +356,22 @@ TEST(SummarizeVariant, HandComputedScoresOverSeeds) {
   EXPECT_NEAR(s.reward[1].mean, 0.2, 1e-15);
   EXPECT_NEAR(s.q[2].mean, 4, 1e-15);
   EXPECT_NEAR(s.q[2].upper(), 4 + t1, 1e-9);
+}
+
+// The iteration-0 row (the untrained policy) starts the curve but is left out of best and AUC.
+TEST(SummarizeVariant, TheUntrainedRowIsInTheCurveButNotInBestOrAuc) {
+  const Variant v = variant_of({{{0, 10, 20}, {0.9, 0.1, 0.3}, {7, 1, 2}},
+                                {{0, 10, 20}, {0.7, 0.3, 0.1}, {5, 3, 4}}});
+  std::vector<std::string> notes;
+  const VariantSummary s = summarize_variant(v, notes);
+  EXPECT_EQ(s.iterations, (std::vector<std::int64_t>{0, 10, 20}));
+  EXPECT_NEAR(s.reward[0].mean, 0.8, 1e-15);       // in the curve
+  EXPECT_NEAR(s.best_reward.mean, 0.3, 1e-15);     // 0.3 and 0.3, not 0.9 and 0.7
+  EXPECT_NEAR(s.auc.mean, (0.2 + 0.2) / 2, 1e-15);  // (0.1 + 0.3) / 2 and (0.3 + 0.1) / 2
+  EXPECT_NEAR(s.final_reward.mean, 0.2, 1e-15);
+  // Only the untrained row: it is all there is.
+  const VariantSummary only = summarize_variant(variant_of({{{0}, {0.5}, {1}}}), notes);
+  EXPECT_NEAR(only.auc.mean, 0.5, 1e-15);
 }
 
 TEST(SummarizeVariant, UnequalSeedsUseTheEvaluationsAllHave) {

@@ -3,6 +3,8 @@
 // every minibatch; both resume exactly, and a wrong or changed file is a clear error.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -32,13 +34,15 @@ std::vector<std::string> last_row(const fs::path& csv) {
 }
 
 // Two pendulum episodes (400 transitions) of a constant-torque "teacher".
-std::string write_demos(const std::string& dir, double torque = 0.5) {
+std::string write_demos(const std::string& dir, double torque = 0.5,
+                        std::vector<std::uint64_t> seeds = {7u, 8u},
+                        const std::string& name = "demos.jsonl") {
   const auto env = env::make_env("pendulum");
   teach::Demonstrations d;
   d.env = "pendulum";
   d.env_config = env->spec().config;
   d.teacher = "scripted";
-  for (std::uint64_t seed : {7u, 8u}) {
+  for (std::uint64_t seed : seeds) {
     teach::DemoEpisode ep;
     ep.seed = seed;
     env->reset(seed);
@@ -48,7 +52,7 @@ std::string write_demos(const std::string& dir, double torque = 0.5) {
     }
     d.episodes.push_back(ep);
   }
-  const std::string path = dir + "/demos.jsonl";
+  const std::string path = dir + "/" + name;
   teach::write_demonstrations(d, path, true);
   return path;
 }
@@ -76,9 +80,28 @@ TEST(TeacherTraining, PrefilledReplayLetsLearningStartAtOnce) {
   without.warmup = 100;
   ASSERT_TRUE(train(without, root + "/without").finished);
   EXPECT_EQ(last_row(root + "/without/metrics.csv")[10], "201");  // iterations 100..300
-  // The training env is untouched by the replayed demonstrations: same training episodes.
-  EXPECT_EQ(read(root + "/with/episodes.csv").substr(0, 40),
-            read(root + "/without/episodes.csv").substr(0, 40));
+  fs::remove_all(root);
+}
+
+// The demonstrations are replayed in an env of their own: the training env's episodes (their
+// seeds and states) do not depend on which demonstrations were replayed. With every action
+// epsilon-random, two runs whose demonstrations differ in seeds and actions (same size, so the
+// same updates draw the same random numbers) have the same training episodes, byte for byte,
+// while what they learn differs.
+TEST(TeacherTraining, ReplayedDemonstrationsLeaveTheTrainingEnvUntouched) {
+  const std::string root = temp_dir();
+  TrainConfig a = small(write_demos(root, 0.5, {7u, 8u}, "a.jsonl"));
+  TrainConfig b = small(write_demos(root, -0.5, {17u, 18u}, "b.jsonl"));
+  for (TrainConfig* c : {&a, &b}) {
+    c->iterations = 700;  // three training episodes
+    c->eps_start = c->eps_end = 1.0;
+  }
+  ASSERT_TRUE(train(a, root + "/a").finished);
+  ASSERT_TRUE(train(b, root + "/b").finished);
+  const std::string episodes = read(root + "/a/episodes.csv");
+  EXPECT_EQ(std::count(episodes.begin(), episodes.end(), '\n'), 4);  // header + 3
+  EXPECT_EQ(episodes, read(root + "/b/episodes.csv"));
+  EXPECT_NE(read(root + "/a/metrics.csv"), read(root + "/b/metrics.csv"));
   fs::remove_all(root);
 }
 

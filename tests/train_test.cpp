@@ -79,6 +79,36 @@ TEST(TrainConfig, DefaultsAreTheThesisHyperParameters) {
   EXPECT_DOUBLE_EQ(c.epsilon(50'000), 0.5);
   EXPECT_EQ(c.epsilon(100'000), 0.0);
   EXPECT_EQ(c.epsilon(250'000), 0.0);
+  EXPECT_EQ(c.eps_start, 1.0);
+  EXPECT_EQ(c.eps_end, 0.0);
+  EXPECT_EQ(c.eps_decay, 100'000);
+  EXPECT_EQ(c.replay_capacity, 100'000);  // not in the thesis: the project's default
+  EXPECT_EQ(c.warmup, 32);                // updates once replay holds one batch
+  EXPECT_EQ(c.iterations, 100'000);
+  EXPECT_EQ(c.rule, "G");
+  EXPECT_TRUE(c.consolidated);
+  EXPECT_EQ(c.routing, "both");
+  EXPECT_EQ(c.torso_update, "two-adam");  // steps 6 and 7 as two Adam updates
+  EXPECT_EQ(c.exploration, "epsilon");
+  EXPECT_EQ(c.tau, 0.0);                  // hard copies only
+  EXPECT_FALSE(c.twin_critics);
+  EXPECT_EQ(c.frames, 4);
+  EXPECT_EQ(c.features, 256);
+  EXPECT_EQ(c.head_hidden, 128);
+  // And they reach the modules unchanged.
+  const auto lc = c.learner_config();
+  EXPECT_EQ(lc.gamma, 0.95);
+  EXPECT_EQ(lc.actor_lr, 2.5e-5);
+  EXPECT_EQ(lc.critic_lr, 2.5e-5);
+  EXPECT_EQ(lc.torso_update, agent::TorsoUpdate::TwoAdam);
+  EXPECT_EQ(lc.policy_delay, 1);
+  const auto nc = c.net_config(4, 1);
+  EXPECT_EQ(nc.leaky_slope, 0.01);
+  EXPECT_EQ(nc.features, 256);
+  EXPECT_EQ(nc.head_hidden, 128);
+  EXPECT_EQ(nc.frames, 4);
+  EXPECT_TRUE(nc.consolidated);
+  EXPECT_EQ(nc.routing, nn::TorsoRouting::Both);
   EXPECT_EQ(preset("acrobot-pixels").observation, "pixels");
   EXPECT_EQ(c.resolved_threads(), 1);  // auto: 1 thread for a state network
   EXPECT_EQ(preset("acrobot-pixels").resolved_threads(), 2);
@@ -95,6 +125,12 @@ TEST(TrainConfig, VariantNamesFollowTheThesis) {
   c.consolidated = false;
   c.rule = "H";
   EXPECT_EQ(c.variant(), "DACN-H");
+  c.torso_update = "summed";  // no shared torso: the mode changes nothing, nor the name
+  EXPECT_EQ(c.variant(), "DACN-H");
+  c.consolidated = true;
+  EXPECT_EQ(c.variant(), "C-DACN-H-summed");
+  c.routing = "critic";  // only the critic's loss trains the torso: one Adam either way
+  EXPECT_EQ(c.variant(), "C-DACN-H");
 }
 
 TEST(TrainConfig, SetValidatesKeysTypesAndRanges) {
@@ -158,21 +194,23 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   const TrainConfig cfg = tiny();
   train(cfg, dir);
   const auto metrics = lines(read(fs::path(dir) / "metrics.csv"));
-  ASSERT_EQ(metrics.size(), 4u);  // header + evaluations at 200, 400, 600
+  ASSERT_EQ(metrics.size(), 5u);  // header + evaluations at 0 (untrained), 200, 400, 600
   EXPECT_EQ(metrics[0], kMetricsHeader);
-  EXPECT_EQ(metrics[1].substr(0, 4), "200,");
-  EXPECT_EQ(metrics[3].substr(0, 4), "600,");
+  EXPECT_EQ(metrics[1].substr(0, 2), "0,");
+  EXPECT_EQ(metrics[2].substr(0, 4), "200,");
+  EXPECT_EQ(metrics[4].substr(0, 4), "600,");
   // Updates start once replay holds the warm-up: iterations 64..600 -> 537 updates.
-  const auto cols = csv_fields(metrics[3]);
+  const auto cols = csv_fields(metrics[4]);
   ASSERT_EQ(cols.size(), 11u);
   EXPECT_EQ(cols[10], "537");
   EXPECT_EQ(cols[5], "3");  // three 200-step pendulum episodes
   EXPECT_EQ(cols[3], "nan");  // 50 evaluation steps finish no 200-step pendulum episode
   // Wall-clock time lives in timing.csv, so metrics.csv is a pure function of the config.
   const auto timing = lines(read(fs::path(dir) / "timing.csv"));
-  ASSERT_EQ(timing.size(), 4u);
+  ASSERT_EQ(timing.size(), 5u);
   EXPECT_EQ(timing[0], kTimingHeader);
-  EXPECT_EQ(timing[3].substr(0, 4), "600,");
+  EXPECT_EQ(timing[1].substr(0, 2), "0,");
+  EXPECT_EQ(timing[4].substr(0, 4), "600,");
   EXPECT_EQ(lines(read(fs::path(dir) / "episodes.csv")).size(), 4u);
   EXPECT_TRUE(fs::exists(fs::path(dir) / "model.pt"));
   TrainConfig back;
@@ -205,9 +243,10 @@ TEST(Train, TrainReturnIsNanWhenNoEpisodeEndedSinceTheLastRow) {
   c.eval_steps = 5;
   train(c, root + "/run");
   const auto rows = lines(read(root + "/run/metrics.csv"));
-  ASSERT_EQ(rows.size(), 3u);
+  ASSERT_EQ(rows.size(), 4u);  // header, 0, 100, 200
   EXPECT_EQ(csv_fields(rows[1])[6], "nan");
-  EXPECT_LT(std::stod(csv_fields(rows[2])[6]), 0.0);  // the finished episode's (negative) return
+  EXPECT_EQ(csv_fields(rows[2])[6], "nan");
+  EXPECT_LT(std::stod(csv_fields(rows[3])[6]), 0.0);  // the finished episode's (negative) return
   fs::remove_all(root);
 }
 
@@ -248,7 +287,7 @@ TEST(Train, AllEightVariantsRun) {
       c.eval_steps = 10;
       const std::string out = root + "/" + c.variant();
       ASSERT_NO_THROW(train(c, out)) << c.variant();
-      EXPECT_EQ(lines(read(out + "/metrics.csv")).size(), 2u) << c.variant();
+      EXPECT_EQ(lines(read(out + "/metrics.csv")).size(), 3u) << c.variant();
     }
   fs::remove_all(root);
 }
@@ -265,7 +304,7 @@ TEST(Train, PixelObservationsRunThroughTheConvTorso) {
   c.replay_capacity = 100;
   train(c, root + "/px");
   const auto metrics = lines(read(root + "/px/metrics.csv"));
-  EXPECT_EQ(metrics.size(), 3u);
+  EXPECT_EQ(metrics.size(), 4u);
   fs::remove_all(root);
 }
 
@@ -288,6 +327,38 @@ TEST(Evaluate, AveragesRewardAndQOfTheGreedyPolicy) {
   EXPECT_DOUBLE_EQ(e.avg_q, out.q.item<double>());
   // 450 steps of 200-step episodes: two finished episodes.
   EXPECT_EQ(evaluate(learner, o, 450, 5).episodes, 2);
+}
+
+// Five steps over two episodes (a time limit of 3): the averages are over all five steps, and
+// the second episode starts from reset() without a seed, as by hand.
+TEST(Evaluate, AveragesOverEveryStepAcrossEpisodes) {
+  torch::manual_seed(0);
+  TrainConfig c = tiny();
+  const Overrides limit{{"max_episode_steps", "3"}};
+  auto env = env::make_env("pendulum", limit);
+  Observer o(*env, false, 4);
+  agent::Learner learner(c.net_config(3, 1), c.learner_config());
+  auto ref = env::make_env("pendulum", limit);
+  ref->reset(9);
+  double rewards = 0, qs = 0, first_return = 0;
+  std::vector<float> s(3);
+  for (int i = 0; i < 5; ++i) {
+    ref->observe(s);
+    const auto out = learner.act_and_value(torch::from_blob(s.data(), {1, 3}));
+    qs += out.q.item<double>();
+    const auto r = ref->step(std::vector<double>{out.action.item<double>()});
+    rewards += r.reward;
+    if (i < 3) first_return += r.reward;
+    if (i == 2) {
+      ASSERT_TRUE(r.truncated);
+      ref->reset();
+    }
+  }
+  const auto e = evaluate(learner, o, 5, 9);
+  EXPECT_DOUBLE_EQ(e.avg_reward, rewards / 5);
+  EXPECT_DOUBLE_EQ(e.avg_q, qs / 5);
+  EXPECT_EQ(e.episodes, 1);
+  EXPECT_DOUBLE_EQ(e.avg_return, first_return);
 }
 
 // The command line: `cdacn train` on bad configs and `cdacn eval` on a finished run.
@@ -325,11 +396,11 @@ TEST(TrainCli, TrainThenEvalPrintsBothFigures) {
       "--set agent.warmup=64 --out " + root + "/run";
   Ran r = run_cli("train " + quick_args, root);
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_EQ(lines(read(root + "/run/metrics.csv")).size(), 3u);
+  EXPECT_EQ(lines(read(root + "/run/metrics.csv")).size(), 4u);
   r = run_cli("train " + quick_args, root);  // the same --out again: refused, kept
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("not empty"), std::string::npos) << r.err;
-  EXPECT_EQ(lines(read(root + "/run/metrics.csv")).size(), 3u);
+  EXPECT_EQ(lines(read(root + "/run/metrics.csv")).size(), 4u);
   r = run_cli("eval --run " + root + "/run --steps 50", root);
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);

@@ -6,6 +6,16 @@
 
 namespace cdacn::agent {
 
+TorsoUpdate parse_torso_update(std::string_view name) {
+  if (name == "two-adam") return TorsoUpdate::TwoAdam;
+  if (name == "summed") return TorsoUpdate::Summed;
+  throw Error("unknown torso update '" + std::string(name) + "' (known: two-adam, summed)");
+}
+
+std::string to_string(TorsoUpdate mode) {
+  return mode == TorsoUpdate::TwoAdam ? "two-adam" : "summed";
+}
+
 torch::Tensor critic_target(const torch::Tensor& reward, const torch::Tensor& terminated,
                             double gamma, const torch::Tensor& next_q) {
   return reward + gamma * (1.0 - terminated) * next_q;
@@ -58,13 +68,48 @@ torch::optim::Adam make_adam(std::vector<torch::Tensor> params, double lr,
   return torch::optim::Adam(std::move(params),
                             torch::optim::AdamOptions(lr).weight_decay(weight_decay));
 }
+
+bool shares_torso_between_losses(const nn::NetConfig& net, const LearnerConfig& cfg) {
+  return cfg.torso_update == TorsoUpdate::TwoAdam && net.consolidated &&
+         net.routing == nn::TorsoRouting::Both;
+}
+
+// The actor's parameters kappa: its head, its own torso, and with two Adam updates the
+// shared torso too (the critic's list already holds it).
+std::vector<torch::Tensor> actor_parameters(nn::ActorCriticImpl& net, bool with_shared_torso) {
+  std::vector<torch::Tensor> ps = net.actor_parameters();
+  if (with_shared_torso)
+    for (const auto& p : net.shared_torso_parameters()) ps.push_back(p);
+  return ps;
+}
+
+const std::vector<torch::Tensor>& params_of(torch::optim::Optimizer& opt) {
+  return opt.param_groups().at(0).params();
+}
+
+// d(loss)/d(params), without touching .grad; keeps the graph when asked.
+std::vector<torch::Tensor> gradients(const torch::Tensor& loss,
+                                     const std::vector<torch::Tensor>& params, bool keep_graph) {
+  return torch::autograd::grad({loss}, params, /*grad_outputs=*/{}, keep_graph,
+                               /*create_graph=*/false, /*allow_unused=*/true);
+}
+
+void set_gradients(const std::vector<torch::Tensor>& params, std::vector<torch::Tensor> grads) {
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    torch::Tensor p = params[i];
+    // detach(): autograd may return a view, and zero_grad() detaches .grad in place, which a
+    // view refuses. Undefined (unused parameter): Adam skips it.
+    p.mutable_grad() = grads[i].defined() ? grads[i].detach() : torch::Tensor();
+  }
+}
 }  // namespace
 
 Learner::Learner(const nn::NetConfig& net, const LearnerConfig& cfg)
     : cfg_(cfg),
+      torso_in_both_(shares_torso_between_losses(net, cfg)),
       online_(net),
       target_(net),
-      actor_opt_(make_adam(online_->actor_parameters(), cfg.actor_lr)),
+      actor_opt_(make_adam(actor_parameters(*online_, torso_in_both_), cfg.actor_lr)),
       critic_opt_(make_adam(online_->critic_parameters(), cfg.critic_lr, cfg.critic_weight_decay)),
       noise_rng_(cfg.seed) {
   if (!(cfg.gamma >= 0 && cfg.gamma <= 1)) throw Error("gamma must be in [0, 1]");
@@ -137,7 +182,21 @@ Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
   }
   t.delta_a = actor_direction(cfg_.rule, in, cfg_.guards);
   t.actor_loss = target_shift_loss(t.pi, t.delta_a);
+  t.q_pi = in.q_pi;
+  t.dq_da = in.dq_da;
   return t;
+}
+
+void Learner::step_separately(const Terms& t) {
+  const auto& kappa = params_of(actor_opt_);
+  const auto& theta = params_of(critic_opt_);
+  // Both gradients at the same parameters; the shared torso's graph is kept for the second.
+  auto actor_grads = gradients(t.actor_loss, kappa, /*keep_graph=*/true);
+  auto critic_grads = gradients(t.critic_loss, theta, /*keep_graph=*/false);
+  set_gradients(kappa, std::move(actor_grads));
+  actor_opt_.step();  // step 6: kappa, with dL_A
+  set_gradients(theta, std::move(critic_grads));
+  critic_opt_.step();  // step 7: theta, with dL_C
 }
 
 UpdateStats Learner::update(const TrainBatch& b) {
@@ -145,9 +204,15 @@ UpdateStats Learner::update(const TrainBatch& b) {
   const Terms t = compute_terms(b, with_actor);
   actor_opt_.zero_grad();
   critic_opt_.zero_grad();
-  (with_actor ? t.critic_loss + t.actor_loss : t.critic_loss).backward();
-  if (with_actor) actor_opt_.step();
-  critic_opt_.step();
+  if (with_actor && torso_in_both_) {
+    step_separately(t);
+  } else {
+    // No parameter is trained by both losses here (each is in one optimiser and receives only
+    // its own loss's gradient), or in Summed mode the shared torso takes their sum: one backward.
+    (with_actor ? t.critic_loss + t.actor_loss : t.critic_loss).backward();
+    if (with_actor) actor_opt_.step();
+    critic_opt_.step();
+  }
   ++updates_;
   if (with_actor && cfg_.tau > 0) soft_update_target(cfg_.tau);
 
@@ -165,7 +230,7 @@ UpdateStats Learner::update(const TrainBatch& b) {
 torch::Tensor Learner::act(const torch::Tensor& obs) {
   c10::InferenceMode guard;
   const Bf16Autocast precision(cfg_.bf16);
-  return online_->act(obs).to(torch::kFloat32);
+  return online_->act(obs).to(torch::kFloat32);  // the actor's path only
 }
 
 Learner::Evaluation Learner::act_and_value(const torch::Tensor& obs) {

@@ -9,6 +9,8 @@
 //                                  target-policy smoothing noise + delayed policy updates.
 // With every switch off this is exactly the thesis's learner.
 #include <cstdint>
+#include <string>
+#include <string_view>
 
 #include <torch/torch.h>
 
@@ -18,12 +20,27 @@
 
 namespace cdacn::agent {
 
+// How steps 6 and 7 of Algorithm 2 update a torso shared by actor and critic (C-DACN with
+// routing "both"; docs/design.md, "Two Adam updates of the shared torso").
+//   TwoAdam: the thesis. kappa and theta both contain the torso, and each step is its own
+//            Adam update: the actor's Adam steps the torso with dL_A/dtorso at beta, the
+//            critic's Adam with dL_C/dtorso at alpha, each with its own moment estimates.
+//   Summed:  one backward of L_C + L_A and the torso in the critic's Adam only. A different
+//            algorithm (Adam normalises the summed gradient per coordinate, so the larger of
+//            the two sets the step), kept to compare against.
+// Separate networks, and the routings "critic" and "actor", have no parameter that both losses
+// train, so the two modes are the same there.
+enum class TorsoUpdate { TwoAdam, Summed };
+TorsoUpdate parse_torso_update(std::string_view name);  // "two-adam", "summed"; Error otherwise
+std::string to_string(TorsoUpdate mode);
+
 struct LearnerConfig {
   double gamma = 0.95;
   double actor_lr = 2.5e-5;   // beta
   double critic_lr = 2.5e-5;  // alpha
   ActorRule rule = ActorRule::Gradient;
   RuleGuards guards{};
+  TorsoUpdate torso_update = TorsoUpdate::TwoAdam;
   // Baseline switches (all off: the thesis). Twin critics are a network setting
   // (NetConfig::critics).
   double tau = 0;                  // > 0: soft target update after every policy update
@@ -76,17 +93,22 @@ class Learner {
   Learner(const nn::NetConfig& net, const LearnerConfig& cfg);
 
   // Every quantity of one update, with the autograd graph of both losses (SPEC steps 4-6).
-  // q2_a and delta_c2 only with twin critics; pi, delta_a and actor_loss only `with_actor`.
+  // q2_a and delta_c2 only with twin critics; pi, q_pi, delta_a and actor_loss only
+  // `with_actor`; dq_da (dQ/da at a = pi(s)) only for the rules that use it (G, H).
   struct Terms {
-    torch::Tensor y, q_a, q2_a, pi, delta_c, delta_c2, delta_a, critic_loss, actor_loss;
+    torch::Tensor y, q_a, q2_a, pi, q_pi, dq_da, delta_c, delta_c2, delta_a, critic_loss,
+        actor_loss;
   };
   Terms compute_terms(const TrainBatch& batch, bool with_actor = true);
 
-  // SPEC steps 4-7 on one minibatch: both gradients are taken at the same parameters, then
-  // both optimisers step (the thesis writes the actor step first; with gradients computed
-  // before either step the order does not matter). With a policy delay d the actor steps
-  // (and a soft target update happens) only on every d-th call.
+  // Steps 4-7 on one minibatch: both gradients are taken at the same parameters, then the
+  // actor's Adam steps (step 6) and the critic's (step 7). A shared torso gets one step from
+  // each under TorsoUpdate::TwoAdam. With a policy delay d the actor steps (and a soft target
+  // update happens) only on every d-th call.
   UpdateStats update(const TrainBatch& batch);
+
+  // Whether the shared torso is in both optimisers (consolidated, routing both, TwoAdam).
+  bool torso_in_both_optimizers() const { return torso_in_both_; }
 
   // SPEC step 8: theta- <- theta, kappa- <- kappa (hard copy into separate storage).
   void sync_target();
@@ -112,7 +134,12 @@ class Learner {
  private:
   torch::Tensor smoothing_noise(const torch::Tensor& like);
 
+  // Steps 6 and 7 as two updates: each loss's gradient over its own optimiser's parameters
+  // (a shared torso's two gradients are taken one after the other), then each Adam steps.
+  void step_separately(const Terms& t);
+
   LearnerConfig cfg_;
+  bool torso_in_both_ = false;
   nn::ActorCritic online_;
   nn::ActorCritic target_;
   torch::optim::Adam actor_opt_;

@@ -333,7 +333,8 @@ Reference run_reference(const std::string& python, const std::string& script,
   }
   const std::string cmd =
       quoted(python) + " " + quoted(script) + " --observation " + c.observation + " --arch " +
-      (c.consolidated ? "consolidated" : "separate") + " --rule " + c.rule + " --obs-dim " +
+      (c.consolidated ? "consolidated" : "separate") + " --rule " + c.rule + " --torso-update " +
+      (c.routing == "both" ? c.torso_update : "summed") + " --obs-dim " +
       std::to_string(obs_dim) + " --action-dim " + std::to_string(action_dim) + " --threads " +
       std::to_string(c.resolved_threads()) + " --iterations " + std::to_string(iterations) +
       " --repeats " + std::to_string(repeats) + " --target-period " +
@@ -374,11 +375,15 @@ double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
   const double n = static_cast<double>(action_dim);
   const double actor = f * h + h * n, critic = (f + n) * h + h;
   const double torsos = c.consolidated ? 1 : 2;  // forward passes through torsos per batch
+  // A shared torso trained by both losses with two Adam updates is backpropagated once per loss.
+  const bool two_backwards =
+      c.consolidated && c.routing == "both" && c.torso_update == "two-adam";
+  const double torso_backwards = two_backwards ? 2 : torsos;
   const double per_sample =
       2 * (torsos * torso + actor + critic)        // target and online forward
       + (c.rule == "G" || c.rule == "H" ? 2 * critic : critic)  // Q(s, pi(s)) [+ dQ/da]
       + 2 * (actor + critic)                       // weight and input gradients of the heads
-      + torsos * (2 * torso - first);              // torso gradients (no input gradient)
+      + torso_backwards * (2 * torso - first);     // torso gradients (no input gradient)
   return 2 * (per_sample * static_cast<double>(c.batch_size) + torso + actor);  // + act
 }
 

@@ -1,14 +1,19 @@
 // `cdacn train` and `cdacn eval`: the training loop of Algorithm 2 with the thesis's
 // evaluation protocol, and greedy evaluation of a saved run (docs/training.md).
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <optional>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -57,6 +62,35 @@ train::TrainConfig resolve(const TrainOptions& o) {
   return cfg;
 }
 
+// A testing aid that makes a signal's moment deterministic (docs/training.md):
+// CDACN_PAUSE_AT=N:FILE makes the run, once iteration N is done, create FILE (an empty regular
+// file; a grid's runs share one) and wait there, up to two minutes, for SIGINT or SIGTERM.
+struct PausePoint {
+  std::int64_t iteration;
+  std::string marker;
+};
+std::optional<PausePoint> pause_point() {
+  const char* v = std::getenv("CDACN_PAUSE_AT");
+  if (!v || !*v) return std::nullopt;
+  const std::string text(v);
+  const auto colon = text.find(':');
+  char* end = nullptr;
+  const long long n = std::strtoll(text.c_str(), &end, 10);
+  if (colon == std::string::npos || end != text.c_str() + colon || n < 1 || colon + 1 == text.size())
+    throw Error("CDACN_PAUSE_AT must be ITERATION:FILE (got '" + text + "')");
+  return PausePoint{n, text.substr(colon + 1)};
+}
+
+void wait_for_signal(const std::string& marker) {
+  const int fd = ::open(marker.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
+  if (fd >= 0) ::close(fd);
+  else if (errno != EEXIST || !std::filesystem::is_regular_file(marker))
+    throw Error("CDACN_PAUSE_AT: cannot create " + marker + " as a new regular file");
+  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(2);
+  while (g_stop_signal == 0 && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+}
+
 train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
   const bool tty = isatty(STDERR_FILENO);
   train::TrainHooks hooks;
@@ -82,7 +116,10 @@ train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
   g_stop_signal = 0;
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
-  hooks.stop_requested = [](std::int64_t) { return g_stop_signal != 0; };
+  hooks.stop_requested = [pause = pause_point()](std::int64_t done) {
+    if (pause && done == pause->iteration) wait_for_signal(pause->marker);
+    return g_stop_signal != 0;
+  };
   return hooks;
 }
 
@@ -102,7 +139,7 @@ int run_train(const TrainOptions& o) {
   if (!o.resume.empty()) {
     train::TrainConfig cfg;
     const std::string cfg_path = o.resume + "/config.toml";
-    if (std::filesystem::exists(cfg_path)) train::load_toml(cfg, cfg_path);
+    if (std::filesystem::exists(cfg_path)) cfg = train::load_recorded_config(cfg_path);
     const auto hooks = console_hooks(cfg);
     const auto outcome = train::resume(o.resume, hooks);
     if (outcome.already_finished) {

@@ -128,6 +128,12 @@ std::vector<torch::Tensor> ActorCriticImpl::critic_parameters() {
   return ps;
 }
 
+std::vector<torch::Tensor> ActorCriticImpl::shared_torso_parameters() {
+  std::vector<torch::Tensor> ps;
+  if (cfg_.consolidated) append(ps, *torso_);
+  return ps;
+}
+
 template <class F>
 void ActorCriticImpl::for_each_parameter_pair(ActorCriticImpl& other, F&& f) {
   torch::NoGradGuard no_grad;

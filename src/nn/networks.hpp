@@ -91,12 +91,16 @@ class ActorCriticImpl : public torch::nn::Module {
   // The second critic (twin critics only).
   torch::Tensor q2(const torch::Tensor& critic2_features, const torch::Tensor& action);
   bool twin() const { return cfg_.critics == 2; }
-  torch::Tensor act(const torch::Tensor& obs) { return pi(features(obs).actor); }
+  // pi(s) through the actor's torso only (a separate critic's torso is not run).
+  torch::Tensor act(const torch::Tensor& obs) { return pi(torso_(obs)); }
 
-  // Parameters each optimiser owns. A shared torso goes with the loss that trains it (with
-  // both: the critic's, since alpha = beta in the thesis and Adam adapts per parameter).
+  // Parameters each optimiser owns when every parameter has one owner. A shared torso goes
+  // with the loss that trains it; with routing both, the critic's. (The learner's two-Adam
+  // update also gives the shared torso to the actor's optimiser: shared_torso_parameters().)
   std::vector<torch::Tensor> actor_parameters();
   std::vector<torch::Tensor> critic_parameters();
+  // The torso both heads read (consolidated); empty when separate.
+  std::vector<torch::Tensor> shared_torso_parameters();
 
   // Hard copy of every parameter and buffer from `other` (same config): target sync.
   void copy_from(ActorCriticImpl& other);

@@ -146,11 +146,15 @@ Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
 }
 
 VariantName parse_variant_name(const std::string& name) {
+  const std::string suffix = "-summed";
+  const bool summed = name.size() > suffix.size() &&
+                      name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+  const std::string base = summed ? name.substr(0, name.size() - suffix.size()) : name;
   for (const auto& [prefix, arch] : {std::pair{std::string("C-DACN-"), Architecture::Consolidated},
                                      std::pair{std::string("DACN-"), Architecture::Separate}})
-    if (name.size() > prefix.size() && name.compare(0, prefix.size(), prefix) == 0)
-      return {arch, name.substr(prefix.size())};
-  return {Architecture::Reference, ""};
+    if (base.size() > prefix.size() && base.compare(0, prefix.size(), prefix) == 0)
+      return {arch, base.substr(prefix.size()), summed};
+  return {Architecture::Reference, "", summed};
 }
 
 std::string architecture_name(Architecture a) {
@@ -164,7 +168,8 @@ std::string architecture_name(Architecture a) {
 
 bool display_before(const Variant& a, const Variant& b) {
   const auto key = [](const Variant& v) {
-    return std::tuple(static_cast<int>(v.kind.architecture), rule_rank(v.kind.rule), v.name);
+    return std::tuple(static_cast<int>(v.kind.architecture), rule_rank(v.kind.rule), v.kind.summed,
+                      v.name);
   };
   return key(a) < key(b);
 }

@@ -35,6 +35,7 @@ enum class Architecture { Consolidated, Separate, Reference };
 struct VariantName {
   Architecture architecture = Architecture::Reference;
   std::string rule;
+  bool summed = false;  // "-summed": the shared torso under one Adam on the summed gradient
 };
 VariantName parse_variant_name(const std::string& name);
 std::string architecture_name(Architecture a);  // "consolidated", "separate", "reference"

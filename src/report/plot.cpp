@@ -73,7 +73,8 @@ std::string panel(const Figure& f, int mean_column) {
     // One evaluation makes no line: show it as a point.
     const std::string style = s->iterations.size() > 1 ? "lines" : "points pt 7 ps 1.2";
     lines.push_back(file + " using 1:" + std::to_string(mean_column) + " with " + style + " lw " +
-                    (is_reference ? "2 dt 2" : "2") + lc + " title " + quote(seeds_label(*s)));
+                    (is_reference ? "2 dt 2" : s->kind.summed ? "2 dt 3" : "2") + lc + " title " +
+                    quote(seeds_label(*s)));
   }
   std::string cmd = "plot \\\n";
   bands.insert(bands.end(), lines.begin(), lines.end());

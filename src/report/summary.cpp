@@ -65,8 +65,11 @@ VariantSummary summarize_variant(const Variant& v, std::vector<std::string>& not
     qs.push_back(at(run.curve, &Curve::avg_q, s.iterations));
     const std::vector<double>& r = rewards.back();
     finals.push_back(r.back());
-    bests.push_back(*std::max_element(r.begin(), r.end()));
-    aucs.push_back(area_under_curve(r));
+    // Best and AUC are over the trained evaluations: the iteration-0 row (the untrained policy,
+    // docs/training.md) stands for no training interval. A curve of that row alone keeps it.
+    const auto trained = r.begin() + (s.iterations.front() == 0 && r.size() > 1 ? 1 : 0);
+    bests.push_back(*std::max_element(trained, r.end()));
+    aucs.push_back(area_under_curve({trained, r.end()}));
   }
   for (std::size_t k = 0; k < s.iterations.size(); ++k) {
     std::vector<double> r_k, q_k;

@@ -58,9 +58,8 @@ void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
   const fs::path cfg = fs::path(r.dir) / "config.toml";
   if (fs::exists(cfg)) {
     // Compared as resolved configs, not text: a key added by a later version of cdacn (absent
-    // from an older run's file) takes its default, which reproduces the older behaviour.
-    TrainConfig existing;
-    load_toml(existing, cfg.string());
+    // from an older run's file) takes the value that reproduces the older behaviour.
+    const TrainConfig existing = load_recorded_config(cfg.string());
     if (existing.to_toml() != c.to_toml())
       throw Error("grid: " + r.dir + " holds a run with another configuration than this grid's "
                   "(use another --out, or the same options as before)");

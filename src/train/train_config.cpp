@@ -41,6 +41,8 @@ ParamSet TrainConfig::params() {
       .boolean("agent.consolidated", consolidated, "one shared torso (C-DACN) or two (DACN)")
       .choice("agent.routing", routing, {"both", "critic", "actor"},
               "which losses train a shared torso")
+      .choice("agent.torso_update", torso_update, {"two-adam", "summed"},
+              "shared torso: an actor and a critic Adam step (thesis), or one Adam on the sum")
       .real("agent.gamma", gamma, 0.0, 1.0, "discount")
       .real("agent.actor_lr", actor_lr, 1e-12, 1.0, "actor Adam learning rate (beta)")
       .real("agent.critic_lr", critic_lr, 1e-12, 1.0, "critic Adam learning rate (alpha)")
@@ -111,6 +113,7 @@ agent::LearnerConfig TrainConfig::learner_config() const {
   c.actor_lr = actor_lr;
   c.critic_lr = critic_lr;
   c.rule = agent::parse_actor_rule(rule);
+  c.torso_update = agent::parse_torso_update(torso_update);
   c.guards.secant_min_step = secant_min_step;
   c.guards.td_min_norm = td_min_norm;
   c.tau = tau;
@@ -156,9 +159,12 @@ int TrainConfig::resolved_threads() const {
 
 std::string TrainConfig::variant() const {
   const bool baseline = twin_critics || tau > 0 || exploration != "epsilon";
-  if (!baseline) return std::string(consolidated ? "C-DACN-" : "DACN-") + rule;
+  // One Adam over the summed gradient is another algorithm than the thesis's C-DACN.
+  const std::string mode =
+      consolidated && routing == "both" && torso_update == "summed" ? "-summed" : "";
+  if (!baseline) return std::string(consolidated ? "C-DACN-" : "DACN-") + rule + mode;
   return std::string(consolidated ? "C-" : "") + (twin_critics ? "TD3" : "DDPG") +
-         (rule == "G" ? "" : "-" + rule);
+         (rule == "G" ? "" : "-" + rule) + mode;
 }
 
 double TrainConfig::epsilon(std::int64_t t) const {
@@ -359,7 +365,21 @@ toml::table parse_or_throw(Parse&& parse, const std::string& path) {
     throw Error("config " + path + ": " + what);
   }
 }
+
+// Sets the legacy value of every key the recorded config lacks, before its own keys apply.
+void apply_legacy_values(TrainConfig& base, const toml::table& root) {
+  for (const auto& [key, value] : legacy_values()) {
+    const auto dot = key.find('.');
+    const auto* section = root[key.substr(0, dot)].as_table();
+    if (!section || !section->contains(key.substr(dot + 1))) base.set(key, value);
+  }
+}
 }  // namespace
+
+const Overrides& legacy_values() {
+  static const Overrides values{{"agent.torso_update", "summed"}};
+  return values;
+}
 
 void load_toml(TrainConfig& base, const std::string& path) {
   apply_toml(base, parse_or_throw([&] { return toml::parse_file(path); }, path), path);
@@ -367,6 +387,22 @@ void load_toml(TrainConfig& base, const std::string& path) {
 
 void load_toml_text(TrainConfig& base, const std::string& text, const std::string& name) {
   apply_toml(base, parse_or_throw([&] { return toml::parse(text, name); }, name), name);
+}
+
+TrainConfig load_recorded_config(const std::string& path) {
+  const toml::table root = parse_or_throw([&] { return toml::parse_file(path); }, path);
+  TrainConfig c;
+  apply_legacy_values(c, root);
+  apply_toml(c, root, path);
+  return c;
+}
+
+TrainConfig load_recorded_config_text(const std::string& text, const std::string& name) {
+  const toml::table root = parse_or_throw([&] { return toml::parse(text, name); }, name);
+  TrainConfig c;
+  apply_legacy_values(c, root);
+  apply_toml(c, root, name);
+  return c;
 }
 
 }  // namespace cdacn::train

@@ -34,6 +34,8 @@ struct TrainConfig {
   std::string rule = "G";
   bool consolidated = true;
   std::string routing = "both";
+  // Steps 6 and 7 on a shared torso: "two-adam" (the thesis) or "summed" (agent::TorsoUpdate).
+  std::string torso_update = "two-adam";
   double gamma = 0.95;
   double actor_lr = 2.5e-5;
   double critic_lr = 2.5e-5;
@@ -82,7 +84,8 @@ struct TrainConfig {
   nn::NetConfig net_config(std::int64_t obs_dim, std::int64_t action_dim) const;
   // Variant name in the thesis's naming: C-DACN-G, DACN-TD, ...; a run with twin critics is
   // TD3, one with soft targets or noise exploration (and one critic) DDPG; those names get the
-  // rule appended unless it is G ("TD3-S") and a "C-" prefix when consolidated.
+  // rule appended unless it is G ("TD3-S") and a "C-" prefix when consolidated. A shared torso
+  // trained by one Adam on the summed gradient (agent.torso_update = "summed") adds "-summed".
   std::string variant() const;
   // epsilon at iteration t: linear from eps_start to eps_end over eps_decay iterations.
   double epsilon(std::int64_t t) const;
@@ -99,10 +102,19 @@ std::vector<std::string> preset_names();
 void apply_baseline(TrainConfig& config, const std::string& name);
 TrainConfig preset(const std::string& name);  // Error for an unknown name
 
+// The value a key had before it existed, for configs that cdacn recorded (a run's config.toml,
+// a checkpoint's copy) without it: agent.torso_update is "summed", the only update there was.
+// A recorded config lists every key, so a missing key means it was written before the key.
+// Keys without an entry take their default.
+const Overrides& legacy_values();
+
 // Reads a TOML file on top of `base`; Error naming the file (and line) on any problem:
 // unreadable, malformed, unknown table or key, wrong type, out-of-range value.
 void load_toml(TrainConfig& base, const std::string& path);
 // The same for TOML text (a checkpoint's copy of its config); `name` stands for the path.
 void load_toml_text(TrainConfig& base, const std::string& text, const std::string& name);
+// A config that cdacn recorded (file or text): load_toml with legacy_values() for missing keys.
+TrainConfig load_recorded_config(const std::string& path);
+TrainConfig load_recorded_config_text(const std::string& text, const std::string& name);
 
 }  // namespace cdacn::train

@@ -243,10 +243,10 @@ class Run {
     }
     // Compared as resolved configs, not as text: a checkpoint written before a key existed
     // holds that key's default (e.g. run.channels_last) and still belongs to this run.
-    TrainConfig stored;
     bool same = false;
     try {
-      load_toml_text(stored, p.value("config", ""), (dir / "progress.json").string());
+      const TrainConfig stored =
+          load_recorded_config_text(p.value("config", ""), (dir / "progress.json").string());
       same = stored.to_toml() == cfg_.to_toml();
     } catch (const Error&) {
     }
@@ -326,6 +326,8 @@ class Run {
     }
     open_outputs(checkpoint.has_value());
     start_ = std::chrono::steady_clock::now();
+    // The untrained policy is the curve's first point (a resumed run has it already).
+    if (!checkpoint) evaluate_now(0);
 
     std::vector<double> action(n), greedy;
     std::vector<float> action_f(n);
@@ -339,6 +341,7 @@ class Run {
 
       // Step 2: act and store.
       const env::StepResult r = obs_.step(action);
+      if (hooks_.on_step) hooks_.on_step(t, action, r);
       episode_actions_.push_back(action);
       replay.add(action_f, static_cast<float>(r.reward), r.terminated, r.truncated,
                  latest_frame<T>(obs_));
@@ -357,17 +360,19 @@ class Run {
       }
 
       // Steps 3-7: sample and update, once replay holds the warm-up.
+      std::optional<agent::TrainBatch> tensors;
       if (replay.size() >= cfg_.warmup) {
         replay.sample(rng_, cfg_.batch_size - demo_samples, batch);
         if (demo_samples > 0) {
           demo_replay->sample(rng_, demo_samples, demo_batch);
           batch.append(demo_batch);
         }
-        const auto tensors = as_tensors<T>(batch, obs_.pixels(), stack, obs_.obs_dim(), n);
-        acc_.add(learner_->update(tensors));
+        tensors = as_tensors<T>(batch, obs_.pixels(), stack, obs_.obs_dim(), n);
+        acc_.add(learner_->update(*tensors));
       }
       // Step 8: hard target copy every C iterations.
       if (cfg_.target_period > 0 && (t + 1) % cfg_.target_period == 0) learner_->sync_target();
+      if (hooks_.on_iteration) hooks_.on_iteration(t + 1, *learner_, tensors ? &*tensors : nullptr);
 
       if ((t + 1) % cfg_.eval_every == 0) evaluate_now(t + 1);
       if (hooks_.on_progress && (t + 1) % 250 == 0)
@@ -384,8 +389,11 @@ class Run {
   void evaluate_now(std::int64_t iteration) {
     MetricsRow row;
     row.iteration = iteration;
+    // Evaluation k >= 1 starts from seed + 1e6 + k - 1; the one at iteration 0 from the same
+    // state as the first (both policies meet the same start).
     row.eval = evaluate(*learner_, eval_obs_, cfg_.eval_steps,
-                        static_cast<std::uint64_t>(cfg_.seed) + 1'000'000 + eval_index_++);
+                        static_cast<std::uint64_t>(cfg_.seed) + 1'000'000 + eval_index_);
+    if (iteration > 0) ++eval_index_;
     row.epsilon = cfg_.epsilon(iteration);
     row.episodes = episode_count_;
     acc_.fill(row);
@@ -475,8 +483,7 @@ TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks) {
   if (!fs::is_directory(run_dir)) throw Error("run directory '" + run_dir + "' does not exist");
   if (!fs::exists(cfg_path))
     throw Error("'" + run_dir + "' is not a run directory (no config.toml)");
-  TrainConfig config;
-  load_toml(config, cfg_path.string());
+  const TrainConfig config = load_recorded_config(cfg_path.string());
   config.validate();
   if (fs::exists(fs::path(run_dir) / "model.pt")) return {true, config.iterations, true};
   find_checkpoint(run_dir);  // a corrupt checkpoint is an error before anything is touched
@@ -492,7 +499,7 @@ LoadedRun load_run(const std::string& run_dir) {
   if (!fs::exists(cfg_path)) throw Error("no config.toml in run directory '" + run_dir + "'");
   if (!fs::exists(model)) throw Error("no model.pt in run directory '" + run_dir + "'");
   LoadedRun r;
-  load_toml(r.config, cfg_path.string());
+  r.config = load_recorded_config(cfg_path.string());
   r.config.validate();
   configure_compute(r.config);
   const auto env = env::make_env(r.config.env, r.config.env_settings);

@@ -5,6 +5,7 @@
 // recording the average reward per step and the average Q(s, pi(s)).
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 
 #include "agent/learner.hpp"
@@ -43,6 +44,15 @@ struct TrainHooks {
   // Asked after every iteration (with the number done); true: write a checkpoint and return
   // (a signal handler's flag, or a test stopping a run on purpose).
   std::function<bool(std::int64_t)> stop_requested;
+  // Probes for tests (unset in normal runs). on_step: after step 2 of iteration `iteration`
+  // (0-based), the executed action and the environment's answer. on_iteration: after the
+  // update and the target copy of the iteration that made `done` iterations, with the
+  // minibatch the learner was updated with (nullptr before the warm-up).
+  std::function<void(std::int64_t iteration, std::span<const double> action,
+                     const env::StepResult& result)>
+      on_step;
+  std::function<void(std::int64_t done, agent::Learner& learner, const agent::TrainBatch* batch)>
+      on_iteration;
 };
 
 struct TrainOutcome {
