@@ -144,15 +144,15 @@ std::string gnuplot_script(const Figure& f) {
   g += "# Draw again from this folder: gnuplot " + f.stem + ".gp\n";
   // pngcairo draws antialiased lines and transparent bands; plain png (libgd) is the fallback.
   g += "if (strstrt(GPVAL_TERMINALS, ' pngcairo ') > 0) {\n"
-       "  set terminal pngcairo size 1500,600 font 'sans,11' noenhanced\n"
+       "  set terminal pngcairo size 1650,600 font 'sans,11' noenhanced\n"
        "} else {\n"
-       "  set terminal png truecolor size 1500,600 noenhanced\n"
+       "  set terminal png truecolor size 1650,600 noenhanced\n"
        "}\n";
   g += "set output " + quote(png) + "\n";
   bool one_seed = false;
   for (const VariantSummary* s : f.lines) one_seed = one_seed || s->seeds_used() == 1;
   // Two panels on one grid with room on the right for one legend, shared by both.
-  g += "set multiplot layout 1,2 margins 0.065,0.83,0.12,0.86 spacing 0.08,0 title " +
+  g += "set multiplot layout 1,2 margins 0.06,0.80,0.12,0.86 spacing 0.08,0 title " +
        quote(f.title + ". Lines: mean over seeds; shaded: 95% confidence interval of the mean" +
              (one_seed ? " (none with 1 seed)" : "")) +
        " font ',13'\n";
@@ -166,7 +166,7 @@ std::string gnuplot_script(const Figure& f) {
        "set title 'average reward per step (greedy evaluation)'\n"
        "set ylabel 'average reward per step'\n";
   g += panel(f, 2);
-  g += "set key at screen 0.845, 0.86 left top vertical Left reverse samplen 3 spacing 1.3\n"
+  g += "set key at screen 0.815, 0.86 left top vertical Left reverse samplen 3 spacing 1.3\n"
        "set title 'average Q(s, pi(s)) over the evaluation'\n"
        "set ylabel 'average Q'\n";
   g += panel(f, 5);
