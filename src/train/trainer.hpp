@@ -1,8 +1,8 @@
 #pragma once
 // The training loop of Algorithm 2 with the thesis's evaluation protocol (SPEC sections 1
 // and 5): act (epsilon-random or pi), step, store, sample, update, copy targets every C, and
-// every eval_every iterations run eval_steps greedy steps on a separate environment instance,
-// recording the average reward per step and the average Q(s, pi(s)).
+// at iteration 0 and every eval_every iterations run eval_steps greedy steps on a separate
+// environment instance, recording the average reward per step and the average Q(s, pi(s)).
 #include <cstdint>
 #include <functional>
 #include <span>
