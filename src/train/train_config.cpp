@@ -389,20 +389,21 @@ void load_toml_text(TrainConfig& base, const std::string& text, const std::strin
   apply_toml(base, parse_or_throw([&] { return toml::parse(text, name); }, name), name);
 }
 
-TrainConfig load_recorded_config(const std::string& path) {
-  const toml::table root = parse_or_throw([&] { return toml::parse_file(path); }, path);
-  TrainConfig c;
-  apply_legacy_values(c, root);
-  apply_toml(c, root, path);
-  return c;
-}
-
-TrainConfig load_recorded_config_text(const std::string& text, const std::string& name) {
-  const toml::table root = parse_or_throw([&] { return toml::parse(text, name); }, name);
+namespace {
+TrainConfig recorded_config(const toml::table& root, const std::string& name) {
   TrainConfig c;
   apply_legacy_values(c, root);
   apply_toml(c, root, name);
   return c;
+}
+}  // namespace
+
+TrainConfig load_recorded_config(const std::string& path) {
+  return recorded_config(parse_or_throw([&] { return toml::parse_file(path); }, path), path);
+}
+
+TrainConfig load_recorded_config_text(const std::string& text, const std::string& name) {
+  return recorded_config(parse_or_throw([&] { return toml::parse(text, name); }, name), name);
 }
 
 }  // namespace cdacn::train
