@@ -4,24 +4,6 @@
 
 namespace cdacn::agent {
 
-ActorRule parse_actor_rule(std::string_view name) {
-  if (name == "S") return ActorRule::Sample;
-  if (name == "TD") return ActorRule::TemporalDifference;
-  if (name == "G") return ActorRule::Gradient;
-  if (name == "H") return ActorRule::Hybrid;
-  throw Error("unknown actor rule '" + std::string(name) + "' (known: S, TD, G, H)");
-}
-
-std::string to_string(ActorRule rule) {
-  switch (rule) {
-    case ActorRule::Sample: return "S";
-    case ActorRule::TemporalDifference: return "TD";
-    case ActorRule::Gradient: return "G";
-    case ActorRule::Hybrid: return "H";
-  }
-  return "?";
-}
-
 torch::Tensor delta_sample(const torch::Tensor& q_a, const torch::Tensor& q_pi,
                            const torch::Tensor& a, const torch::Tensor& pi, double min_step) {
   const torch::Tensor d = a - pi;

@@ -8,12 +8,9 @@
 
 #include <torch/torch.h>
 
+#include "agent/actor_rule.hpp"
+
 namespace cdacn::agent {
-
-enum class ActorRule { Sample, TemporalDifference, Gradient, Hybrid };
-
-ActorRule parse_actor_rule(std::string_view name);  // "S", "TD", "G", "H"; Error otherwise
-std::string to_string(ActorRule rule);
 
 // Eq. (2), S: 1[q_a > q_pi] * (q_a - q_pi) / (a - pi), elementwise over action dimensions.
 // Guard: the secant's run d_i = a_i - pi_i is taken as sign(d_i) * max(|d_i|, min_step), so
