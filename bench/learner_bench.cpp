@@ -17,7 +17,7 @@ namespace {
 void BM_LearnerIteration(benchmark::State& state, const std::string& observation,
                          const std::string& variant) {
   auto c = cdacn::bench::variant_config("acrobot", observation, variant);
-  c.threads = state.range(0);
+  c.run.threads = state.range(0);
   cdacn::train::configure_compute(c);
   cdacn::bench::SyntheticLearner learner(c);
   learner.run(5);  // warm-up
@@ -32,13 +32,13 @@ void BM_LearnerIteration(benchmark::State& state, const std::string& observation
 void BM_Act(benchmark::State& state, const std::string& observation, const std::string& variant,
             bool all_torsos) {
   auto c = cdacn::bench::variant_config("acrobot", observation, variant);
-  c.threads = state.range(0);
+  c.run.threads = state.range(0);
   cdacn::train::configure_compute(c);
-  const auto env = cdacn::env::make_env(c.env, c.env_settings);
+  const auto env = cdacn::env::make_env(c.run.env, c.env_settings);
   const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
   cdacn::agent::Learner learner(c.net_config(obs_dim, env->spec().action_dim),
                                 c.learner_config());
-  const auto x = c.pixels() ? torch::randint(0, 256, {1, c.frames, 84, 84}, torch::kUInt8)
+  const auto x = c.pixels() ? torch::randint(0, 256, {1, c.net.frames, 84, 84}, torch::kUInt8)
                             : torch::randn({1, obs_dim});
   const auto act = [&] {
     if (!all_torsos) return learner.act(x);

@@ -5,7 +5,7 @@ The same maths as src/agent/learner.cpp, written the way a Python user would wri
 (CleanRL style, nothing tuned): the networks of src/nn/networks.cpp, one iteration =
 act once at batch 1, sample 32 transitions from a filled replay memory, the critic target
 from the target networks (Eq. 1), one torso pass for both heads when consolidated, the
-actor direction of the chosen rule (SPEC step 6), one backward of both losses, both Adam
+actor direction of the chosen rule (Algorithm 2 step 6), one backward of both losses, both Adam
 steps, and a hard target copy every C iterations. The replay memory here keeps stacked
 observations in a numpy array (obs[i + 1] is the next observation of transition i); the
 sampling cost is the same kind (a gather of 2 x 32 stacks).
@@ -68,7 +68,7 @@ class ActorCritic(nn.Module):
 
 
 def delta_a(rule, a, pi, q_a, q_pi, dq_da, delta_c, min_step=1e-2, min_norm=1e-6):
-    """SPEC step 6, as src/agent/actor_rules.cpp."""
+    """Algorithm 2 step 6, as src/agent/actor_rules.cpp."""
     def sample():
         d = a - pi
         run = torch.sign(d) * d.abs().clamp_min(min_step)

@@ -62,10 +62,15 @@ run pendulum-quick --preset quick "${base[@]}"
 run pendulum-ddpg --preset ddpg "${base[@]}"
 run pendulum-td3 --preset td3 "${base[@]}"
 
+# The teacher file lives at one fixed path, because config.toml records it: two matrices in
+# different directories then record the same path.
+teacher=/tmp/cdacn-output-matrix/teacher.jsonl
+mkdir -p "$(dirname "$teacher")"
+rm -f "$teacher"
 "$bin" record --env acrobot --teacher scripted --episodes 2 --seed 1000 \
-  --out "$out/teacher.jsonl" > "$out/teacher.log" 2>&1
-run acrobot-demo-prefill --preset acrobot-state --demonstrations "$out/teacher.jsonl" "${short[@]}"
-run acrobot-demo-mix --preset acrobot-state --demonstrations "$out/teacher.jsonl" \
+  --out "$teacher" > "$out/teacher.log" 2>&1
+run acrobot-demo-prefill --preset acrobot-state --demonstrations "$teacher" "${short[@]}"
+run acrobot-demo-mix --preset acrobot-state --demonstrations "$teacher" \
   --set agent.demo_fraction=0.25 "${short[@]}"
 
 run pixels-acrobot-C-DACN-G --preset acrobot-pixels "${pix[@]}"
@@ -76,7 +81,7 @@ run pixels-bounce-C-DACN-TD-summed --preset bounce-pixels --set agent.rule=TD \
   --set agent.torso_update=summed "${pix[@]}"
 
 stopped resumed-acrobot-C-DACN-G 300 --preset acrobot-state "${short[@]}"
-stopped resumed-acrobot-demo-mix 250 --preset acrobot-state --demonstrations "$out/teacher.jsonl" \
+stopped resumed-acrobot-demo-mix 250 --preset acrobot-state --demonstrations "$teacher" \
   --set agent.demo_fraction=0.25 "${short[@]}"
 stopped resumed-pendulum-td3 900 --preset td3 "${base[@]}"
 stopped resumed-pixels-C-DACN-G 100 --preset acrobot-pixels "${pix[@]}"
@@ -84,6 +89,7 @@ stopped resumed-pixels-C-DACN-G 100 --preset acrobot-pixels "${pix[@]}"
 for p in $("$bin" train --help | sed -n "s/.*configuration: //p" | sed "s/ (default)//" | tr "," " "); do
   "$bin" train --preset "$p" --print-config > "$out/preset-$p.toml"
 done
+cp "$teacher" "$out/teacher.jsonl"
 rm -rf "$out"/*/checkpoint* "$out"/*.log
 find "$out" -name model.pt -delete
 echo "output-matrix: $(ls -d "$out"/*/ | wc -l) runs in $out"

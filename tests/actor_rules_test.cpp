@@ -1,4 +1,4 @@
-// The four actor update rules (SPEC section 2) on a hand-computed batch:
+// The four actor update rules (thesis section VII.A-D) on a hand-computed batch:
 //   q_a = [2, 1, 3], q_pi = [1, 1, 1]          -> rows 0 and 2 beat the policy, row 1 does not
 //   a   = [[.5,-.5], [.2,.2], [.3,.1]], pi = [[0,0], [0,0], [.3,.2]]
 //   d = a - pi = [[.5,-.5], [.2,.2], [0,-.1]]

@@ -23,14 +23,14 @@ using cdacn::testing::read_file;
 // A short pendulum run of the thesis's agent: updates from iteration 32 on.
 TrainConfig short_run() {
   TrainConfig c = preset("quick");
-  c.iterations = 300;
-  c.eval_every = 100;
-  c.eval_steps = 20;
-  c.warmup = 32;
-  c.batch_size = 16;
-  c.eps_decay = 200;
-  c.target_period = 64;
-  c.checkpoint_every = 0;
+  c.run.iterations = 300;
+  c.run.eval_every = 100;
+  c.run.eval_steps = 20;
+  c.replay.warmup = 32;
+  c.replay.batch_size = 16;
+  c.exploration.eps_decay = 200;
+  c.learner.target_period = 64;
+  c.run.checkpoint_every = 0;
   return c;
 }
 
@@ -48,7 +48,7 @@ TEST(Algorithm2, TargetCopyHappensAfterIterationsCTwoCAndNoOthers) {
   TrainHooks hooks;
   hooks.on_iteration = [&](std::int64_t done, agent::Learner& learner, const agent::TrainBatch*) {
     // Online and target agree right after a copy and nowhere else once updates have begun.
-    if (done > c.warmup && same_parameters(learner.online(), learner.target()))
+    if (done > c.replay.warmup && same_parameters(learner.online(), learner.target()))
       synced.push_back(done);
   };
   ASSERT_TRUE(train(c, (root / "run").string(), hooks).finished);
@@ -67,8 +67,8 @@ struct Executed {
 TEST(Algorithm2, ReplayStoresAndTheUpdateUsesTheExecutedAction) {
   const fs::path root = cdacn::testing::make_temp_dir("cdacn-alg");
   TrainConfig c = short_run();
-  c.eps_start = 0.5;  // both exploratory and greedy actions
-  c.eps_end = 0.5;
+  c.exploration.eps_start = 0.5;  // both exploratory and greedy actions
+  c.exploration.eps_end = 0.5;
   std::map<float, Executed> by_action;  // continuous actions: no two alike
   std::int64_t rows = 0, unmatched = 0;
   TrainHooks hooks;
@@ -101,10 +101,10 @@ TEST(Algorithm2, ReplayStoresAndTheUpdateUsesTheExecutedAction) {
 TEST(Algorithm2, TerminationEndsBootstrappingAndTruncationDoesNot) {
   const fs::path root = cdacn::testing::make_temp_dir("cdacn-alg");
   TrainConfig c = short_run();
-  c.env = "bounce";
-  c.iterations = 800;
-  c.target_period = 100;
-  c.eval_every = 400;
+  c.run.env = "bounce";
+  c.run.iterations = 800;
+  c.learner.target_period = 100;
+  c.run.eval_every = 400;
   for (const auto& [k, v] : std::vector<std::pair<std::string, std::string>>{
            {"block_rows", "1"}, {"block_cols", "1"}, {"red_fraction", "0"},
            {"on_clear", "terminate"}, {"paddle_width", "70"}, {"max_episode_steps", "60"}})
@@ -147,7 +147,7 @@ TEST(Algorithm2, TerminationEndsBootstrappingAndTruncationDoesNot) {
 TEST(Algorithm2, EvaluationLengthDoesNotDisturbTraining) {
   const fs::path root = cdacn::testing::make_temp_dir("cdacn-alg");
   TrainConfig a = short_run(), b = short_run();
-  b.eval_steps = 7;
+  b.run.eval_steps = 7;
   ASSERT_TRUE(train(a, (root / "a").string()).finished);
   ASSERT_TRUE(train(b, (root / "b").string()).finished);
   EXPECT_EQ(read_file(root / "a/episodes.csv"), read_file(root / "b/episodes.csv"));
@@ -173,7 +173,7 @@ std::vector<std::string> fields(const std::string& row) {
 TEST(Algorithm2, TheFirstMetricsRowEvaluatesTheUntrainedPolicy) {
   const fs::path root = cdacn::testing::make_temp_dir("cdacn-alg");
   TrainConfig c = short_run();
-  c.warmup = 1'000;  // never reached: no update
+  c.replay.warmup = 1'000;  // never reached: no update
   ASSERT_TRUE(train(c, (root / "frozen").string()).finished);
   const auto rows = lines_of(read_file(root / "frozen/metrics.csv"));
   ASSERT_EQ(rows.size(), 5u);  // header, 0, 100, 200, 300

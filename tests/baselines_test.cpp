@@ -1,4 +1,4 @@
-// DDPG and TD3 as switches of the one learner (issue 6, docs/baselines.md): the soft target
+// DDPG and TD3 as switches of the one learner (docs/baselines.md): the soft target
 // update, twin critics and the clipped double-Q target, target-policy smoothing bounds, the
 // delayed policy update, critic weight decay, and the presets and names.
 #include <gtest/gtest.h>
@@ -15,7 +15,7 @@ nn::NetConfig state_net(bool consolidated, int critics) {
   c.obs_dim = 3;
   c.action_dim = 1;
   c.consolidated = consolidated;
-  c.critics = critics;
+  c.twin_critics = critics == 2;
   return c;
 }
 
@@ -82,8 +82,9 @@ TEST(TwinCritics, NetworkHasASecondCriticOwnedByTheCriticOptimiser) {
     EXPECT_EQ(two->q2(f.critic2, torch::zeros({4, 1})).sizes(), (std::vector<std::int64_t>{4, 1}));
     EXPECT_THROW(one->q2(f.critic, torch::zeros({4, 1})), Error);
   }
-  nn::NetConfig bad = state_net(true, 3);
-  EXPECT_THROW(nn::ActorCritic{bad}, Error);
+  // A third critic cannot be asked for: NetConfig::twin_critics is a switch, not a count.
+  EXPECT_EQ(state_net(true, 2).critics(), 2);
+  EXPECT_EQ(state_net(true, 1).critics(), 1);
 }
 
 TEST(TwinCritics, TargetUsesTheSmallerTargetCriticAndBothCriticsLearn) {
@@ -185,27 +186,27 @@ TEST(Baselines, CriticWeightDecayAndBadSwitches) {
 TEST(Baselines, PresetsCarryThePapersSwitchesAndNames) {
   const auto ddpg = train::preset("ddpg");
   EXPECT_EQ(ddpg.variant(), "DDPG");
-  EXPECT_EQ(ddpg.exploration, "ou");
-  EXPECT_EQ(ddpg.tau, 0.001);
-  EXPECT_FALSE(ddpg.twin_critics);
-  EXPECT_EQ(ddpg.policy_delay, 1);
-  EXPECT_EQ(ddpg.actor_lr, 1e-4);  // the paper's, a tenth of the critic's
-  EXPECT_EQ(ddpg.critic_lr, 1e-3);
+  EXPECT_EQ(ddpg.exploration.kind, Exploration::OrnsteinUhlenbeck);
+  EXPECT_EQ(ddpg.learner.tau, 0.001);
+  EXPECT_FALSE(ddpg.net.twin_critics);
+  EXPECT_EQ(ddpg.learner.policy_delay, 1);
+  EXPECT_EQ(ddpg.learner.actor_lr, 1e-4);  // the paper's, a tenth of the critic's
+  EXPECT_EQ(ddpg.learner.critic_lr, 1e-3);
   const auto td3 = train::preset("td3");
   EXPECT_EQ(td3.variant(), "TD3");
-  EXPECT_TRUE(td3.twin_critics);
-  EXPECT_EQ(td3.policy_delay, 2);
-  EXPECT_EQ(td3.target_noise, 0.2);
-  EXPECT_EQ(td3.target_noise_clip, 0.5);
-  EXPECT_EQ(td3.tau, 0.005);
-  EXPECT_EQ(td3.exploration, "gaussian");
-  EXPECT_EQ(td3.net_config(3, 1).critics, 2);
+  EXPECT_TRUE(td3.net.twin_critics);
+  EXPECT_EQ(td3.learner.policy_delay, 2);
+  EXPECT_EQ(td3.learner.target_noise, 0.2);
+  EXPECT_EQ(td3.learner.target_noise_clip, 0.5);
+  EXPECT_EQ(td3.learner.tau, 0.005);
+  EXPECT_EQ(td3.exploration.kind, Exploration::Gaussian);
+  EXPECT_EQ(td3.net_config(3, 1).critics(), 2);
   EXPECT_EQ(td3.learner_config().policy_delay, 2);
   td3.validate();
   ddpg.validate();
   train::TrainConfig t = td3;
-  t.rule = "S";
-  t.consolidated = true;
+  t.learner.rule = ActorRule::Sample;
+  t.net.consolidated = true;
   EXPECT_EQ(t.variant(), "C-TD3-S");
   train::TrainConfig never = train::preset("acrobot-state");
   never.set("agent.target_period", "0");

@@ -44,21 +44,21 @@ const std::string kReference = std::string(CDACN_SOURCE_DIR) + "/bench/reference
 
 TEST(BenchVariants, NamesMapToTheLearnerSwitches) {
   auto c = variant_config("acrobot", "pixels", "C-DACN-S");
-  EXPECT_TRUE(c.consolidated);
-  EXPECT_EQ(c.rule, "S");
+  EXPECT_TRUE(c.net.consolidated);
+  EXPECT_EQ(c.learner.rule, agent::ActorRule::Sample);
   EXPECT_TRUE(c.pixels());
   EXPECT_EQ(c.variant(), "C-DACN-S");
   c = variant_config("bounce", "state", "DACN-TD");
-  EXPECT_FALSE(c.consolidated);
-  EXPECT_EQ(c.rule, "TD");
-  EXPECT_EQ(c.env, "bounce");
+  EXPECT_FALSE(c.net.consolidated);
+  EXPECT_EQ(c.learner.rule, agent::ActorRule::TemporalDifference);
+  EXPECT_EQ(c.run.env, "bounce");
   c = variant_config("pendulum", "state", "TD3");
-  EXPECT_TRUE(c.twin_critics);
-  EXPECT_FALSE(c.consolidated);
+  EXPECT_TRUE(c.net.twin_critics);
+  EXPECT_FALSE(c.net.consolidated);
   EXPECT_EQ(c.variant(), "TD3");
   c = variant_config("pendulum", "state", "C-DDPG");
-  EXPECT_GT(c.tau, 0);
-  EXPECT_TRUE(c.consolidated);
+  EXPECT_GT(c.learner.tau, 0);
+  EXPECT_TRUE(c.net.consolidated);
   EXPECT_EQ(c.variant(), "C-DDPG");
 }
 
@@ -93,10 +93,10 @@ TEST(BenchArithmetic, PixelIterationFlopsByHand) {
   // the summed gradient); the thesis's two Adam updates backpropagate the torso once per loss:
   // + 2 * 32 * 22,388,736 = 1,432,879,104, so 4,768,178,432.
   auto summed = variant_config("acrobot", "pixels", "C-DACN-G");
-  summed.torso_update = "summed";
+  summed.learner.torso_update = agent::TorsoUpdate::Summed;
   EXPECT_DOUBLE_EQ(iteration_flops(summed, 6, 1), 3'335'299'328.0);
   const auto c = variant_config("acrobot", "pixels", "C-DACN-G");
-  EXPECT_EQ(c.torso_update, "two-adam");
+  EXPECT_EQ(c.learner.torso_update, agent::TorsoUpdate::TwoAdam);
   EXPECT_DOUBLE_EQ(iteration_flops(c, 6, 1), 4'768'178'432.0);
   // The S rule needs Q(s, pi) but no dQ/da: 33,024 fewer per sample.
   const auto s = variant_config("acrobot", "pixels", "C-DACN-S");
@@ -162,7 +162,7 @@ TEST(BenchReference, RunsAStandInScriptAndReportsFailures) {
   EXPECT_FALSE(r.available);
   EXPECT_NE(r.why.find("thesis's variants in fp32 only"), std::string::npos);
   auto low = c;
-  low.precision = "bf16";
+  low.learner.precision = agent::Precision::BF16;
   r = run_reference("/usr/bin/python3", ok, low, 4, 1, 7, 2);
   EXPECT_FALSE(r.available);
   EXPECT_NE(r.why.find("in bf16"), std::string::npos) << r.why;

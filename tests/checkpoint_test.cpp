@@ -1,4 +1,4 @@
-// Checkpoints and exact resume (issue 4): a run stopped (in-process, by SIGTERM, or killed with
+// Checkpoints and exact resume (docs/training.md): a run stopped (in-process, by SIGTERM, or killed with
 // SIGKILL) and resumed ends with the same metrics.csv and episodes.csv, byte for byte, as one
 // run straight through; corrupt, truncated or mismatched checkpoints are clear errors that
 // change nothing on disk.
@@ -35,15 +35,15 @@ std::string read(const fs::path& p) { return cdacn::testing::read_file(p); }
 // mid-episode and mid-interval.
 TrainConfig small(const std::string& preset_name = "quick") {
   TrainConfig c = preset(preset_name);
-  c.iterations = 900;
-  c.eval_every = 150;
-  c.eval_steps = 60;
-  c.warmup = 100;
-  c.batch_size = 32;
-  c.random_steps = std::min<std::int64_t>(c.random_steps, 100);
-  c.eps_decay = 600;
-  if (c.target_period > 0) c.target_period = 64;
-  c.checkpoint_every = 0;
+  c.run.iterations = 900;
+  c.run.eval_every = 150;
+  c.run.eval_steps = 60;
+  c.replay.warmup = 100;
+  c.replay.batch_size = 32;
+  c.exploration.random_steps = std::min<std::int64_t>(c.exploration.random_steps, 100);
+  c.exploration.eps_decay = 600;
+  if (c.learner.target_period > 0) c.learner.target_period = 64;
+  c.run.checkpoint_every = 0;
   return c;
 }
 
@@ -90,16 +90,16 @@ INSTANTIATE_TEST_SUITE_P(Presets, Resume, ::testing::Values("quick", "td3", "ddp
 TEST(Resume, PixelRunResumesExactly) {
   const std::string root = temp_dir();
   TrainConfig c = preset("acrobot-pixels");
-  c.iterations = 120;
-  c.eval_every = 40;
-  c.eval_steps = 20;
-  c.warmup = 32;
-  c.batch_size = 8;
-  c.replay_capacity = 500;
-  c.eps_decay = 100;
-  c.target_period = 16;
-  c.threads = 1;
-  c.checkpoint_every = 50;  // periodic checkpoints too
+  c.run.iterations = 120;
+  c.run.eval_every = 40;
+  c.run.eval_steps = 20;
+  c.replay.warmup = 32;
+  c.replay.batch_size = 8;
+  c.replay.capacity = 500;
+  c.exploration.eps_decay = 100;
+  c.learner.target_period = 16;
+  c.run.threads = 1;
+  c.run.checkpoint_every = 50;  // periodic checkpoints too
   ASSERT_TRUE(train(c, root + "/straight").finished);
   EXPECT_FALSE(train(c, root + "/resumed", stop_at(73)).finished);
   ASSERT_TRUE(resume(root + "/resumed").finished);
@@ -197,7 +197,7 @@ void erase_from_progress(const fs::path& checkpoint, const std::string& key) {
 TEST(Resume, ARunFromBeforeTheTorsoUpdateKeyResumesAsSummed) {
   const std::string root = temp_dir();
   TrainConfig c = small();
-  c.torso_update = "summed";
+  c.learner.torso_update = agent::TorsoUpdate::Summed;
   ASSERT_TRUE(train(c, root + "/straight").finished);
   const fs::path run = root + "/old";
   ASSERT_FALSE(train(c, run.string(), stop_at(430)).finished);
@@ -207,7 +207,8 @@ TEST(Resume, ARunFromBeforeTheTorsoUpdateKeyResumesAsSummed) {
   cfg.erase(cfg.find(line), line.size());
   std::ofstream(run / "config.toml") << cfg;
   erase_from_progress(run / "checkpoint", "torso_update = \\\"summed\\\"\\n");
-  EXPECT_EQ(load_recorded_config((run / "config.toml").string()).torso_update, "summed");
+  EXPECT_EQ(load_recorded_config((run / "config.toml").string()).learner.torso_update,
+            agent::TorsoUpdate::Summed);
   ASSERT_TRUE(resume(run.string()).finished);
   expect_same_results(root + "/straight", run);
   // A default run is "two-adam", so its results differ.
@@ -226,7 +227,7 @@ TEST_F(BadCheckpoint, ASummedCheckpointUnderATwoAdamConfig) {
 TEST_F(BadCheckpoint, CheckpointOfAnotherEnvironment) {
   const std::string other = root_ + "/other";
   TrainConfig c = small();
-  c.env = "acrobot";
+  c.run.env = "acrobot";
   ASSERT_FALSE(train(c, other, stop_at(50)).finished);
   fs::remove_all(fs::path(run_) / "checkpoint");
   fs::copy(fs::path(other) / "checkpoint", fs::path(run_) / "checkpoint");

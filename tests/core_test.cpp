@@ -82,6 +82,45 @@ TEST(ParamSet, ApplyOverridesInOrderAndExportJson) {
   EXPECT_EQ(d.params().describe().size(), 4u);
 }
 
+enum class Colour { Red, Green };
+const Names<Colour>& colour_names() {
+  static const Names<Colour> names("colour", {{"red", Colour::Red}, {"green", Colour::Green}});
+  return names;
+}
+
+TEST(Names, ParseAndNameAreInversesAndUnknownNamesListTheKnownOnes) {
+  EXPECT_EQ(colour_names().parse("green"), Colour::Green);
+  EXPECT_EQ(colour_names().name(Colour::Red), "red");
+  EXPECT_EQ(colour_names().labels(), (std::vector<std::string>{"red", "green"}));
+  try {
+    colour_names().parse("Red");  // names are exact
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "unknown colour 'Red' (known: red, green)");
+  }
+}
+
+TEST(ParamSet, AnEnumFieldIsSetReadAndExportedByItsNames) {
+  struct Cfg {
+    Colour colour = Colour::Red;
+  } cfg;
+  ParamSet p("test");
+  p.choice("a.colour", cfg.colour, colour_names(), "a colour");
+  EXPECT_EQ(p.get("a.colour"), "red");
+  p.set("a.colour", "green");
+  EXPECT_EQ(cfg.colour, Colour::Green);
+  EXPECT_EQ(p.to_json()["a.colour"], "green");
+  EXPECT_EQ(p.range("a.colour"), "red|green");
+  EXPECT_EQ(p.describe().at(0), "a.colour = green  red|green  a colour");
+  try {
+    p.set("a.colour", "blue");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "test setting 'a.colour': 'blue' is not one of red|green");
+  }
+  EXPECT_EQ(cfg.colour, Colour::Green);  // unchanged by the rejected value
+}
+
 TEST(ParseOverride, SplitsAtTheFirstEquals) {
   EXPECT_EQ(parse_override("a=b=c"), std::make_pair(std::string("a"), std::string("b=c")));
   EXPECT_EQ(parse_override("a="), std::make_pair(std::string("a"), std::string("")));

@@ -40,8 +40,8 @@ TEST(GridPlan, TheThesisGridIsSixteenRunsPerSeed) {
     variants.insert(r.variant);
     EXPECT_TRUE(r.group == "acrobot-pixels" || r.group == "bounce-pixels") << r.group;
     EXPECT_EQ(r.status, RunStatus::New);
-    EXPECT_EQ(r.config.seed, r.seed);
-    EXPECT_EQ(r.config.iterations, 100'000);  // the thesis protocol
+    EXPECT_EQ(r.config.run.seed, r.seed);
+    EXPECT_EQ(r.config.run.iterations, 100'000);  // the thesis protocol
     EXPECT_EQ(r.dir, "/nonexistent-grid/" + r.group + "/" + r.variant + "/seed" +
                          std::to_string(r.seed));
   }
@@ -61,16 +61,16 @@ TEST(GridPlan, BaselinesOverridesAndBasePresets) {
   const auto runs = plan_grid(spec, "g");
   ASSERT_EQ(runs.size(), 6u);
   EXPECT_EQ(runs[1].variant, "DDPG");
-  EXPECT_EQ(runs[1].config.features, 400);  // the tuned Pendulum preset
+  EXPECT_EQ(runs[1].config.net.features, 400);  // the tuned Pendulum preset
   EXPECT_EQ(runs[4].variant, "DDPG");
-  EXPECT_EQ(runs[4].config.env, "acrobot");
-  EXPECT_EQ(runs[4].config.gamma, 0.95);  // acrobot's settings, DDPG's switches
-  EXPECT_EQ(runs[4].config.tau, 0.001);
+  EXPECT_EQ(runs[4].config.run.env, "acrobot");
+  EXPECT_EQ(runs[4].config.learner.gamma, 0.95);  // acrobot's settings, DDPG's switches
+  EXPECT_EQ(runs[4].config.learner.tau, 0.001);
   EXPECT_EQ(runs[5].variant, "TD3");
-  EXPECT_TRUE(runs[5].config.twin_critics);
-  for (const auto& r : runs) EXPECT_EQ(r.config.iterations, 5000);
-  EXPECT_EQ(base_config("pendulum", "pixels").observation, "pixels");
-  EXPECT_EQ(base_config("bounce", "state").env, "bounce");
+  EXPECT_TRUE(runs[5].config.net.twin_critics);
+  for (const auto& r : runs) EXPECT_EQ(r.config.run.iterations, 5000);
+  EXPECT_EQ(base_config("pendulum", "pixels").run.observation, Observation::Pixels);
+  EXPECT_EQ(base_config("bounce", "state").run.env, "bounce");
   EXPECT_THROW(base_config("atari", "state"), Error);
   EXPECT_THROW(base_config("acrobot", "rgb"), Error);
 }

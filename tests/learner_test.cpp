@@ -1,4 +1,4 @@
-// Networks (SPEC section 3) and the learner's update (SPEC section 1): shapes, the
+// Networks (thesis Figures 4 and 5) and the learner's update (Algorithm 2): shapes, the
 // consolidated switch and torso routing, target copies, eq. (1), the target-shift loss, and
 // that one actor step moves pi(s) along deltaA while critic steps reduce the TD error.
 #include <gtest/gtest.h>
@@ -236,7 +236,7 @@ TEST(Learner, Bf16ModeStillLearnsAndKeepsFp32State) {
     LearnerConfig lc;
     lc.critic_lr = 1e-3;
     lc.actor_lr = 1e-3;
-    lc.bf16 = true;
+    lc.precision = agent::Precision::BF16;
     Learner learner(net, lc);
     const auto t = learner.compute_terms(batch);
     for (const auto& x : {t.y, t.q_a, t.pi, t.delta_a, t.critic_loss, t.actor_loss})
@@ -259,7 +259,7 @@ TEST(Learner, Bf16ModeStillLearnsAndKeepsFp32State) {
   const auto batch = random_batch(16, 5, 2);
   LearnerConfig lc;
   Learner exact(state_net(true), lc);
-  lc.bf16 = true;
+  lc.precision = agent::Precision::BF16;
   Learner low(state_net(true), lc);
   low.online()->copy_from(*exact.online());
   low.sync_target();

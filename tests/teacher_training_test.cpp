@@ -1,4 +1,4 @@
-// Learning from a teacher (SPEC section 6, issue 4): `train --demonstrations FILE` prefills
+// Learning from a teacher (thesis section VII; docs/teachers.md): `train --demonstrations FILE` prefills
 // replay memory with the teacher's transitions and, with agent.demo_fraction, mixes them into
 // every minibatch; both resume exactly, and a wrong or changed file is a clear error.
 #include <gtest/gtest.h>
@@ -59,12 +59,12 @@ std::string write_demos(const std::string& dir, double torque = 0.5,
 
 TrainConfig small(const std::string& demos) {
   TrainConfig c = preset("quick");
-  c.iterations = 300;
-  c.eval_every = 100;
-  c.eval_steps = 50;
-  c.warmup = 400;
-  c.eps_decay = 300;
-  c.checkpoint_every = 0;
+  c.run.iterations = 300;
+  c.run.eval_every = 100;
+  c.run.eval_steps = 50;
+  c.replay.warmup = 400;
+  c.exploration.eps_decay = 300;
+  c.run.checkpoint_every = 0;
   c.set("run.demonstrations", demos);
   return c;
 }
@@ -77,7 +77,7 @@ TEST(TeacherTraining, PrefilledReplayLetsLearningStartAtOnce) {
   // 400 teacher transitions meet the warm-up of 400: every one of the 300 iterations updates.
   EXPECT_EQ(last_row(root + "/with/metrics.csv")[10], "300");
   TrainConfig without = small("");
-  without.warmup = 100;
+  without.replay.warmup = 100;
   ASSERT_TRUE(train(without, root + "/without").finished);
   EXPECT_EQ(last_row(root + "/without/metrics.csv")[10], "201");  // iterations 100..300
   fs::remove_all(root);
@@ -93,8 +93,8 @@ TEST(TeacherTraining, ReplayedDemonstrationsLeaveTheTrainingEnvUntouched) {
   TrainConfig a = small(write_demos(root, 0.5, {7u, 8u}, "a.jsonl"));
   TrainConfig b = small(write_demos(root, -0.5, {17u, 18u}, "b.jsonl"));
   for (TrainConfig* c : {&a, &b}) {
-    c->iterations = 700;  // three training episodes
-    c->eps_start = c->eps_end = 1.0;
+    c->run.iterations = 700;  // three training episodes
+    c->exploration.eps_start = c->exploration.eps_end = 1.0;
   }
   ASSERT_TRUE(train(a, root + "/a").finished);
   ASSERT_TRUE(train(b, root + "/b").finished);
@@ -109,7 +109,7 @@ TEST(TeacherTraining, MixingIsDeterministicChangesLearningAndResumesExactly) {
   const std::string root = temp_dir();
   const std::string demos = write_demos(root);
   TrainConfig mix = small(demos);
-  mix.demo_fraction = 0.25;
+  mix.replay.demo_fraction = 0.25;
   ASSERT_TRUE(train(mix, root + "/a").finished);
   ASSERT_TRUE(train(mix, root + "/b").finished);
   EXPECT_EQ(read(root + "/a/metrics.csv"), read(root + "/b/metrics.csv"));
@@ -135,17 +135,17 @@ TEST(TeacherTraining, BadDemonstrationSettingsAreErrors) {
   const std::string root = temp_dir();
   const std::string demos = write_demos(root);
   TrainConfig other_env = small(demos);
-  other_env.env = "acrobot";
+  other_env.run.env = "acrobot";
   EXPECT_THROW(other_env.validate(), Error);
   TrainConfig other_settings = small(demos);
   other_settings.set("env.max_torque", "1.5");
   EXPECT_THROW(other_settings.validate(), Error);
   EXPECT_THROW(small(root + "/missing.jsonl").validate(), Error);
   TrainConfig fraction = small("");
-  fraction.demo_fraction = 0.5;
+  fraction.replay.demo_fraction = 0.5;
   EXPECT_THROW(fraction.validate(), Error);
   // The path is stored absolute in config.toml, so a resume from elsewhere finds it.
-  EXPECT_TRUE(fs::path(small(demos).demonstrations).is_absolute());
+  EXPECT_TRUE(fs::path(small(demos).run.demonstrations).is_absolute());
   EXPECT_NE(small(demos).to_toml().find("demonstrations = \"" + demos + "\""), std::string::npos);
   fs::remove_all(root);
 }

@@ -15,6 +15,8 @@
 #include "core/error.hpp"
 #include "env/registry.hpp"
 #include "train/train_config.hpp"
+#include "train/loop_state.hpp"
+#include "train/run_log.hpp"
 #include "train/trainer.hpp"
 
 namespace cdacn::train {
@@ -54,54 +56,55 @@ std::vector<std::string> csv_fields(const std::string& row) {
 // A tiny pendulum run: 600 iterations, evaluations every 200.
 TrainConfig tiny(const std::string& rule = "G", bool consolidated = true) {
   TrainConfig c = preset("quick");
-  c.rule = rule;
-  c.consolidated = consolidated;
-  c.iterations = 600;
-  c.eval_every = 200;
-  c.eval_steps = 50;
-  c.warmup = 64;
-  c.batch_size = 32;
-  c.eps_decay = 400;
-  c.target_period = 100;
+  c.learner.rule = agent::parse_actor_rule(rule);
+  c.net.consolidated = consolidated;
+  c.run.iterations = 600;
+  c.run.eval_every = 200;
+  c.run.eval_steps = 50;
+  c.replay.warmup = 64;
+  c.replay.batch_size = 32;
+  c.exploration.eps_decay = 400;
+  c.learner.target_period = 100;
   return c;
 }
 
 TEST(TrainConfig, DefaultsAreTheThesisHyperParameters) {
   TrainConfig c = preset("acrobot-state");
-  EXPECT_EQ(c.gamma, 0.95);
-  EXPECT_EQ(c.actor_lr, 2.5e-5);
-  EXPECT_EQ(c.critic_lr, 2.5e-5);
-  EXPECT_EQ(c.batch_size, 32);
-  EXPECT_EQ(c.target_period, 512);
-  EXPECT_EQ(c.eval_every, 2000);
-  EXPECT_EQ(c.eval_steps, 2000);
-  EXPECT_EQ(c.epsilon(0), 1.0);
-  EXPECT_DOUBLE_EQ(c.epsilon(50'000), 0.5);
-  EXPECT_EQ(c.epsilon(100'000), 0.0);
-  EXPECT_EQ(c.epsilon(250'000), 0.0);
-  EXPECT_EQ(c.eps_start, 1.0);
-  EXPECT_EQ(c.eps_end, 0.0);
-  EXPECT_EQ(c.eps_decay, 100'000);
-  EXPECT_EQ(c.replay_capacity, 100'000);  // not in the thesis: the project's default
-  EXPECT_EQ(c.warmup, 32);                // updates once replay holds one batch
-  EXPECT_EQ(c.iterations, 100'000);
-  EXPECT_EQ(c.rule, "G");
-  EXPECT_TRUE(c.consolidated);
-  EXPECT_EQ(c.routing, "both");
-  EXPECT_EQ(c.torso_update, "two-adam");  // steps 6 and 7 as two Adam updates
-  EXPECT_EQ(c.exploration, "epsilon");
-  EXPECT_EQ(c.tau, 0.0);                  // hard copies only
-  EXPECT_FALSE(c.twin_critics);
-  EXPECT_EQ(c.frames, 4);
-  EXPECT_EQ(c.features, 256);
-  EXPECT_EQ(c.head_hidden, 128);
-  // And they reach the modules unchanged.
+  EXPECT_EQ(c.learner.gamma, 0.95);
+  EXPECT_EQ(c.learner.actor_lr, 2.5e-5);
+  EXPECT_EQ(c.learner.critic_lr, 2.5e-5);
+  EXPECT_EQ(c.replay.batch_size, 32);
+  EXPECT_EQ(c.learner.target_period, 512);
+  EXPECT_EQ(c.run.eval_every, 2000);
+  EXPECT_EQ(c.run.eval_steps, 2000);
+  EXPECT_EQ(c.exploration.epsilon(0), 1.0);
+  EXPECT_DOUBLE_EQ(c.exploration.epsilon(50'000), 0.5);
+  EXPECT_EQ(c.exploration.epsilon(100'000), 0.0);
+  EXPECT_EQ(c.exploration.epsilon(250'000), 0.0);
+  EXPECT_EQ(c.exploration.eps_start, 1.0);
+  EXPECT_EQ(c.exploration.eps_end, 0.0);
+  EXPECT_EQ(c.exploration.eps_decay, 100'000);
+  EXPECT_EQ(c.replay.capacity, 100'000);  // not in the thesis: the project's default
+  EXPECT_EQ(c.replay.warmup, 32);                // updates once replay holds one batch
+  EXPECT_EQ(c.run.iterations, 100'000);
+  EXPECT_EQ(c.learner.rule, agent::ActorRule::Gradient);
+  EXPECT_TRUE(c.net.consolidated);
+  EXPECT_EQ(c.net.routing, nn::TorsoRouting::Both);
+  EXPECT_EQ(c.learner.torso_update, agent::TorsoUpdate::TwoAdam);  // steps 6 and 7: two Adams
+  EXPECT_EQ(c.exploration.kind, agent::Exploration::Epsilon);
+  EXPECT_EQ(c.learner.tau, 0.0);                  // hard copies only
+  EXPECT_FALSE(c.net.twin_critics);
+  EXPECT_EQ(c.net.frames, 4);
+  EXPECT_EQ(c.net.features, 256);
+  EXPECT_EQ(c.net.head_hidden, 128);
+  // And they reach the modules unchanged, with what the run derives filled in.
   const auto lc = c.learner_config();
   EXPECT_EQ(lc.gamma, 0.95);
   EXPECT_EQ(lc.actor_lr, 2.5e-5);
   EXPECT_EQ(lc.critic_lr, 2.5e-5);
   EXPECT_EQ(lc.torso_update, agent::TorsoUpdate::TwoAdam);
   EXPECT_EQ(lc.policy_delay, 1);
+  EXPECT_EQ(lc.seed, 0x5eed5eedULL);  // run.seed 0, mixed
   const auto nc = c.net_config(4, 1);
   EXPECT_EQ(nc.leaky_slope, 0.01);
   EXPECT_EQ(nc.features, 256);
@@ -109,27 +112,31 @@ TEST(TrainConfig, DefaultsAreTheThesisHyperParameters) {
   EXPECT_EQ(nc.frames, 4);
   EXPECT_TRUE(nc.consolidated);
   EXPECT_EQ(nc.routing, nn::TorsoRouting::Both);
-  EXPECT_EQ(preset("acrobot-pixels").observation, "pixels");
+  EXPECT_EQ(nc.obs_dim, 4);
+  EXPECT_EQ(nc.action_dim, 1);
+  EXPECT_FALSE(nc.pixels);
+  EXPECT_TRUE(preset("acrobot-pixels").net_config(0, 1).pixels);
+  EXPECT_EQ(preset("acrobot-pixels").run.observation, Observation::Pixels);
   EXPECT_EQ(c.resolved_threads(), 1);  // auto: 1 thread for a state network
   EXPECT_EQ(preset("acrobot-pixels").resolved_threads(), 2);
-  c.threads = 3;
+  c.run.threads = 3;
   EXPECT_EQ(c.resolved_threads(), 3);
-  EXPECT_EQ(preset("bounce-pixels").env, "bounce");
+  EXPECT_EQ(preset("bounce-pixels").run.env, "bounce");
   EXPECT_THROW(preset("atari"), Error);
 }
 
 TEST(TrainConfig, VariantNamesFollowTheThesis) {
   TrainConfig c;
-  c.rule = "TD";
+  c.learner.rule = agent::ActorRule::TemporalDifference;
   EXPECT_EQ(c.variant(), "C-DACN-TD");
-  c.consolidated = false;
-  c.rule = "H";
+  c.net.consolidated = false;
+  c.learner.rule = agent::ActorRule::Hybrid;
   EXPECT_EQ(c.variant(), "DACN-H");
-  c.torso_update = "summed";  // no shared torso: the mode changes nothing, nor the name
+  c.learner.torso_update = agent::TorsoUpdate::Summed;  // no shared torso: the mode changes nothing, nor the name
   EXPECT_EQ(c.variant(), "DACN-H");
-  c.consolidated = true;
+  c.net.consolidated = true;
   EXPECT_EQ(c.variant(), "C-DACN-H-summed");
-  c.routing = "critic";  // only the critic's loss trains the torso: one Adam either way
+  c.net.routing = nn::TorsoRouting::CriticOnly;  // only the critic's loss trains the torso: one Adam either way
   EXPECT_EQ(c.variant(), "C-DACN-H");
 }
 
@@ -138,8 +145,8 @@ TEST(TrainConfig, SetValidatesKeysTypesAndRanges) {
   c.set("agent.rule", "TD");
   c.set("run.seed", "9");
   c.set("env.dt", "0.02");
-  EXPECT_EQ(c.rule, "TD");
-  EXPECT_EQ(c.seed, 9);
+  EXPECT_EQ(c.learner.rule, agent::ActorRule::TemporalDifference);
+  EXPECT_EQ(c.run.seed, 9);
   ASSERT_EQ(c.env_settings.size(), 1u);
   EXPECT_THROW(c.set("agent.rule", "X"), Error);         // unknown rule
   EXPECT_THROW(c.set("agent.actor_lr", "0"), Error);     // lr <= 0
@@ -154,7 +161,7 @@ TEST(TrainConfig, SetValidatesKeysTypesAndRanges) {
 
 TEST(TrainConfig, WarmupBelowBatchIsRejected) {
   TrainConfig c = tiny();
-  c.warmup = 16;
+  c.replay.warmup = 16;
   EXPECT_THROW(c.validate(), Error);
 }
 
@@ -238,9 +245,9 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
 TEST(Train, TrainReturnIsNanWhenNoEpisodeEndedSinceTheLastRow) {
   const std::string root = temp_dir();
   TrainConfig c = tiny();
-  c.iterations = 200;  // one 200-step pendulum episode
-  c.eval_every = 100;
-  c.eval_steps = 5;
+  c.run.iterations = 200;  // one 200-step pendulum episode
+  c.run.eval_every = 100;
+  c.run.eval_steps = 5;
   train(c, root + "/run");
   const auto rows = lines(read(root + "/run/metrics.csv"));
   ASSERT_EQ(rows.size(), 4u);  // header, 0, 100, 200
@@ -255,7 +262,7 @@ TEST(Train, SameSeedSameMetricsDifferentSeedDifferent) {
   TrainConfig cfg = tiny("H");
   train(cfg, root + "/a");
   train(cfg, root + "/b");
-  cfg.seed = 1;
+  cfg.run.seed = 1;
   train(cfg, root + "/c");
   const auto a = read(root + "/a/metrics.csv");
   EXPECT_EQ(a, read(root + "/b/metrics.csv"));
@@ -271,7 +278,7 @@ TEST(Train, RefusesToOverwriteAndWritesNothingForABadConfig) {
   EXPECT_EQ(read(root + "/keep.txt"), "earlier result");
   EXPECT_FALSE(fs::exists(root + "/metrics.csv"));
   TrainConfig bad = tiny();
-  bad.warmup = 1;
+  bad.replay.warmup = 1;
   EXPECT_THROW(train(bad, root + "/new"), Error);
   EXPECT_FALSE(fs::exists(root + "/new"));
   fs::remove_all(root);
@@ -282,9 +289,9 @@ TEST(Train, AllEightVariantsRun) {
   for (const char* rule : {"S", "TD", "G", "H"})
     for (bool consolidated : {true, false}) {
       TrainConfig c = tiny(rule, consolidated);
-      c.iterations = 200;
-      c.eval_every = 200;
-      c.eval_steps = 10;
+      c.run.iterations = 200;
+      c.run.eval_every = 200;
+      c.run.eval_steps = 10;
       const std::string out = root + "/" + c.variant();
       ASSERT_NO_THROW(train(c, out)) << c.variant();
       EXPECT_EQ(lines(read(out + "/metrics.csv")).size(), 3u) << c.variant();
@@ -295,13 +302,13 @@ TEST(Train, AllEightVariantsRun) {
 TEST(Train, PixelObservationsRunThroughTheConvTorso) {
   const std::string root = temp_dir();
   TrainConfig c = tiny();
-  c.observation = "pixels";
-  c.iterations = 40;
-  c.eval_every = 20;
-  c.eval_steps = 5;
-  c.batch_size = 4;
-  c.warmup = 8;
-  c.replay_capacity = 100;
+  c.run.observation = Observation::Pixels;
+  c.run.iterations = 40;
+  c.run.eval_every = 20;
+  c.run.eval_steps = 5;
+  c.replay.batch_size = 4;
+  c.replay.warmup = 8;
+  c.replay.capacity = 100;
   train(c, root + "/px");
   const auto metrics = lines(read(root + "/px/metrics.csv"));
   EXPECT_EQ(metrics.size(), 4u);
@@ -411,6 +418,122 @@ TEST(TrainCli, TrainThenEvalPrintsBothFigures) {
   r = run_cli("eval --run " + root + "/nowhere", root);
   EXPECT_EQ(r.status, 2);
   fs::remove_all(root);
+}
+
+}  // namespace
+}  // namespace cdacn::train
+
+namespace cdacn::train {
+namespace {
+
+TEST(TrainConfig, TheKeyTableInTheDocsIsTheDeclarations) {
+  const std::string doc = read(fs::path(CDACN_SOURCE_DIR) / "docs" / "training.md");
+  const std::string begin = "<!-- keys:begin (cdacn train --print-keys) -->\n";
+  const std::string end = "<!-- keys:end -->";
+  const auto b = doc.find(begin), e = doc.find(end);
+  ASSERT_NE(b, std::string::npos) << "docs/training.md has no key table marker";
+  ASSERT_NE(e, std::string::npos);
+  EXPECT_EQ(doc.substr(b + begin.size(), e - b - begin.size()), key_table_markdown())
+      << "docs/training.md's key table differs from the declarations: replace it with the "
+         "output of `build/cdacn train --print-keys`";
+  // Every declared key is a row, with its default.
+  TrainConfig defaults;
+  const ParamSet ps = defaults.params();
+  for (const auto& p : ps.params())
+    EXPECT_NE(key_table_markdown().find("| `" + p.name + "` | `" + ps.get(p.name) + "` |"),
+              std::string::npos)
+        << p.name;
+}
+
+TEST(TrainConfig, EachKeySetsTheFieldItsModuleReads) {
+  TrainConfig c;
+  c.set("agent.rule", "S");
+  c.set("agent.routing", "actor");
+  c.set("agent.torso_update", "summed");
+  c.set("agent.exploration", "ou");
+  c.set("run.precision", "bf16");
+  c.set("run.observation", "pixels");
+  c.set("agent.batch_size", "7");
+  c.set("agent.replay_capacity", "99");
+  c.set("agent.eps_decay", "10");
+  c.set("agent.secant_min_step", "0.5");
+  c.set("agent.twin_critics", "true");
+  c.set("run.channels_last", "false");
+  EXPECT_EQ(c.learner.rule, agent::ActorRule::Sample);
+  EXPECT_EQ(c.net.routing, nn::TorsoRouting::ActorOnly);
+  EXPECT_EQ(c.learner.torso_update, agent::TorsoUpdate::Summed);
+  EXPECT_EQ(c.exploration.kind, agent::Exploration::OrnsteinUhlenbeck);
+  EXPECT_EQ(c.learner.precision, agent::Precision::BF16);
+  EXPECT_TRUE(c.pixels());
+  EXPECT_EQ(c.replay.batch_size, 7);
+  EXPECT_EQ(c.replay.capacity, 99);
+  EXPECT_EQ(c.exploration.eps_decay, 10);
+  EXPECT_EQ(c.learner.guards.secant_min_step, 0.5);
+  EXPECT_EQ(c.net_config(3, 1).critics(), 2);
+  EXPECT_FALSE(c.net_config(3, 1).channels_last);
+  // The recorded config names them by the same words.
+  const std::string toml = c.to_toml();
+  for (const char* line : {"rule = \"S\"", "routing = \"actor\"", "torso_update = \"summed\"",
+                           "exploration = \"ou\"", "precision = \"bf16\"",
+                           "observation = \"pixels\""})
+    EXPECT_NE(toml.find(line), std::string::npos) << line;
+}
+
+TEST(RunLog, CutBackTouchesOnlyTheRunsLogs) {
+  const std::string dir = temp_dir();
+  { RunLog log(dir, false); }
+  const auto header = fs::file_size(fs::path(dir) / "metrics.csv");
+  {
+    RunLog log(dir, true);
+    MetricsRow row;
+    row.iteration = 5;
+    log.evaluation(row);
+  }
+  EXPECT_GT(fs::file_size(fs::path(dir) / "metrics.csv"), header);
+  RunLog::cut_back(dir, {{"metrics.csv", header}});
+  EXPECT_EQ(fs::file_size(fs::path(dir) / "metrics.csv"), header);
+  // A name that is not a log (a checkpoint edited to point elsewhere) is refused, and the file
+  // is left alone.
+  write(fs::path(dir) / "other.txt", "keep me");
+  EXPECT_THROW(RunLog::cut_back(dir, {{"other.txt", 0}}), Error);
+  EXPECT_THROW(RunLog::cut_back(dir, {{"../metrics.csv", 0}}), Error);
+  EXPECT_EQ(read(fs::path(dir) / "other.txt"), "keep me");
+  EXPECT_THROW(RunLog::cut_back(dir, {{"episodes.csv", 1'000'000}}), Error);  // longer than it is
+  fs::remove_all(dir);
+}
+
+TEST(LoopState, ProgressJsonRoundTripsEveryField) {
+  Progress p;
+  p.config = "[run]\nseed = 3\n";
+  p.loop.iteration = 1234;
+  p.loop.episodes = 5;
+  p.loop.evaluations = 6;
+  p.loop.episode_return = -12.5;
+  p.loop.episode_length = 77;
+  p.loop.since_last_row = RowAccumulator{1.5, 2.5, 0.25, -3.0, 10, 5, 2};
+  p.loop.episode_rng = {1, 2, 3, 4};
+  p.loop.episode_actions = {{0.5}, {-1.0}};
+  p.agent_rng = {5, 6, 7, 8};
+  p.noise_rng = {9, 10, 11, 12};
+  p.ou_state = {0.125};
+  p.learner_updates = 1200;
+  p.wall_seconds = 3.75;
+  p.demonstrations_fingerprint = 0xcbf29ce484222325ULL;
+  p.log_sizes = {{"episodes.csv", 40}, {"metrics.csv", 300}, {"timing.csv", 50}};
+  const Progress q = progress_from_json(progress_to_json(p), "x");
+  EXPECT_EQ(progress_to_json(q), progress_to_json(p));
+  EXPECT_EQ(q.loop.since_last_row.actor_updates, 5);
+  EXPECT_EQ(q.loop.episode_actions.at(1).at(0), -1.0);
+  EXPECT_EQ(q.demonstrations_fingerprint, 0xcbf29ce484222325ULL);
+  EXPECT_EQ(q.log_sizes.at(1).second, 300u);
+  // Not JSON, and JSON without a key or with a key of the wrong type: one-line errors.
+  EXPECT_THROW(progress_from_json("{", "x"), Error);
+  nlohmann::json j = nlohmann::json::parse(progress_to_json(p));
+  j.erase("eval_index");
+  EXPECT_THROW(progress_from_json(j.dump(), "x"), Error);
+  j = nlohmann::json::parse(progress_to_json(p));
+  j["iteration"] = "many";
+  EXPECT_THROW(progress_from_json(j.dump(), "x"), Error);
 }
 
 }  // namespace

@@ -1,8 +1,8 @@
 #pragma once
-// The thesis's four actor update directions (section VII.A-D, SPEC section 2), as pure
+// The thesis's four actor update directions (section VII.A-D; docs/design.md), as pure
 // functions of per-sample tensors. Shapes: q_a, q_pi, delta_c are [B, 1]; a, pi, dq_da are
 // [B, N]; every result is deltaA, [B, N]. None of them needs gradients: the learner passes
-// detached values and uses the result as a constant target shift (SPEC section 1 step 6).
+// detached values and uses the result as a constant target shift (Algorithm 2 step 6).
 #include <string>
 #include <string_view>
 

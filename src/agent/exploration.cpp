@@ -7,11 +7,17 @@
 
 namespace cdacn::agent {
 
-Exploration parse_exploration(const std::string& name) {
-  if (name == "epsilon") return Exploration::Epsilon;
-  if (name == "gaussian") return Exploration::Gaussian;
-  if (name == "ou") return Exploration::OrnsteinUhlenbeck;
-  throw Error("unknown exploration '" + name + "' (known: epsilon, gaussian, ou)");
+const Names<Exploration>& exploration_names() {
+  static const Names<Exploration> names("exploration",
+                                        {{"epsilon", Exploration::Epsilon},
+                                         {"gaussian", Exploration::Gaussian},
+                                         {"ou", Exploration::OrnsteinUhlenbeck}});
+  return names;
+}
+
+double ExplorationConfig::epsilon(std::int64_t t) const {
+  if (t >= eps_decay) return eps_end;
+  return eps_start + (eps_end - eps_start) * static_cast<double>(t) / static_cast<double>(eps_decay);
 }
 
 OrnsteinUhlenbeck::OrnsteinUhlenbeck(std::size_t dim, double theta, double sigma, double dt)

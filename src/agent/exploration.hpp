@@ -1,5 +1,5 @@
 #pragma once
-// Behaviour-policy exploration (SPEC section 1 step 1, and the baselines of issue 6):
+// Behaviour-policy exploration (Algorithm 2 step 1, and the baselines of docs/baselines.md):
 //   epsilon:  with probability epsilon a uniform action in [-1, 1]^N, else pi(s)  (thesis);
 //   gaussian: pi(s) + N(0, sigma^2 I), clipped to [-1, 1]                        (TD3);
 //   ou:       pi(s) + x_t, x an Ornstein-Uhlenbeck process, clipped              (DDPG).
@@ -11,12 +11,17 @@
 #include <string>
 #include <vector>
 
+#include "core/names.hpp"
 #include "core/rng.hpp"
 
 namespace cdacn::agent {
 
 enum class Exploration { Epsilon, Gaussian, OrnsteinUhlenbeck };
-Exploration parse_exploration(const std::string& name);  // "epsilon", "gaussian", "ou"
+const Names<Exploration>& exploration_names();  // "epsilon", "gaussian", "ou"
+inline Exploration parse_exploration(std::string_view name) {
+  return exploration_names().parse(name);
+}
+inline std::string to_string(Exploration e) { return exploration_names().name(e); }
 
 // Discretised OU process, one per action dimension, towards mean 0:
 //   x <- x + theta * (0 - x) * dt + sigma * sqrt(dt) * N(0, 1)
@@ -37,10 +42,17 @@ class OrnsteinUhlenbeck {
 
 struct ExplorationConfig {
   Exploration kind = Exploration::Epsilon;
+  // The thesis's schedule: epsilon falls linearly from eps_start to eps_end over eps_decay
+  // iterations, then stays (thesis section VIII).
+  double eps_start = 1.0;
+  double eps_end = 0.0;
+  std::int64_t eps_decay = 100'000;
   double sigma = 0.1;     // gaussian std or OU sigma
   double ou_theta = 0.15;
   double ou_dt = 1.0;
   std::int64_t random_steps = 0;
+
+  double epsilon(std::int64_t t) const;  // epsilon at iteration t
 };
 
 // The behaviour action at iteration t given the greedy action `greedy` (already computed by the

@@ -6,14 +6,16 @@
 
 namespace cdacn::agent {
 
-TorsoUpdate parse_torso_update(std::string_view name) {
-  if (name == "two-adam") return TorsoUpdate::TwoAdam;
-  if (name == "summed") return TorsoUpdate::Summed;
-  throw Error("unknown torso update '" + std::string(name) + "' (known: two-adam, summed)");
+const Names<TorsoUpdate>& torso_update_names() {
+  static const Names<TorsoUpdate> names(
+      "torso update", {{"two-adam", TorsoUpdate::TwoAdam}, {"summed", TorsoUpdate::Summed}});
+  return names;
 }
 
-std::string to_string(TorsoUpdate mode) {
-  return mode == TorsoUpdate::TwoAdam ? "two-adam" : "summed";
+const Names<Precision>& precision_names() {
+  static const Names<Precision> names("precision",
+                                      {{"fp32", Precision::FP32}, {"bf16", Precision::BF16}});
+  return names;
 }
 
 torch::Tensor critic_target(const torch::Tensor& reward, const torch::Tensor& terminated,
@@ -132,7 +134,7 @@ torch::Tensor Learner::smoothing_noise(const torch::Tensor& like) {
 }
 
 Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
-  const Bf16Autocast precision(cfg_.bf16);
+  const Bf16Autocast precision(cfg_.precision == Precision::BF16);
   Terms t;
   // Eq. (1) target from the frozen copies: y = r + gamma Q-(s', pi-(s')); for TD3 the target
   // action is smoothed and Q- is the smaller of the two target critics.
@@ -164,7 +166,7 @@ Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
   t.pi = online_->pi(f.actor).to(torch::kFloat32);
 
   // Q(s, pi(s)) and dQ/da at a = pi(s): the critic evaluated at the policy's action, with no
-  // gradient into any parameter (deltaA is a constant, SPEC step 6).
+  // gradient into any parameter (deltaA is a constant in step 6).
   RuleInputs in;
   in.a = b.action;
   in.pi = t.pi.detach();
@@ -199,9 +201,14 @@ void Learner::step_separately(const Terms& t) {
   critic_opt_.step();  // step 7: theta, with dL_C
 }
 
-UpdateStats Learner::update(const TrainBatch& b) {
-  const bool with_actor = policy_update_due(updates_ + 1, cfg_.policy_delay);
-  const Terms t = compute_terms(b, with_actor);
+bool Learner::actor_update_due() const {
+  return policy_update_due(updates_ + 1, cfg_.policy_delay);
+}
+
+UpdateStats Learner::update(const TrainBatch& b) { return apply(compute_terms(b, actor_update_due())); }
+
+UpdateStats Learner::apply(const Terms& t) {
+  const bool with_actor = t.actor_loss.defined();
   actor_opt_.zero_grad();
   critic_opt_.zero_grad();
   if (with_actor && torso_in_both_) {
@@ -229,13 +236,13 @@ UpdateStats Learner::update(const TrainBatch& b) {
 
 torch::Tensor Learner::act(const torch::Tensor& obs) {
   c10::InferenceMode guard;
-  const Bf16Autocast precision(cfg_.bf16);
+  const Bf16Autocast precision(cfg_.precision == Precision::BF16);
   return online_->act(obs).to(torch::kFloat32);  // the actor's path only
 }
 
 Learner::Evaluation Learner::act_and_value(const torch::Tensor& obs) {
   c10::InferenceMode guard;
-  const Bf16Autocast precision(cfg_.bf16);
+  const Bf16Autocast precision(cfg_.precision == Precision::BF16);
   const auto f = online_->features(obs);
   const torch::Tensor a = online_->pi(f.actor).to(torch::kFloat32);
   return {a, online_->q(f.critic, a).to(torch::kFloat32)};

@@ -1,5 +1,5 @@
 #pragma once
-// The learner of Algorithm 2 (thesis section VII, SPEC section 1, steps 4-8): one update of
+// The learner of Algorithm 2 (thesis section VII, steps 4-8; docs/design.md): one update of
 // critic and actor from a replayed minibatch, and the hard target copy.
 //
 // The baselines are switches of the same learner, as Stable-Baselines3 makes DDPG a TD3 with
@@ -15,6 +15,7 @@
 #include <torch/torch.h>
 
 #include "agent/actor_rules.hpp"
+#include "core/names.hpp"
 #include "core/rng.hpp"
 #include "nn/networks.hpp"
 
@@ -31,8 +32,19 @@ namespace cdacn::agent {
 // Separate networks, and the routings "critic" and "actor", have no parameter that both losses
 // train, so the two modes are the same there.
 enum class TorsoUpdate { TwoAdam, Summed };
-TorsoUpdate parse_torso_update(std::string_view name);  // "two-adam", "summed"; Error otherwise
-std::string to_string(TorsoUpdate mode);
+const Names<TorsoUpdate>& torso_update_names();  // "two-adam", "summed"
+inline TorsoUpdate parse_torso_update(std::string_view name) {
+  return torso_update_names().parse(name);
+}
+inline std::string to_string(TorsoUpdate mode) { return torso_update_names().name(mode); }
+
+// Arithmetic of the conv and linear layers: FP32 (the thesis), or BF16: bfloat16 under CPU
+// autocast, forward and backward, on every pass (update, act, evaluation). Parameters, Adam
+// state, the TD target and the losses stay fp32. bfloat16 keeps 8 significant bits, so BF16
+// results are not the thesis's (docs/benchmarks.md, "bf16").
+enum class Precision { FP32, BF16 };
+const Names<Precision>& precision_names();  // "fp32", "bf16"
+inline std::string to_string(Precision p) { return precision_names().name(p); }
 
 struct LearnerConfig {
   double gamma = 0.95;
@@ -41,6 +53,7 @@ struct LearnerConfig {
   ActorRule rule = ActorRule::Gradient;
   RuleGuards guards{};
   TorsoUpdate torso_update = TorsoUpdate::TwoAdam;
+  std::int64_t target_period = 512;  // C: hard target copy every C iterations (0: none)
   // Baseline switches (all off: the thesis). Twin critics are a network setting
   // (NetConfig::critics).
   double tau = 0;                  // > 0: soft target update after every policy update
@@ -49,11 +62,7 @@ struct LearnerConfig {
   double target_noise_clip = 0.5;  // the noise is clipped to [-c, c]
   double critic_weight_decay = 0;  // L2 penalty on the critic's parameters (Adam weight_decay)
   std::uint64_t seed = 0;          // of the smoothing noise
-  // Lower-precision mode (run.precision = "bf16"): convolutions and linear layers run in
-  // bfloat16 under CPU autocast, forward and backward, on every pass (update, act, evaluation).
-  // Parameters, Adam state, the TD target and the losses stay fp32. Not the thesis's fp32
-  // results: bfloat16 keeps 8 significant bits (docs/benchmarks.md, "bf16").
-  bool bf16 = false;
+  Precision precision = Precision::FP32;
 };
 
 // A minibatch as tensors: obs/next_obs [B, ...] (uint8 frames or float state), action [B, N],
@@ -84,7 +93,7 @@ torch::Tensor smoothed_target_action(const torch::Tensor& target_pi, const torch
 // Whether update number `n` (1-based) also updates the actor: every d-th (TD3's delay).
 bool policy_update_due(std::int64_t n, std::int64_t delay);
 
-// SPEC step 6: L_A = 1/2 ||pi - stopgrad(pi + deltaA)||^2, mean over the batch. Its gradient
+// Algorithm 2 step 6: L_A = 1/2 ||pi - stopgrad(pi + deltaA)||^2, mean over the batch. Its gradient
 // with respect to pi is -deltaA / B: descending it moves pi along deltaA.
 torch::Tensor target_shift_loss(const torch::Tensor& pi, const torch::Tensor& delta_a);
 
@@ -92,7 +101,7 @@ class Learner {
  public:
   Learner(const nn::NetConfig& net, const LearnerConfig& cfg);
 
-  // Every quantity of one update, with the autograd graph of both losses (SPEC steps 4-6).
+  // Every quantity of one update, with the autograd graph of both losses (Algorithm 2 steps 4-6).
   // q2_a and delta_c2 only with twin critics; pi, q_pi, delta_a and actor_loss only
   // `with_actor`; dq_da (dQ/da at a = pi(s)) only for the rules that use it (G, H).
   struct Terms {
@@ -101,16 +110,20 @@ class Learner {
   };
   Terms compute_terms(const TrainBatch& batch, bool with_actor = true);
 
-  // Steps 4-7 on one minibatch: both gradients are taken at the same parameters, then the
-  // actor's Adam steps (step 6) and the critic's (step 7). A shared torso gets one step from
-  // each under TorsoUpdate::TwoAdam. With a policy delay d the actor steps (and a soft target
-  // update happens) only on every d-th call.
+  // Whether the next update also updates the actor (every one, or every d-th with a delay).
+  bool actor_update_due() const;
+  // Steps 6 and 7 from computed terms (with_actor: terms with an actor loss): both gradients are
+  // taken at the same parameters, then the actor's Adam steps kappa along deltaA (step 6) and the
+  // critic's Adam steps theta on 1/2 deltaC^2 (step 7). A shared torso gets one step from each
+  // under TorsoUpdate::TwoAdam. A soft target update (tau > 0) follows an actor step.
+  UpdateStats apply(const Terms& terms);
+  // Steps 4-7 on one minibatch: apply(compute_terms(batch, actor_update_due())).
   UpdateStats update(const TrainBatch& batch);
 
   // Whether the shared torso is in both optimisers (consolidated, routing both, TwoAdam).
   bool torso_in_both_optimizers() const { return torso_in_both_; }
 
-  // SPEC step 8: theta- <- theta, kappa- <- kappa (hard copy into separate storage).
+  // Algorithm 2 step 8: theta- <- theta, kappa- <- kappa (hard copy into separate storage).
   void sync_target();
   // theta- <- tau theta + (1 - tau) theta- (every parameter of both networks).
   void soft_update_target(double tau);

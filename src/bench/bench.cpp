@@ -43,11 +43,11 @@ void check_counts(std::int64_t iterations, int repeats) {
 }
 
 std::int64_t obs_dim_of(const train::TrainConfig& c) {
-  return static_cast<std::int64_t>(env::make_env(c.env, c.env_settings)->spec().observation.size());
+  return static_cast<std::int64_t>(env::make_env(c.run.env, c.env_settings)->spec().observation.size());
 }
 
 std::int64_t action_dim_of(const train::TrainConfig& c) {
-  return env::make_env(c.env, c.env_settings)->spec().action_dim;
+  return env::make_env(c.run.env, c.env_settings)->spec().action_dim;
 }
 
 // A replay memory of `n` transitions of random frames (uniform bytes) or states (standard
@@ -88,21 +88,19 @@ std::string quoted(const std::string& s) {
 
 train::TrainConfig variant_config(const std::string& env, const std::string& observation,
                                   const std::string& variant) {
-  if (observation != "pixels" && observation != "state")
-    throw Error("unknown observation '" + observation + "' (known: pixels, state)");
   train::TrainConfig c;
-  c.env = env;
-  c.observation = observation;
+  c.run.env = env;
+  c.run.observation = train::observation_names().parse(observation);
   std::string name = variant;
   const bool consolidated = name.rfind("C-", 0) == 0;
   if (consolidated) name = name.substr(2);
   if (name == "DDPG" || name == "TD3") {
     train::apply_baseline(c, name == "DDPG" ? "ddpg" : "td3");
-    c.consolidated = consolidated;
+    c.net.consolidated = consolidated;
   } else if (name.rfind("DACN-", 0) == 0 &&
              (name == "DACN-S" || name == "DACN-TD" || name == "DACN-G" || name == "DACN-H")) {
-    c.rule = name.substr(5);
-    c.consolidated = consolidated;
+    c.learner.rule = agent::parse_actor_rule(name.substr(5));
+    c.net.consolidated = consolidated;
   } else {
     throw Error("unknown variant '" + variant +
                 "' (known: C-DACN-<rule> or DACN-<rule> with rule S, TD, G or H; DDPG, C-DDPG, "
@@ -132,16 +130,16 @@ struct SyntheticState : SyntheticLearner::State {
       : c(cfg),
         obs_dim(obs_dim_of(cfg)),
         n(action_dim_of(cfg)),
-        stack(cfg.pixels() ? cfg.frames : 1),
+        stack(cfg.pixels() ? cfg.net.frames : 1),
         replay(filled_memory<T>(memory, cfg.pixels() ? env::kPixelCount : obs_dim, stack, n)),
         learner(cfg.net_config(obs_dim, n), cfg.learner_config()) {}
 
   void iteration() override {
     replay.sample(rng, 1, batch);  // a stored observation to act on
     learner.act(train::as_tensors<T>(batch, c.pixels(), stack, obs_dim, n).obs);
-    replay.sample(rng, c.batch_size, batch);
+    replay.sample(rng, c.replay.batch_size, batch);
     learner.update(train::as_tensors<T>(batch, c.pixels(), stack, obs_dim, n));
-    if (c.target_period > 0 && ++t % c.target_period == 0) learner.sync_target();
+    if (c.learner.target_period > 0 && ++t % c.learner.target_period == 0) learner.sync_target();
   }
 
   train::TrainConfig c;
@@ -154,7 +152,7 @@ struct SyntheticState : SyntheticLearner::State {
 }  // namespace
 
 SyntheticLearner::SyntheticLearner(const train::TrainConfig& c, std::int64_t memory) {
-  if (memory < c.batch_size) throw Error("bench: the replay memory must hold at least a batch");
+  if (memory < c.replay.batch_size) throw Error("bench: the replay memory must hold at least a batch");
   if (c.pixels()) s_ = std::make_unique<SyntheticState<std::uint8_t>>(c, memory);
   else s_ = std::make_unique<SyntheticState<float>>(c, memory);
 }
@@ -183,13 +181,13 @@ std::vector<double> training_rates(const train::TrainConfig& base, std::int64_t 
                                    int repeats) {
   check_counts(iterations, repeats);
   train::TrainConfig c = base;
-  c.iterations = iterations;
-  c.eval_every = iterations;
-  c.eval_steps = 1;
-  c.eps_start = c.eps_end = 0;
-  c.random_steps = 0;
-  c.warmup = c.batch_size;
-  c.checkpoint_every = 0;
+  c.run.iterations = iterations;
+  c.run.eval_every = iterations;
+  c.run.eval_steps = 1;
+  c.exploration.eps_start = c.exploration.eps_end = 0;
+  c.exploration.random_steps = 0;
+  c.replay.warmup = c.replay.batch_size;
+  c.run.checkpoint_every = 0;
   std::vector<double> rates;
   for (int r = 0; r < repeats; ++r) {
     const fs::path dir = fs::temp_directory_path() /
@@ -212,8 +210,8 @@ std::vector<double> training_rates(const train::TrainConfig& base, std::int64_t 
 
 std::vector<double> act_latency_us(const train::TrainConfig& c, int calls, int repeats) {
   check_counts(calls, repeats);
-  const auto env = env::make_env(c.env, c.env_settings);
-  train::Observer obs(*env, c.pixels(), static_cast<int>(c.frames));
+  const auto env = env::make_env(c.run.env, c.env_settings);
+  train::Observer obs(*env, c.pixels(), static_cast<int>(c.net.frames));
   obs.reset(0);
   agent::Learner learner(c.net_config(obs.obs_dim(), env->spec().action_dim),
                          c.learner_config());
@@ -267,7 +265,7 @@ double replay_bytes_per_transition(const train::TrainConfig& c, std::int64_t cap
   const std::int64_t n = action_dim_of(c);
   const std::int64_t bytes =
       c.pixels() ? agent::ReplayMemory<std::uint8_t>::bytes_for(capacity, env::kPixelCount,
-                                                                c.frames, n)
+                                                                c.net.frames, n)
                  : agent::ReplayMemory<float>::bytes_for(capacity, obs_dim_of(c), 1, n);
   return static_cast<double>(bytes) / static_cast<double>(capacity);
 }
@@ -308,9 +306,9 @@ Reference parse_reference_output(const std::string& text) {
 }
 
 bool reference_supports(const train::TrainConfig& c) {
-  return c.precision == "fp32" && !c.twin_critics && c.tau == 0 && c.policy_delay == 1 && c.target_noise == 0 &&
-         c.critic_weight_decay == 0 && c.routing == "both" && c.features == 256 &&
-         c.head_hidden == 128 && c.batch_size == 32 && c.frames == 4;
+  return c.learner.precision == agent::Precision::FP32 && !c.net.twin_critics && c.learner.tau == 0 && c.learner.policy_delay == 1 && c.learner.target_noise == 0 &&
+         c.learner.critic_weight_decay == 0 && c.net.routing == nn::TorsoRouting::Both && c.net.features == 256 &&
+         c.net.head_hidden == 128 && c.replay.batch_size == 32 && c.net.frames == 4;
 }
 
 Reference run_reference(const std::string& python, const std::string& script,
@@ -320,7 +318,7 @@ Reference run_reference(const std::string& python, const std::string& script,
   Reference r;
   if (!reference_supports(c)) {
     r.why = "the reference implements the thesis's variants in fp32 only (not " + c.variant() +
-            (c.precision == "fp32" ? "" : " in " + c.precision) + ")";
+            (c.learner.precision == agent::Precision::FP32 ? "" : " in " + agent::to_string(c.learner.precision)) + ")";
     return r;
   }
   if (python.find('/') != std::string::npos && !fs::exists(python)) {
@@ -332,13 +330,13 @@ Reference run_reference(const std::string& python, const std::string& script,
     return r;
   }
   const std::string cmd =
-      quoted(python) + " " + quoted(script) + " --observation " + c.observation + " --arch " +
-      (c.consolidated ? "consolidated" : "separate") + " --rule " + c.rule + " --torso-update " +
-      (c.routing == "both" ? c.torso_update : "summed") + " --obs-dim " +
+      quoted(python) + " " + quoted(script) + " --observation " + train::to_string(c.run.observation) + " --arch " +
+      (c.net.consolidated ? "consolidated" : "separate") + " --rule " + agent::to_string(c.learner.rule) + " --torso-update " +
+      (c.net.routing == nn::TorsoRouting::Both ? agent::to_string(c.learner.torso_update) : "summed") + " --obs-dim " +
       std::to_string(obs_dim) + " --action-dim " + std::to_string(action_dim) + " --threads " +
       std::to_string(c.resolved_threads()) + " --iterations " + std::to_string(iterations) +
       " --repeats " + std::to_string(repeats) + " --target-period " +
-      std::to_string(c.target_period > 0 ? c.target_period : 512) + " 2>&1";
+      std::to_string(c.learner.target_period > 0 ? c.learner.target_period : 512) + " 2>&1";
   std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
   if (!pipe) {
     r.why = "cannot start " + python;
@@ -363,28 +361,29 @@ double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
   // Multiply-adds per sample of each part of the networks (src/nn/networks.cpp).
   double torso = 0, first = 0;
   if (c.pixels()) {
-    first = 20.0 * 20 * 64 * (c.frames * 8 * 8);   // conv 8x8/4 -> 64x20x20
+    first = 20.0 * 20 * 64 * (c.net.frames * 8 * 8);   // conv 8x8/4 -> 64x20x20
     torso = first + 9.0 * 9 * 64 * (64 * 4 * 4)     // conv 4x4/2 -> 64x9x9
             + 7.0 * 7 * 64 * (64 * 3 * 3)           // conv 3x3/1 -> 64x7x7
-            + 64.0 * 7 * 7 * c.features;            // fc -> features
+            + 64.0 * 7 * 7 * c.net.features;            // fc -> features
   } else {
-    first = static_cast<double>(obs_dim) * c.features;
+    first = static_cast<double>(obs_dim) * c.net.features;
     torso = first;
   }
-  const double h = static_cast<double>(c.head_hidden), f = static_cast<double>(c.features);
+  const double h = static_cast<double>(c.net.head_hidden), f = static_cast<double>(c.net.features);
   const double n = static_cast<double>(action_dim);
   const double actor = f * h + h * n, critic = (f + n) * h + h;
-  const double torsos = c.consolidated ? 1 : 2;  // forward passes through torsos per batch
+  const double torsos = c.net.consolidated ? 1 : 2;  // forward passes through torsos per batch
   // A shared torso trained by both losses with two Adam updates is backpropagated once per loss.
   const bool two_backwards =
-      c.consolidated && c.routing == "both" && c.torso_update == "two-adam";
+      c.net.consolidated && c.net.routing == nn::TorsoRouting::Both &&
+      c.learner.torso_update == agent::TorsoUpdate::TwoAdam;
   const double torso_backwards = two_backwards ? 2 : torsos;
   const double per_sample =
       2 * (torsos * torso + actor + critic)        // target and online forward
-      + (c.rule == "G" || c.rule == "H" ? 2 * critic : critic)  // Q(s, pi(s)) [+ dQ/da]
+      + (agent::needs_action_gradient(c.learner.rule) ? 2 * critic : critic)  // Q(s, pi(s)) [+ dQ/da]
       + 2 * (actor + critic)                       // weight and input gradients of the heads
       + torso_backwards * (2 * torso - first);     // torso gradients (no input gradient)
-  return 2 * (per_sample * static_cast<double>(c.batch_size) + torso + actor);  // + act
+  return 2 * (per_sample * static_cast<double>(c.replay.batch_size) + torso + actor);  // + act
 }
 
 std::string machine_description() {

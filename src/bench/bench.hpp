@@ -1,5 +1,5 @@
 #pragma once
-// `cdacn bench` (issue 5, docs/benchmarks.md): throughput of the learner, the training loop,
+// `cdacn bench` (docs/benchmarks.md): throughput of the learner, the training loop,
 // the environments and acting, each measured `repeats` times so the median can be reported,
 // plus replay memory bytes per stored transition and the PyTorch-Python reference
 // (bench/reference.py) of the same learner iteration.

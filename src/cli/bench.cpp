@@ -101,27 +101,28 @@ int run_bench(const BenchOptions& o) {
     const auto [k, v] = parse_override(s);
     c.set(k, v);
   }
-  if (o.threads > 0) c.threads = o.threads;
+  if (o.threads > 0) c.run.threads = o.threads;
   c.validate();
   train::configure_compute(c);  // allocator and threads, before any tensor work
   const bool pixels = c.pixels();
   const std::int64_t iterations = o.iterations > 0 ? o.iterations : pixels ? 100 : 2000;
   const std::int64_t train_its =
       o.train_iterations > 0 ? o.train_iterations : pixels ? 300 : 3000;
-  const auto env = env::make_env(c.env, c.env_settings);
+  const auto env = env::make_env(c.run.env, c.env_settings);
   const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
   const std::int64_t action_dim = env->spec().action_dim;
 
   nlohmann::json out = {{"machine", bench::machine_description()},
                         {"date", utc_now()},
-                        {"env", c.env},
-                        {"observation", c.observation},
+                        {"env", c.run.env},
+                        {"observation", train::to_string(c.run.observation)},
                         {"variant", c.variant()},
-                        {"precision", c.precision},
+                        {"precision", agent::to_string(c.learner.precision)},
                         {"threads", c.resolved_threads()},
                         {"repeats", o.repeats}};
-  std::printf("cdacn bench: %s %s %s %s, %d thread(s); %s; %s\n", c.env.c_str(),
-              c.observation.c_str(), c.variant().c_str(), c.precision.c_str(),
+  std::printf("cdacn bench: %s %s %s %s, %d thread(s); %s; %s\n", c.run.env.c_str(),
+              train::to_string(c.run.observation).c_str(), c.variant().c_str(),
+              agent::to_string(c.learner.precision).c_str(),
               c.resolved_threads(),
               bench::machine_description().c_str(), utc_now().c_str());
   double learner_median = 0;
@@ -129,7 +130,7 @@ int run_bench(const BenchOptions& o) {
     const auto rates = bench::learner_rates(c, iterations, o.repeats);
     learner_median = bench::median(rates);
     const double flops = bench::iteration_flops(c, obs_dim, action_dim);
-    row("learner iteration (synthetic, batch " + std::to_string(c.batch_size) + ")",
+    row("learner iteration (synthetic, batch " + std::to_string(c.replay.batch_size) + ")",
         summary(rates, "it/s"));
     char line[96];
     std::snprintf(line, sizeof line, "%.3f GFLOP/iteration -> %.1f GFLOP/s", flops / 1e9,
@@ -157,7 +158,7 @@ int run_bench(const BenchOptions& o) {
   }
   if (want("train")) {
     const auto rates = bench::training_rates(c, train_its, o.repeats);
-    row("training iteration (" + c.env + ", " + std::to_string(train_its) + " iterations)",
+    row("training iteration (" + c.run.env + ", " + std::to_string(train_its) + " iterations)",
         summary(rates, "it/s"));
     out["training_iterations_per_second"] = rates;
   }
@@ -167,20 +168,20 @@ int run_bench(const BenchOptions& o) {
     out["act_latency_us"] = us;
   }
   if (want("env")) {
-    const auto state = bench::env_rates(c.env, false, o.env_steps, o.repeats);
-    const auto render = bench::env_rates(c.env, true, o.env_steps / 10, o.repeats);
-    row(c.env + " steps/s (state, 1 thread)", summary(state, "steps/s"));
-    row(c.env + " steps/s (with 84x84 render)", summary(render, "steps/s"));
+    const auto state = bench::env_rates(c.run.env, false, o.env_steps, o.repeats);
+    const auto render = bench::env_rates(c.run.env, true, o.env_steps / 10, o.repeats);
+    row(c.run.env + " steps/s (state, 1 thread)", summary(state, "steps/s"));
+    row(c.run.env + " steps/s (with 84x84 render)", summary(render, "steps/s"));
     out["env_steps_per_second"] = state;
     out["env_render_steps_per_second"] = render;
   }
   if (want("replay")) {
-    const double b = bench::replay_bytes_per_transition(c, c.replay_capacity);
+    const double b = bench::replay_bytes_per_transition(c, c.replay.capacity);
     char line[96];
     std::snprintf(line, sizeof line, "%.0f B (%.3f GB for %lld)", b,
-                  b * static_cast<double>(c.replay_capacity) / 1e9,
-                  static_cast<long long>(c.replay_capacity));
-    row("replay bytes per transition (" + c.observation + ")", line);
+                  b * static_cast<double>(c.replay.capacity) / 1e9,
+                  static_cast<long long>(c.replay.capacity));
+    row("replay bytes per transition (" + train::to_string(c.run.observation) + ")", line);
     out["replay_bytes_per_transition"] = b;
   }
   if (!o.json.empty()) {

@@ -37,6 +37,7 @@ struct TrainOptions {
   std::string resume;
   std::string demonstrations;
   bool print_config = false;
+  bool print_keys = false;
 };
 
 // SIGINT / SIGTERM ask the loop to write a checkpoint and stop (docs/training.md).
@@ -105,7 +106,7 @@ train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
     std::cerr << line;
   };
   if (tty)
-    hooks.on_progress = [total = cfg.iterations](std::int64_t t, double secs, double eps,
+    hooks.on_progress = [total = cfg.run.iterations](std::int64_t t, double secs, double eps,
                                                  const train::MetricsRow*) {
       char line[160];
       std::snprintf(line, sizeof line, "\r\033[Kiteration %lld/%lld  %.0f it/s  eps %.3f",
@@ -136,6 +137,10 @@ int report(const train::TrainOutcome& outcome, const std::string& out) {
 }
 
 int run_train(const TrainOptions& o) {
+  if (o.print_keys) {
+    std::cout << train::key_table_markdown();
+    return kExitOk;
+  }
   if (!o.resume.empty()) {
     train::TrainConfig cfg;
     const std::string cfg_path = o.resume + "/config.toml";
@@ -156,9 +161,9 @@ int run_train(const TrainOptions& o) {
   const std::string out =
       !o.out.empty() ? o.out
                      : "runs/" + o.preset + "-" + cfg.variant() + "-seed" +
-                           std::to_string(cfg.seed) + "-" + timestamp();
-  std::cerr << "cdacn train: " << cfg.variant() << " on " << cfg.env << " (" << cfg.observation
-            << "), " << cfg.iterations << " iterations, output " << out << "\n";
+                           std::to_string(cfg.run.seed) + "-" + timestamp();
+  std::cerr << "cdacn train: " << cfg.variant() << " on " << cfg.run.env << " (" << train::to_string(cfg.run.observation)
+            << "), " << cfg.run.iterations << " iterations, output " << out << "\n";
   return report(train::train(cfg, out, console_hooks(cfg)), out);
 }
 
@@ -172,11 +177,11 @@ void run_eval(const EvalOptions& o) {
   const std::int64_t steps = parse_integer(o.steps, "--steps", 1, 1'000'000'000);
   const std::uint64_t seed = parse_seed(o.seed, "--seed");
   auto loaded = train::load_run(o.run);
-  auto env = env::make_env(loaded.config.env, loaded.config.env_settings);
-  train::Observer observer(*env, loaded.config.pixels(), static_cast<int>(loaded.config.frames));
+  auto env = env::make_env(loaded.config.run.env, loaded.config.env_settings);
+  train::Observer observer(*env, loaded.config.pixels(), static_cast<int>(loaded.config.net.frames));
   const auto e = train::evaluate(*loaded.learner, observer, steps, seed);
   nlohmann::json j = {{"run", o.run},           {"variant", loaded.config.variant()},
-                      {"env", loaded.config.env}, {"steps", steps},
+                      {"env", loaded.config.run.env}, {"steps", steps},
                       {"avg_reward", e.avg_reward}, {"avg_q", e.avg_q},
                       {"episodes", e.episodes}};
   std::cout << j.dump() << '\n';
@@ -197,6 +202,8 @@ void add_train_command(CLI::App& app, int& status) {
   cmd->add_option("--out", opts->out,
                   "output directory (must not exist or be empty; default runs/<preset>-...)");
   cmd->add_flag("--print-config", opts->print_config, "print the resolved config and exit");
+  cmd->add_flag("--print-keys", opts->print_keys,
+                "print every [run] and [agent] key (default, values, meaning) as a Markdown table");
   cmd->add_option("--demonstrations", opts->demonstrations,
                   "teacher file (cdacn record / play) prefilling replay memory; mix it into "
                   "every minibatch with --set agent.demo_fraction=F");

@@ -42,11 +42,11 @@ int run(const VideoOptions& o) {
   if (!std::filesystem::is_directory(o.run))
     throw Error("run directory '" + o.run + "' does not exist");
   train::LoadedRun loaded = train::load_run(o.run);
-  const auto env = env::make_env(loaded.config.env, loaded.config.env_settings);
+  const auto env = env::make_env(loaded.config.run.env, loaded.config.env_settings);
   const env::EnvSpec& spec = env->spec();
   const std::int64_t steps = o.steps.empty() ? default_video_steps(spec)
                                              : parse_integer(o.steps, "--steps", 1, 1'000'000);
-  train::Observer observer(*env, loaded.config.pixels(), static_cast<int>(loaded.config.frames));
+  train::Observer observer(*env, loaded.config.pixels(), static_cast<int>(loaded.config.net.frames));
   agent::Learner& learner = *loaded.learner;
   const Policy greedy = [&](const env::Env&, std::span<double> action) {
     const torch::Tensor a = learner.act(observer.tensor()).to(torch::kFloat64).contiguous();
@@ -68,7 +68,7 @@ int run(const VideoOptions& o) {
 
   std::cout << "wrote " << o.out << ": " << gif.frames() << " frames " << s.last_frame.width
             << "x" << s.last_frame.height << " at " << delay << " cs; " << loaded.config.variant()
-            << " (" << loaded.config.observation << ") greedy in " << spec.name << ", seed "
+            << " (" << train::to_string(loaded.config.run.observation) << ") greedy in " << spec.name << ", seed "
             << seed << ", " << s.steps << " steps" << (s.ended ? " (episode ended)" : "")
             << ", total reward " << format_real(s.total_reward) << "\n";
   return kExitOk;

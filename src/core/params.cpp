@@ -62,8 +62,8 @@ namespace {
 
 std::string range_text(const ParamSet::Param& p) {
   return std::visit(
-      [&](auto* field) -> std::string {
-        using T = std::remove_pointer_t<decltype(field)>;
+      [&](const auto& field) -> std::string {
+        using T = std::remove_pointer_t<std::decay_t<decltype(field)>>;
         if constexpr (std::is_same_v<T, double>)
           return "[" + format_real(p.min) + ", " + format_real(p.max) + "]";
         else if constexpr (std::is_same_v<T, std::int64_t>)
@@ -87,8 +87,8 @@ void ParamSet::set(std::string_view key, std::string_view value) {
   const std::string where = owner_ + " setting '" + p.name + "'";
   const std::string val(value);
   std::visit(
-      [&](auto* field) {
-        using T = std::remove_pointer_t<decltype(field)>;
+      [&](const auto& field) {
+        using T = std::remove_pointer_t<std::decay_t<decltype(field)>>;
         if constexpr (std::is_same_v<T, double>) {
           double v = 0;
           const auto [end, ec] = std::from_chars(val.data(), val.data() + val.size(), v);
@@ -113,7 +113,8 @@ void ParamSet::set(std::string_view key, std::string_view value) {
         } else {
           for (const auto& c : p.choices)
             if (c == val) {
-              *field = val;
+              if constexpr (std::is_same_v<T, Enum>) field.set(val);
+              else *field = val;
               return;
             }
           throw Error(where + ": '" + val + "' is not one of " + range_text(p));
@@ -129,11 +130,12 @@ void ParamSet::apply(const Overrides& overrides) {
 std::string ParamSet::get(std::string_view key) const {
   const Param& p = find(key);
   return std::visit(
-      [](auto* field) -> std::string {
-        using T = std::remove_pointer_t<decltype(field)>;
+      [](const auto& field) -> std::string {
+        using T = std::remove_pointer_t<std::decay_t<decltype(field)>>;
         if constexpr (std::is_same_v<T, double>) return format_real(*field);
         else if constexpr (std::is_same_v<T, std::int64_t>) return std::to_string(*field);
         else if constexpr (std::is_same_v<T, bool>) return *field ? "true" : "false";
+        else if constexpr (std::is_same_v<T, Enum>) return field.get();
         else return *field;
       },
       p.target);
@@ -142,9 +144,16 @@ std::string ParamSet::get(std::string_view key) const {
 nlohmann::json ParamSet::to_json() const {
   nlohmann::json j = nlohmann::json::object();
   for (const auto& p : params_)
-    std::visit([&](auto* field) { j[p.name] = *field; }, p.target);
+    std::visit(
+        [&](const auto& field) {
+          if constexpr (std::is_same_v<std::decay_t<decltype(field)>, Enum>) j[p.name] = field.get();
+          else j[p.name] = *field;
+        },
+        p.target);
   return j;
 }
+
+std::string ParamSet::range(std::string_view key) const { return range_text(find(key)); }
 
 std::vector<std::string> ParamSet::describe() const {
   std::vector<std::string> lines;

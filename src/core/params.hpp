@@ -4,6 +4,7 @@
 // is declared once in such a table, which gives `--set key=value` parsing, validation with a
 // one-line error, documentation (`cdacn envs`) and JSON export from the same declaration.
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -11,6 +12,8 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "core/names.hpp"
 
 namespace cdacn {
 
@@ -25,7 +28,13 @@ std::pair<std::string, std::string> parse_override(std::string_view text);
 
 class ParamSet {
  public:
-  using Target = std::variant<double*, std::int64_t*, bool*, std::string*>;
+  // An enumerated field, read and written through its Names table (the value is checked
+  // against `Param::choices` before `set` is called).
+  struct Enum {
+    std::function<std::string()> get;
+    std::function<void(std::string_view)> set;
+  };
+  using Target = std::variant<double*, std::int64_t*, bool*, std::string*, Enum>;
   struct Param {
     std::string name;
     std::string doc;
@@ -42,6 +51,16 @@ class ParamSet {
   ParamSet& boolean(std::string name, bool& field, std::string doc);
   ParamSet& choice(std::string name, std::string& field, std::vector<std::string> choices,
                    std::string doc);
+  // An enum field; its text values are the names in `names` (which must outlive the set).
+  template <class E>
+  ParamSet& choice(std::string name, E& field, const Names<E>& names, std::string doc) {
+    const Names<E>* n = &names;
+    params_.push_back({std::move(name), std::move(doc),
+                       Enum{[&field, n] { return n->name(field); },
+                            [&field, n](std::string_view v) { field = n->parse(v); }},
+                       0, 0, names.labels()});
+    return *this;
+  }
 
   // Parses and assigns; throws Error naming the key for an unknown key (listing the known
   // ones), an unparsable value, NaN/inf, or a value out of range.
@@ -54,6 +73,8 @@ class ParamSet {
   const std::vector<Param>& params() const { return params_; }
   // "name (range, default): doc" lines, for help output.
   std::vector<std::string> describe() const;
+  // The allowed values as text: "[0, 1]", "true|false", "S|TD|G|H".
+  std::string range(std::string_view key) const;
 
  private:
   const Param& find(std::string_view key) const;

@@ -4,11 +4,11 @@
 
 namespace cdacn::nn {
 
-TorsoRouting parse_routing(const std::string& name) {
-  if (name == "both") return TorsoRouting::Both;
-  if (name == "critic") return TorsoRouting::CriticOnly;
-  if (name == "actor") return TorsoRouting::ActorOnly;
-  throw Error("unknown torso routing '" + name + "' (known: both, critic, actor)");
+const Names<TorsoRouting>& routing_names() {
+  static const Names<TorsoRouting> names("torso routing", {{"both", TorsoRouting::Both},
+                                                           {"critic", TorsoRouting::CriticOnly},
+                                                           {"actor", TorsoRouting::ActorOnly}});
+  return names;
 }
 
 namespace {
@@ -75,7 +75,6 @@ torch::Tensor CriticHeadImpl::forward(const torch::Tensor& f, const torch::Tenso
 
 ActorCriticImpl::ActorCriticImpl(const NetConfig& c) : cfg_(c) {
   if (c.action_dim < 1) throw Error("network: action_dim must be >= 1");
-  if (c.critics != 1 && c.critics != 2) throw Error("network: critics must be 1 or 2");
   torso_ = register_module("torso", Torso(c));
   if (!c.consolidated) critic_torso_ = register_module("critic_torso", Torso(c));
   actor_ = register_module("actor", ActorHead(c));

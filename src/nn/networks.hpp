@@ -1,5 +1,5 @@
 #pragma once
-// The actor-critic networks of thesis Figures 4 and 5 (SPEC section 3).
+// The actor-critic networks of thesis Figures 4 and 5 (docs/design.md).
 //   pixel torso:  4x84x84 -conv 8x8/4-> 64x20x20 -conv 4x4/2-> 64x9x9 -conv 3x3/1-> 64x7x7
 //                 -fc-> 256, leaky ReLU after every layer;
 //   state torso:  obs -fc-> ... -fc-> 256 (leaky ReLU), replacing the conv stack;
@@ -14,11 +14,15 @@
 
 #include <torch/torch.h>
 
+#include "core/names.hpp"
+
 namespace cdacn::nn {
 
 // Which losses train a shared torso (consolidated networks only).
 enum class TorsoRouting { Both, CriticOnly, ActorOnly };
-TorsoRouting parse_routing(const std::string& name);  // "both", "critic", "actor"
+const Names<TorsoRouting>& routing_names();  // "both", "critic", "actor"
+inline TorsoRouting parse_routing(std::string_view name) { return routing_names().parse(name); }
+inline std::string to_string(TorsoRouting r) { return routing_names().name(r); }
 
 struct NetConfig {
   bool pixels = false;            // 4x84x84 uint8 frames (true) or a state vector (false)
@@ -26,7 +30,7 @@ struct NetConfig {
   std::int64_t obs_dim = 0;       // state vector length (state)
   std::int64_t action_dim = 1;
   bool consolidated = true;
-  int critics = 1;                // 1, or 2 for twin critics (clipped double-Q)
+  bool twin_critics = false;      // a second critic (TD3's clipped double-Q)
   TorsoRouting routing = TorsoRouting::Both;
   std::int64_t features = 256;    // torso output
   std::int64_t head_hidden = 128;
@@ -37,6 +41,8 @@ struct NetConfig {
   // The same maths; the sums are taken in another order, so results differ from NCHW in the
   // last bits of fp32 (tests/networks_test.cpp bounds the difference).
   bool channels_last = true;
+
+  int critics() const { return twin_critics ? 2 : 1; }
 };
 
 // The conv or fully connected feature extractor. Pixel input is uint8 (or float in [0, 255])
@@ -90,7 +96,7 @@ class ActorCriticImpl : public torch::nn::Module {
   }
   // The second critic (twin critics only).
   torch::Tensor q2(const torch::Tensor& critic2_features, const torch::Tensor& action);
-  bool twin() const { return cfg_.critics == 2; }
+  bool twin() const { return cfg_.twin_critics; }
   // pi(s) through the actor's torso only (a separate critic's torso is not run).
   torch::Tensor act(const torch::Tensor& obs) { return pi(torso_(obs)); }
 

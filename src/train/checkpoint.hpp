@@ -1,5 +1,5 @@
 #pragma once
-// Where a run's checkpoint lives and how it is swapped in atomically (issue 4). A checkpoint is
+// Where a run's checkpoint lives and how it is swapped in atomically (docs/training.md). A checkpoint is
 // a directory RUN/checkpoint/ of files written by the trainer (state.pt: networks, optimisers;
 // replay.bin: replay memory; progress.json: counters, RNG states, the current episode) plus a
 // manifest.json, written last, that lists every file with its size. It is built in

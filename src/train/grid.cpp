@@ -33,7 +33,7 @@ TrainConfig base_config(const std::string& env, const std::string& observation) 
     throw Error("grid: no preset for environment '" + env + "' (presets exist for acrobot, "
                 "bounce, pendulum)");
   TrainConfig c = preset(env + "-state");
-  c.observation = observation;
+  c.run.observation = observation_names().parse(observation);
   return c;
 }
 
@@ -47,11 +47,11 @@ void require_unique(const std::vector<T>& v, const std::string& what) {
 
 void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
              const std::string& root, std::int64_t seed) {
-  c.seed = seed;
+  c.run.seed = seed;
   for (const auto& [k, v] : spec.overrides) c.set(k, v);
   c.validate();
   GridRun r;
-  r.group = c.env + "-" + c.observation;
+  r.group = c.run.env + "-" + to_string(c.run.observation);
   r.variant = c.variant();
   r.seed = seed;
   r.dir = (fs::path(root) / r.group / r.variant / ("seed" + std::to_string(seed))).string();
@@ -82,16 +82,17 @@ std::vector<GridRun> plan_grid(const GridSpec& spec, const std::string& root) {
   require_unique(spec.consolidated, "architectures");
   require_unique(spec.seeds, "seeds");
   if (!spec.baselines.empty()) require_unique(spec.baselines, "baselines");
-  for (const auto& rule : spec.rules) agent::parse_actor_rule(rule);  // Error if unknown
+  std::vector<agent::ActorRule> rules;
+  for (const auto& rule : spec.rules) rules.push_back(agent::parse_actor_rule(rule));
   std::vector<GridRun> runs;
   for (std::int64_t seed : spec.seeds) {
     for (const auto& env : spec.envs) {
       const TrainConfig base = base_config(env, spec.observation);
       for (bool consolidated : spec.consolidated) {
-        for (const auto& rule : spec.rules) {
+        for (const agent::ActorRule rule : rules) {
           TrainConfig c = base;
-          c.consolidated = consolidated;
-          c.rule = rule;
+          c.net.consolidated = consolidated;
+          c.learner.rule = rule;
           add_run(runs, c, spec, root, seed);
         }
       }

@@ -1,5 +1,5 @@
 #pragma once
-// A grid of training runs (issue 4): by default the thesis's 16 (acrobot and bounce x
+// A grid of training runs (docs/training.md, "Grids"): by default the thesis's 16 (acrobot and bounce x
 // consolidated and separate x S, TD, G, H, from pixels) at K seeds, optionally with the DDPG
 // and TD3 baselines beside them. Each run has its own directory
 //   GRID/<env>-<observation>/<variant>/seed<k>/

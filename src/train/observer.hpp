@@ -1,6 +1,6 @@
 #pragma once
 // The agent's view of an environment: either its low-dimensional state vector or a stack of
-// 84x84 grayscale frames (SPEC section 3), as a [1, ...] tensor for acting, plus the latest
+// 84x84 grayscale frames (thesis Figure 4), as a [1, ...] tensor for acting, plus the latest
 // frame (the unit replay memory stores).
 #include <cstdint>
 #include <memory>

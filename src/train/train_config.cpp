@@ -21,58 +21,70 @@ std::vector<std::string> env_names() {
 }
 }  // namespace
 
+const Names<Observation>& observation_names() {
+  static const Names<Observation> names(
+      "observation", {{"state", Observation::State}, {"pixels", Observation::Pixels}});
+  return names;
+}
+
+// The declaration order is the order of config.toml.
 ParamSet TrainConfig::params() {
   ParamSet p("training");
   const std::int64_t big = 1'000'000'000'000;
-  p.choice("run.env", env, env_names(), "environment")
-      .choice("run.observation", observation, {"state", "pixels"}, "observation kind")
-      .integer("run.seed", seed, 0, big, "seed of networks, exploration, replay and envs")
-      .integer("run.iterations", iterations, 1, big, "training iterations (env steps)")
-      .integer("run.eval_every", eval_every, 1, big, "iterations between evaluations")
-      .integer("run.eval_steps", eval_steps, 1, big, "greedy steps per evaluation")
-      .integer("run.threads", threads, 0, 256, "torch intra-op threads (0: 1 for state, 2 for pixels)")
-      .choice("run.precision", precision, {"fp32", "bf16"},
+  agent::LearnerConfig& l = learner;
+  agent::ExplorationConfig& x = exploration;
+  p.choice("run.env", run.env, env_names(), "environment")
+      .choice("run.observation", run.observation, observation_names(), "observation kind")
+      .integer("run.seed", run.seed, 0, big, "seed of networks, exploration, replay and envs")
+      .integer("run.iterations", run.iterations, 1, big, "training iterations (env steps)")
+      .integer("run.eval_every", run.eval_every, 1, big, "iterations between evaluations")
+      .integer("run.eval_steps", run.eval_steps, 1, big, "greedy steps per evaluation")
+      .integer("run.threads", run.threads, 0, 256,
+               "torch intra-op threads (0: 1 for state, 2 for pixels)")
+      .choice("run.precision", l.precision, agent::precision_names(),
               "fp32 (the thesis), or bf16 autocast of conv/linear layers (faster, lower precision)")
-      .boolean("run.channels_last", channels_last,
+      .boolean("run.channels_last", net.channels_last,
                "conv torso in channels-last layout (faster; rounds differently from NCHW)")
-      .integer("run.checkpoint_every", checkpoint_every, 0, big,
+      .integer("run.checkpoint_every", run.checkpoint_every, 0, big,
                "iterations between checkpoints (0: only when stopped)")
-      .choice("agent.rule", rule, {"S", "TD", "G", "H"}, "actor update rule (eq. 2-5)")
-      .boolean("agent.consolidated", consolidated, "one shared torso (C-DACN) or two (DACN)")
-      .choice("agent.routing", routing, {"both", "critic", "actor"},
+      .choice("agent.rule", l.rule, agent::actor_rule_names(), "actor update rule (eq. 2-5)")
+      .boolean("agent.consolidated", net.consolidated, "one shared torso (C-DACN) or two (DACN)")
+      .choice("agent.routing", net.routing, nn::routing_names(),
               "which losses train a shared torso")
-      .choice("agent.torso_update", torso_update, {"two-adam", "summed"},
+      .choice("agent.torso_update", l.torso_update, agent::torso_update_names(),
               "shared torso: an actor and a critic Adam step (thesis), or one Adam on the sum")
-      .real("agent.gamma", gamma, 0.0, 1.0, "discount")
-      .real("agent.actor_lr", actor_lr, 1e-12, 1.0, "actor Adam learning rate (beta)")
-      .real("agent.critic_lr", critic_lr, 1e-12, 1.0, "critic Adam learning rate (alpha)")
-      .integer("agent.batch_size", batch_size, 1, 65536, "minibatch size b")
-      .integer("agent.target_period", target_period, 0, big,
+      .real("agent.gamma", l.gamma, 0.0, 1.0, "discount")
+      .real("agent.actor_lr", l.actor_lr, 1e-12, 1.0, "actor Adam learning rate (beta)")
+      .real("agent.critic_lr", l.critic_lr, 1e-12, 1.0, "critic Adam learning rate (alpha)")
+      .integer("agent.batch_size", replay.batch_size, 1, 65536, "minibatch size b")
+      .integer("agent.target_period", l.target_period, 0, big,
                "hard target copy every C iterations (0: none)")
-      .integer("agent.replay_capacity", replay_capacity, 1, 100'000'000, "replay transitions")
-      .integer("agent.warmup", warmup, 1, big, "replay transitions before the first update")
-      .real("agent.eps_start", eps_start, 0.0, 1.0, "initial exploration probability")
-      .real("agent.eps_end", eps_end, 0.0, 1.0, "final exploration probability")
-      .integer("agent.eps_decay", eps_decay, 1, big, "iterations of linear epsilon decay")
-      .real("agent.secant_min_step", secant_min_step, 1e-9, 1.0, "S/H rule: smallest |a - pi|")
-      .real("agent.td_min_norm", td_min_norm, 0.0, 1.0, "TD rule: ||a - pi|| below which 0")
-      .integer("agent.frames", frames, 1, 16, "stacked frames (pixels)")
-      .real("agent.leaky_slope", leaky_slope, 0.0, 1.0, "leaky ReLU negative slope")
-      .integer("agent.features", features, 1, 65536, "torso output width")
-      .integer("agent.head_hidden", head_hidden, 1, 65536, "hidden width of each head")
-      .choice("agent.exploration", exploration, {"epsilon", "gaussian", "ou"},
+      .integer("agent.replay_capacity", replay.capacity, 1, 100'000'000, "replay transitions")
+      .integer("agent.warmup", replay.warmup, 1, big, "replay transitions before the first update")
+      .real("agent.eps_start", x.eps_start, 0.0, 1.0, "initial exploration probability")
+      .real("agent.eps_end", x.eps_end, 0.0, 1.0, "final exploration probability")
+      .integer("agent.eps_decay", x.eps_decay, 1, big, "iterations of linear epsilon decay")
+      .real("agent.secant_min_step", l.guards.secant_min_step, 1e-9, 1.0,
+            "S rule: smallest |a - pi|")
+      .real("agent.td_min_norm", l.guards.td_min_norm, 0.0, 1.0, "TD rule: ||a - pi|| below which 0")
+      .integer("agent.frames", net.frames, 1, 16, "stacked frames (pixels)")
+      .real("agent.leaky_slope", net.leaky_slope, 0.0, 1.0, "leaky ReLU negative slope")
+      .integer("agent.features", net.features, 1, 65536, "torso output width")
+      .integer("agent.head_hidden", net.head_hidden, 1, 65536, "hidden width of each head")
+      .choice("agent.exploration", x.kind, agent::exploration_names(),
               "behaviour noise: epsilon-random, pi + Gaussian, pi + Ornstein-Uhlenbeck")
-      .real("agent.noise_sigma", noise_sigma, 0.0, 10.0, "Gaussian std or OU sigma")
-      .real("agent.ou_theta", ou_theta, 0.0, 10.0, "OU mean-reversion rate")
-      .real("agent.ou_dt", ou_dt, 1e-6, 10.0, "OU time step")
-      .integer("agent.random_steps", random_steps, 0, big, "uniform-random actions first")
-      .real("agent.tau", tau, 0.0, 1.0, "soft target update rate (0: off)")
-      .boolean("agent.twin_critics", twin_critics, "two critics, clipped double-Q target")
-      .integer("agent.policy_delay", policy_delay, 1, 1'000'000, "actor update every d critic updates")
-      .real("agent.target_noise", target_noise, 0.0, 10.0, "target-policy smoothing std (0: off)")
-      .real("agent.target_noise_clip", target_noise_clip, 0.0, 10.0, "smoothing noise clip")
-      .real("agent.critic_weight_decay", critic_weight_decay, 0.0, 1.0, "critic L2 penalty")
-      .real("agent.demo_fraction", demo_fraction, 0.0, 0.99,
+      .real("agent.noise_sigma", x.sigma, 0.0, 10.0, "Gaussian std or OU sigma")
+      .real("agent.ou_theta", x.ou_theta, 0.0, 10.0, "OU mean-reversion rate")
+      .real("agent.ou_dt", x.ou_dt, 1e-6, 10.0, "OU time step")
+      .integer("agent.random_steps", x.random_steps, 0, big, "uniform-random actions first")
+      .real("agent.tau", l.tau, 0.0, 1.0, "soft target update rate (0: off)")
+      .boolean("agent.twin_critics", net.twin_critics, "two critics, clipped double-Q target")
+      .integer("agent.policy_delay", l.policy_delay, 1, 1'000'000,
+               "actor update every d critic updates")
+      .real("agent.target_noise", l.target_noise, 0.0, 10.0, "target-policy smoothing std (0: off)")
+      .real("agent.target_noise_clip", l.target_noise_clip, 0.0, 10.0, "smoothing noise clip")
+      .real("agent.critic_weight_decay", l.critic_weight_decay, 0.0, 1.0, "critic L2 penalty")
+      .real("agent.demo_fraction", replay.demo_fraction, 0.0, 0.99,
             "share of each minibatch drawn from the demonstrations (0: prefill only)");
   return p;
 }
@@ -80,7 +92,8 @@ ParamSet TrainConfig::params() {
 void TrainConfig::set(const std::string& key, const std::string& value) {
   if (key == "run.demonstrations") {  // a path: the one free-text setting
     // Absolute, so a resumed run (from any working directory) reads the same file.
-    demonstrations = value.empty() ? value : std::filesystem::absolute(value).lexically_normal().string();
+    run.demonstrations =
+        value.empty() ? value : std::filesystem::absolute(value).lexically_normal().string();
     return;
   }
   if (key.rfind("env.", 0) == 0) {
@@ -92,84 +105,51 @@ void TrainConfig::set(const std::string& key, const std::string& value) {
 }
 
 void TrainConfig::validate() const {
-  if (warmup < batch_size)
-    throw Error("agent.warmup (" + std::to_string(warmup) + ") must be >= agent.batch_size (" +
-                std::to_string(batch_size) + ")");
-  if (eval_steps < 1 || eval_every < 1) throw Error("evaluation sizes must be >= 1");
-  if (target_period == 0 && tau == 0)
+  if (replay.warmup < replay.batch_size)
+    throw Error("agent.warmup (" + std::to_string(replay.warmup) + ") must be >= agent.batch_size (" +
+                std::to_string(replay.batch_size) + ")");
+  if (learner.target_period == 0 && learner.tau == 0)
     throw Error("agent.target_period = 0 and agent.tau = 0: the target networks would never "
                 "update (set one of them)");
-  const auto e = env::make_env(env, env_settings);  // throws for bad env.* settings
-  if (!demonstrations.empty()) {
-    teach::check_compatible(teach::read_demonstrations(demonstrations), e->spec());
-  } else if (demo_fraction > 0) {
+  const auto e = env::make_env(run.env, env_settings);  // throws for bad env.* settings
+  if (!run.demonstrations.empty()) {
+    teach::check_compatible(teach::read_demonstrations(run.demonstrations), e->spec());
+  } else if (replay.demo_fraction > 0) {
     throw Error("agent.demo_fraction > 0 needs run.demonstrations (a teacher file)");
   }
 }
 
 agent::LearnerConfig TrainConfig::learner_config() const {
-  agent::LearnerConfig c;
-  c.gamma = gamma;
-  c.actor_lr = actor_lr;
-  c.critic_lr = critic_lr;
-  c.rule = agent::parse_actor_rule(rule);
-  c.torso_update = agent::parse_torso_update(torso_update);
-  c.guards.secant_min_step = secant_min_step;
-  c.guards.td_min_norm = td_min_norm;
-  c.tau = tau;
-  c.policy_delay = policy_delay;
-  c.target_noise = target_noise;
-  c.target_noise_clip = target_noise_clip;
-  c.critic_weight_decay = critic_weight_decay;
-  c.seed = static_cast<std::uint64_t>(seed) ^ 0x5eed5eedULL;
-  c.bf16 = precision == "bf16";
-  return c;
-}
-
-agent::ExplorationConfig TrainConfig::exploration_config() const {
-  agent::ExplorationConfig c;
-  c.kind = agent::parse_exploration(exploration);
-  c.sigma = noise_sigma;
-  c.ou_theta = ou_theta;
-  c.ou_dt = ou_dt;
-  c.random_steps = random_steps;
+  agent::LearnerConfig c = learner;
+  c.seed = static_cast<std::uint64_t>(run.seed) ^ 0x5eed5eedULL;
   return c;
 }
 
 nn::NetConfig TrainConfig::net_config(std::int64_t obs_dim, std::int64_t action_dim) const {
-  nn::NetConfig c;
+  nn::NetConfig c = net;
   c.pixels = pixels();
-  c.frames = frames;
   c.obs_dim = obs_dim;
   c.action_dim = action_dim;
-  c.consolidated = consolidated;
-  c.routing = nn::parse_routing(routing);
-  c.leaky_slope = leaky_slope;
-  c.critics = twin_critics ? 2 : 1;
-  c.features = features;
-  c.head_hidden = head_hidden;
-  c.channels_last = channels_last;
   return c;
 }
 
 int TrainConfig::resolved_threads() const {
-  if (threads > 0) return static_cast<int>(threads);
+  if (run.threads > 0) return static_cast<int>(run.threads);
   return pixels() ? 2 : 1;
 }
 
 std::string TrainConfig::variant() const {
-  const bool baseline = twin_critics || tau > 0 || exploration != "epsilon";
+  const bool baseline = net.twin_critics || learner.tau > 0 ||
+                        exploration.kind != agent::Exploration::Epsilon;
+  const std::string rule = agent::to_string(learner.rule);
   // One Adam over the summed gradient is another algorithm than the thesis's C-DACN.
-  const std::string mode =
-      consolidated && routing == "both" && torso_update == "summed" ? "-summed" : "";
-  if (!baseline) return std::string(consolidated ? "C-DACN-" : "DACN-") + rule + mode;
-  return std::string(consolidated ? "C-" : "") + (twin_critics ? "TD3" : "DDPG") +
+  const std::string mode = net.consolidated && net.routing == nn::TorsoRouting::Both &&
+                                   learner.torso_update == agent::TorsoUpdate::Summed
+                               ? "-summed"
+                               : "";
+  if (!baseline) return std::string(net.consolidated ? "C-DACN-" : "DACN-") + rule + mode;
+  return std::string(net.consolidated ? "C-" : "") + (net.twin_critics ? "TD3" : "DDPG") +
          (rule == "G" ? "" : "-" + rule) + mode;
-}
-
-double TrainConfig::epsilon(std::int64_t t) const {
-  if (t >= eps_decay) return eps_end;
-  return eps_start + (eps_end - eps_start) * static_cast<double>(t) / static_cast<double>(eps_decay);
 }
 
 namespace {
@@ -200,22 +180,39 @@ void toml_section(std::ostringstream& os, const std::string& name,
 
 std::string TrainConfig::to_toml() const {
   TrainConfig copy = *this;
-  std::vector<std::pair<std::string, nlohmann::json>> run, agent, envt;
+  std::vector<std::pair<std::string, nlohmann::json>> runt, agent, envt;
   const ParamSet ps = copy.params();
   const nlohmann::json values = ps.to_json();
   for (const auto& p : ps.params()) {
     const std::string name = p.name.substr(p.name.find('.') + 1);
-    (p.name.rfind("run.", 0) == 0 ? run : agent).emplace_back(name, values[p.name]);
+    (p.name.rfind("run.", 0) == 0 ? runt : agent).emplace_back(name, values[p.name]);
   }
   // The environment's full resolved settings, not only the overrides.
-  if (!demonstrations.empty()) run.emplace_back("demonstrations", demonstrations);
-  const auto env = env::make_env(this->env, env_settings);
+  if (!run.demonstrations.empty()) runt.emplace_back("demonstrations", run.demonstrations);
+  const auto env = env::make_env(run.env, env_settings);
   for (const auto& [key, value] : env->spec().config.items()) envt.emplace_back(key, value);
   std::ostringstream os;
   os << "# cdacn training configuration (" << variant() << ")\n";
-  toml_section(os, "run", run);
+  toml_section(os, "run", runt);
   toml_section(os, "agent", agent);
   toml_section(os, "env", envt);
+  return os.str();
+}
+
+std::string key_table_markdown() {
+  TrainConfig defaults;
+  const ParamSet ps = defaults.params();
+  const auto cell = [](std::string text) {  // a '|' would end the cell
+    std::string out;
+    for (char ch : text) out += ch == '|' ? std::string("\\|") : std::string(1, ch);
+    return out;
+  };
+  std::ostringstream os;
+  os << "| key | default | values | meaning |\n|---|---|---|---|\n";
+  for (const auto& p : ps.params())
+    os << "| `" << p.name << "` | `" << ps.get(p.name) << "` | " << cell(ps.range(p.name)) << " | "
+       << cell(p.doc) << " |\n";
+  os << "| `run.demonstrations` | `\"\"` | a path | teacher file prefilling replay (docs/teachers.md) |\n";
   return os.str();
 }
 
@@ -227,27 +224,27 @@ std::vector<std::string> preset_names() {
 void apply_baseline(TrainConfig& c, const std::string& name) {
   if (name != "ddpg" && name != "td3")
     throw Error("unknown baseline '" + name + "' (known: ddpg, td3)");
-  c.rule = "G";
-  c.consolidated = false;  // separate actor and critic networks, as both papers
-  c.target_period = 0;
-  c.eps_start = 0;
-  c.eps_end = 0;
-  c.random_steps = 1'000;  // TD3 paper: 1,000 purely exploratory steps on small tasks
-  c.warmup = std::max<std::int64_t>(c.warmup, 1'000);
+  c.learner.rule = agent::ActorRule::Gradient;
+  c.net.consolidated = false;  // separate actor and critic networks, as both papers
+  c.learner.target_period = 0;
+  c.exploration.eps_start = 0;
+  c.exploration.eps_end = 0;
+  c.exploration.random_steps = 1'000;  // TD3 paper: 1,000 purely exploratory steps on small tasks
+  c.replay.warmup = std::max<std::int64_t>(c.replay.warmup, 1'000);
   if (name == "ddpg") {  // Lillicrap et al. 2015
-    c.exploration = "ou";
-    c.noise_sigma = 0.2;
-    c.ou_theta = 0.15;
-    c.ou_dt = 1.0;
-    c.tau = 0.001;
+    c.exploration.kind = agent::Exploration::OrnsteinUhlenbeck;
+    c.exploration.sigma = 0.2;
+    c.exploration.ou_theta = 0.15;
+    c.exploration.ou_dt = 1.0;
+    c.learner.tau = 0.001;
   } else {  // Fujimoto et al. 2018
-    c.exploration = "gaussian";
-    c.noise_sigma = 0.1;
-    c.tau = 0.005;
-    c.twin_critics = true;
-    c.policy_delay = 2;
-    c.target_noise = 0.2;
-    c.target_noise_clip = 0.5;
+    c.exploration.kind = agent::Exploration::Gaussian;
+    c.exploration.sigma = 0.1;
+    c.learner.tau = 0.005;
+    c.net.twin_critics = true;
+    c.learner.policy_delay = 2;
+    c.learner.target_noise = 0.2;
+    c.learner.target_noise_clip = 0.5;
   }
 }
 
@@ -257,24 +254,24 @@ namespace {
 // (docs/baselines.md).
 TrainConfig baseline_preset(const std::string& name) {
   TrainConfig c;
-  c.env = "pendulum";
-  c.iterations = 20'000;
-  c.eval_every = 1'000;
-  c.eval_steps = 1'000;  // 5 episodes of 200 steps
-  c.gamma = 0.98;
-  c.actor_lr = 1e-3;
-  c.critic_lr = 1e-3;
-  c.batch_size = 100;
-  c.replay_capacity = 200'000;
+  c.run.env = "pendulum";
+  c.run.iterations = 20'000;
+  c.run.eval_every = 1'000;
+  c.run.eval_steps = 1'000;  // 5 episodes of 200 steps
+  c.learner.gamma = 0.98;
+  c.learner.actor_lr = 1e-3;
+  c.learner.critic_lr = 1e-3;
+  c.replay.batch_size = 100;
+  c.replay.capacity = 200'000;
   // state -> 400 (torso) -> 300 (head) -> output, the critic taking the action at its second
   // layer as in DDPG.
-  c.features = 400;
-  c.head_hidden = 300;
+  c.net.features = 400;
+  c.net.head_hidden = 300;
   apply_baseline(c, name);
   // DDPG's paper steps the actor ten times more slowly than the critic (1e-4 vs 1e-3). With
   // RL Zoo's 1e-3 for both, one seed in five saturated its tanh actor at +-1 within the first
   // 1,000 updates and never recovered (docs/baselines.md).
-  if (name == "ddpg") c.actor_lr = 1e-4;
+  if (name == "ddpg") c.learner.actor_lr = 1e-4;
   return c;
 }
 }  // namespace
@@ -283,30 +280,30 @@ TrainConfig preset(const std::string& name) {
   TrainConfig c;  // the thesis's hyper-parameters
   if (name == "acrobot-state") return c;
   if (name == "acrobot-pixels") {
-    c.observation = "pixels";
+    c.run.observation = Observation::Pixels;
     return c;
   }
   if (name == "bounce-state" || name == "bounce-pixels") {
-    c.env = "bounce";
-    c.observation = name == "bounce-pixels" ? "pixels" : "state";
+    c.run.env = "bounce";
+    c.run.observation = name == "bounce-pixels" ? Observation::Pixels : Observation::State;
     return c;
   }
   if (name == "quick" || name == "pendulum-state") {
     // Pendulum-v1 from its state with the G rule (the deterministic policy gradient), with
     // step sizes and horizon suited to it; learns within minutes on two cores.
-    c.env = "pendulum";
-    c.rule = "G";
-    c.gamma = 0.98;
-    c.actor_lr = 1e-4;
-    c.critic_lr = 1e-3;
-    c.target_period = 200;
-    c.eps_decay = 10'000;
-    c.eps_end = 0.05;
-    c.warmup = 1'000;
-    c.batch_size = 64;
-    c.iterations = name == "quick" ? 15'000 : 30'000;
-    c.eval_every = 1'000;
-    c.eval_steps = 1'000;
+    c.run.env = "pendulum";
+    c.learner.rule = agent::ActorRule::Gradient;
+    c.learner.gamma = 0.98;
+    c.learner.actor_lr = 1e-4;
+    c.learner.critic_lr = 1e-3;
+    c.learner.target_period = 200;
+    c.exploration.eps_decay = 10'000;
+    c.exploration.eps_end = 0.05;
+    c.replay.warmup = 1'000;
+    c.replay.batch_size = 64;
+    c.run.iterations = name == "quick" ? 15'000 : 30'000;
+    c.run.eval_every = 1'000;
+    c.run.eval_steps = 1'000;
     return c;
   }
   if (name == "ddpg" || name == "td3") return baseline_preset(name);

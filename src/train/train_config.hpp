@@ -1,97 +1,76 @@
 #pragma once
 // Everything a training run is: the environment, the observation kind, the agent's
-// hyper-parameters (defaults: the thesis's, SPEC section 1) and the protocol (SPEC section 5).
-// Read from TOML ([run], [agent], [env] tables), named presets and `--set section.key=value`
-// overrides, all validated through one ParamSet so every key has one name, type and range.
+// hyper-parameters (defaults: the thesis's, section VIII) and the evaluation protocol. Read
+// from TOML ([run], [agent], [env] tables), named presets and `--set section.key=value`
+// overrides (docs/training.md).
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "agent/exploration.hpp"
 #include "agent/learner.hpp"
+#include "agent/replay_config.hpp"
+#include "core/names.hpp"
 #include "core/params.hpp"
 #include "nn/networks.hpp"
 
 namespace cdacn::train {
 
-struct TrainConfig {
-  // [run]
+enum class Observation { State, Pixels };  // a state vector, or 4 stacked 84x84 frames
+const Names<Observation>& observation_names();  // "state", "pixels"
+inline std::string to_string(Observation o) { return observation_names().name(o); }
+
+// [run]: what is trained on and the evaluation protocol (thesis section VIII; docs/training.md).
+struct RunConfig {
   std::string env = "acrobot";
-  std::string observation = "state";  // "state" or "pixels" (4 stacked 84x84 frames)
-  std::int64_t seed = 0;
+  Observation observation = Observation::State;
+  std::int64_t seed = 0;  // of networks, exploration, replay sampling and environments
   std::int64_t iterations = 100'000;
   std::int64_t eval_every = 2'000;
   std::int64_t eval_steps = 2'000;
   std::int64_t threads = 0;  // torch intra-op threads; 0 = auto (see resolved_threads)
-  // Pixel torso in channels-last (NHWC) layout: oneDNN's convolutions run 1.2-1.5x faster
-  // (docs/benchmarks.md); false gives the NCHW path, which sums in another order.
-  bool channels_last = true;
-  // "fp32", or "bf16": conv and linear layers in bfloat16 under CPU autocast (LearnerConfig::bf16).
-  std::string precision = "fp32";
   std::int64_t checkpoint_every = 10'000;  // iterations between checkpoints (0: only on stop)
   std::string demonstrations;  // teacher file (docs/teachers.md) prefilling replay; "" none
-  // [agent]
-  std::string rule = "G";
-  bool consolidated = true;
-  std::string routing = "both";
-  // Steps 6 and 7 on a shared torso: "two-adam" (the thesis) or "summed" (agent::TorsoUpdate).
-  std::string torso_update = "two-adam";
-  double gamma = 0.95;
-  double actor_lr = 2.5e-5;
-  double critic_lr = 2.5e-5;
-  std::int64_t batch_size = 32;
-  std::int64_t target_period = 512;  // C (0: no hard copy; then tau must be > 0)
-  std::int64_t replay_capacity = 100'000;
-  std::int64_t warmup = 32;  // transitions in replay before the first update
-  double eps_start = 1.0;
-  double eps_end = 0.0;
-  std::int64_t eps_decay = 100'000;  // iterations of the linear decay
-  double secant_min_step = 1e-2;
-  double td_min_norm = 1e-6;
-  std::int64_t frames = 4;
-  double leaky_slope = 0.01;
-  std::int64_t features = 256;     // torso output width (Figure 5: 256)
-  std::int64_t head_hidden = 128;  // hidden width of each head (Figure 4: 128)
-  // Baseline switches (docs/baselines.md); the defaults are the thesis's agent.
-  std::string exploration = "epsilon";  // epsilon, gaussian, ou
-  double noise_sigma = 0.1;             // gaussian std / OU sigma
-  double ou_theta = 0.15;
-  double ou_dt = 1.0;
-  std::int64_t random_steps = 0;        // uniform-random actions before the policy acts
-  double tau = 0;                       // soft target update rate (0: off)
-  bool twin_critics = false;
-  std::int64_t policy_delay = 1;
-  double target_noise = 0;              // target-policy smoothing std (0: off)
-  double target_noise_clip = 0.5;
-  double critic_weight_decay = 0;
-  double demo_fraction = 0;  // share of every minibatch drawn from the demonstrations (0: prefill only)
-  // [env]: passed to the environment's own settings table (validated by it).
-  Overrides env_settings;
+};
+
+// A run's configuration is the configs of the modules that run it. Every key of the [run] and
+// [agent] tables is declared once, in params(), bound to the field its module reads, with its
+// type, range and documentation; TOML files, presets and `--set` all go through it.
+struct TrainConfig {
+  RunConfig run;
+  agent::LearnerConfig learner;          // steps 4-8: discount, step sizes, rule, C, baselines
+  nn::NetConfig net;                     // thesis Figures 4 and 5 (sizes from the env: net_config)
+  agent::ExplorationConfig exploration;  // step 1: epsilon schedule, or the baselines' noise
+  agent::ReplayConfig replay;            // steps 2-3
+  Overrides env_settings;                // [env]: the environment's own settings (validated by it)
 
   ParamSet params();  // run.* and agent.* keys
 
   // Applies one dotted key ("agent.rule", "run.seed", "env.dt").
   void set(const std::string& key, const std::string& value);
-  // Checks cross-field rules and builds the environment once to validate env.* settings.
+  // Checks the rules that join several keys and builds the environment once to validate the
+  // env.* settings (each key's own range is checked when it is set).
   void validate() const;
 
-  bool pixels() const { return observation == "pixels"; }
-  // threads, or for 0 the measured best on this 2-core machine (docs/benchmarks.md): 1 for
-  // state networks (a second thread only adds overhead), 2 for the conv torso.
+  bool pixels() const { return run.observation == Observation::Pixels; }
+  // run.threads, or for 0 the best measured on this 2-core machine (docs/benchmarks.md): 1 for
+  // state networks, 2 for the conv torso.
   int resolved_threads() const;
-  agent::LearnerConfig learner_config() const;
-  agent::ExplorationConfig exploration_config() const;
+  // The module configs completed with what the run derives: the network's input and output
+  // sizes (from the environment), the learner's noise seed (from run.seed).
   nn::NetConfig net_config(std::int64_t obs_dim, std::int64_t action_dim) const;
-  // Variant name in the thesis's naming: C-DACN-G, DACN-TD, ...; a run with twin critics is
-  // TD3, one with soft targets or noise exploration (and one critic) DDPG; those names get the
-  // rule appended unless it is G ("TD3-S") and a "C-" prefix when consolidated. A shared torso
-  // trained by one Adam on the summed gradient (agent.torso_update = "summed") adds "-summed".
+  agent::LearnerConfig learner_config() const;
+  // The thesis's name of this run's algorithm (agent::Variant): C-DACN-G, DACN-TD, ...; twin
+  // critics make it TD3, soft targets or noise exploration DDPG; "-summed" marks a shared torso
+  // trained by one Adam on the summed gradient.
   std::string variant() const;
-  // epsilon at iteration t: linear from eps_start to eps_end over eps_decay iterations.
-  double epsilon(std::int64_t t) const;
 
   std::string to_toml() const;
 };
+
+// The [run] and [agent] keys as a Markdown table (key, default, values, meaning), from the
+// declarations in TrainConfig::params(); docs/training.md holds it (`cdacn train --print-keys`).
+std::string key_table_markdown();
 
 // Named presets (see docs/training.md): "quick", "acrobot-state", "acrobot-pixels",
 // "bounce-pixels", "bounce-state", "pendulum-state", and the baselines on Pendulum-v1 "ddpg",

@@ -1,41 +1,23 @@
 #pragma once
-// The training loop of Algorithm 2 with the thesis's evaluation protocol (SPEC sections 1
-// and 5): act (epsilon-random or pi), step, store, sample, update, copy targets every C, and
-// at iteration 0 and every eval_every iterations run eval_steps greedy steps on a separate
-// environment instance, recording the average reward per step and the average Q(s, pi(s)).
+// Training: Algorithm 2 (thesis section VII) with the thesis's evaluation protocol (section
+// VIII): act (epsilon-random or pi), execute and store, sample, update the actor and the
+// critic, copy the targets every C iterations; at iteration 0 and every eval_every iterations
+// evaluate the greedy policy on an environment of its own (train/evaluation.hpp). The loop is
+// Run::algorithm2 in trainer.cpp; its parts: train/experience.hpp (replay and demonstrations),
+// agent/learner.hpp (steps 4-8), train/run_log.hpp (the logs), train/loop_state.hpp and
+// train/checkpoint.hpp (stop and resume). docs/design.md maps the thesis onto these files.
 #include <cstdint>
 #include <functional>
 #include <span>
 #include <string>
 
 #include "agent/learner.hpp"
+#include "train/evaluation.hpp"
 #include "train/observer.hpp"
+#include "train/run_log.hpp"
 #include "train/train_config.hpp"
 
 namespace cdacn::train {
-
-struct EvalResult {
-  double avg_reward = 0;  // per step
-  double avg_q = 0;       // Q(s, pi(s)) over the visited states
-  std::int64_t episodes = 0;  // episodes finished during the evaluation
-  double avg_return = 0;      // mean return of those episodes (NaN if none finished)
-};
-
-// Runs `steps` greedy steps (no exploration, no learning) from reset(seed), resetting at
-// episode ends.
-EvalResult evaluate(agent::Learner& learner, Observer& observer, std::int64_t steps,
-                    std::uint64_t seed);
-
-struct MetricsRow {
-  std::int64_t iteration = 0;
-  EvalResult eval;
-  double epsilon = 0;
-  std::int64_t episodes = 0;        // training episodes finished so far
-  double train_return = 0;          // mean return of the training episodes since the last row
-  double critic_loss = 0, actor_loss = 0, active_fraction = 0;  // means since the last row
-  std::int64_t updates = 0;
-  double wall_seconds = 0;
-};
 
 struct TrainHooks {
   std::function<void(const MetricsRow&)> on_eval;
@@ -90,8 +72,5 @@ LoadedRun load_run(const std::string& run_dir);
 // Creates `dir` (and parents); Error if it exists and is not empty, so no earlier result is
 // ever overwritten.
 void prepare_output_dir(const std::string& dir);
-
-extern const char* const kMetricsHeader;
-extern const char* const kTimingHeader;
 
 }  // namespace cdacn::train

@@ -1,0 +1,44 @@
+#include "train/evaluation.hpp"
+
+#include <limits>
+
+namespace cdacn::train {
+
+std::vector<double> to_doubles(const torch::Tensor& a) {
+  const auto c = a.contiguous().to(torch::kFloat64);
+  return {c.data_ptr<double>(), c.data_ptr<double>() + c.numel()};
+}
+
+std::uint64_t evaluation_seed(std::int64_t run_seed, std::int64_t evaluations_before) {
+  return static_cast<std::uint64_t>(run_seed) + 1'000'000 +
+         static_cast<std::uint64_t>(evaluations_before);
+}
+
+EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
+                    std::uint64_t seed) {
+  o.reset(seed);
+  EvalResult e;
+  double reward = 0, q = 0, episode_return = 0, returns = 0;
+  std::vector<double> action;
+  for (std::int64_t i = 0; i < steps; ++i) {
+    const auto out = learner.act_and_value(o.tensor());
+    q += out.q.item<double>();
+    action = to_doubles(out.action);
+    const auto r = o.step(action);
+    reward += r.reward;
+    episode_return += r.reward;
+    if (r.done()) {
+      ++e.episodes;
+      returns += episode_return;
+      episode_return = 0;
+      o.reset();
+    }
+  }
+  e.avg_reward = reward / static_cast<double>(steps);
+  e.avg_q = q / static_cast<double>(steps);
+  e.avg_return = e.episodes > 0 ? returns / static_cast<double>(e.episodes)
+                                : std::numeric_limits<double>::quiet_NaN();
+  return e;
+}
+
+}  // namespace cdacn::train

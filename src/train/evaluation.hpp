@@ -1,0 +1,25 @@
+#pragma once
+// The thesis's evaluation protocol (section VIII; docs/training.md): the greedy policy pi(s),
+// without exploration or learning, on an environment instance of its own, scored by the
+// average reward per step and the critic's average Q(s, pi(s)) over the visited states.
+#include <cstdint>
+
+#include "agent/learner.hpp"
+#include "train/observer.hpp"
+#include "train/run_log.hpp"
+
+namespace cdacn::train {
+
+// Runs `steps` greedy steps from reset(seed), resetting at episode ends.
+EvalResult evaluate(agent::Learner& learner, Observer& observer, std::int64_t steps,
+                    std::uint64_t seed);
+
+// The seed of an evaluation: the k-th evaluation after iteration 0 (k = 0, 1, ...) starts from
+// seed + 1e6 + k, and the one at iteration 0 from the same state as the first, so the untrained
+// and the first trained policy meet the same start.
+std::uint64_t evaluation_seed(std::int64_t run_seed, std::int64_t evaluations_before);
+
+// Copies an action tensor out as doubles (what an environment steps with).
+std::vector<double> to_doubles(const torch::Tensor& action);
+
+}  // namespace cdacn::train

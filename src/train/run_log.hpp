@@ -1,0 +1,77 @@
+#pragma once
+// A run's three logs (docs/training.md, "Output directory"): metrics.csv, one row per
+// evaluation and a pure function of the config; timing.csv, the wall-clock time of each row,
+// kept apart so metrics.csv stays reproducible; episodes.csv, one row per training episode.
+// Rows are written as they happen and flushed at every evaluation, so a stopped run loses at
+// most the rows since its last checkpoint, which resume() cuts off anyway.
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "agent/learner.hpp"
+
+namespace cdacn::train {
+
+struct EvalResult {
+  double avg_reward = 0;  // per step
+  double avg_q = 0;       // Q(s, pi(s)) over the visited states
+  std::int64_t episodes = 0;  // episodes finished during the evaluation
+  double avg_return = 0;      // mean return of those episodes (NaN if none finished)
+};
+
+struct MetricsRow {
+  std::int64_t iteration = 0;
+  EvalResult eval;
+  double epsilon = 0;
+  std::int64_t episodes = 0;        // training episodes finished so far
+  double train_return = 0;          // mean return of the training episodes since the last row
+  double critic_loss = 0, actor_loss = 0, active_fraction = 0;  // means since the last row
+  std::int64_t updates = 0;
+  double wall_seconds = 0;
+};
+
+// What a metrics row averages: the learner's statistics and the training episodes' returns
+// since the previous row. Actor statistics are means over the updates that updated the actor
+// (all of them unless the policy is delayed).
+struct RowAccumulator {
+  double critic = 0, actor = 0, active = 0, returns = 0;
+  std::int64_t updates = 0, actor_updates = 0, episodes = 0;
+
+  void add(const agent::UpdateStats& s);
+  void add_episode(double episode_return);
+  // The means into `row`; train_return is NaN when no episode ended (0 would be a return).
+  void fill(MetricsRow& row) const;
+};
+
+extern const char* const kMetricsHeader;
+extern const char* const kTimingHeader;
+extern const char* const kEpisodesHeader;
+
+class RunLog {
+ public:
+  // Fresh: creates the three files with their headers. Continuing: appends to them.
+  RunLog(const std::filesystem::path& run_dir, bool continuing);
+
+  void episode(std::int64_t index, std::int64_t iteration, double episode_return,
+               std::int64_t length);
+  void evaluation(const MetricsRow& row);  // a metrics and a timing row; flushes all three
+
+  // File name and size of each log, flushed first (what a checkpoint records).
+  std::vector<std::pair<std::string, std::uintmax_t>> sizes();
+  // Cuts each log back to the recorded size (rows written after a checkpoint); Error when a
+  // file is missing or shorter, or a name is not one of the logs.
+  static void cut_back(const std::filesystem::path& run_dir,
+                       const std::vector<std::pair<std::string, std::uintmax_t>>& sizes);
+
+ private:
+  std::filesystem::path dir_;
+  std::ofstream metrics_, episodes_, timing_;
+};
+
+// The number as the logs print it (10 significant digits; "nan" for NaN).
+std::string format_log_number(double v);
+
+}  // namespace cdacn::train
