@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "agent/variant.hpp"
 #include "core/error.hpp"
 #include "report/grid.hpp"
 #include "report/plot.hpp"
@@ -101,11 +102,11 @@ bool has_png_signature(const fs::path& p) {
   return s.size() > 8 && s.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0;
 }
 
-Variant variant_of(std::vector<Curve> curves) {
-  Variant v;
+VariantRuns variant_of(std::vector<Curve> curves) {
+  VariantRuns v;
   v.group = "g";
   v.name = "C-DACN-G";
-  v.kind = parse_variant_name(v.name);
+  v.variant = cdacn::agent::Variant::parse(v.name);
   for (std::size_t i = 0; i < curves.size(); ++i)
     v.runs.push_back({"seed" + std::to_string(i), static_cast<int>(i), {}, std::move(curves[i])});
   return v;
@@ -261,20 +262,29 @@ TEST(ReadMetrics, EveryMalformedFileIsAnErrorNamingFileAndLine) {
 // ---- grid scanning
 
 TEST(VariantNames, ArchitectureAndRuleFromTheThesisName) {
-  EXPECT_EQ(parse_variant_name("C-DACN-TD").architecture, Architecture::Consolidated);
-  EXPECT_EQ(parse_variant_name("C-DACN-TD").rule, "TD");
-  EXPECT_EQ(parse_variant_name("DACN-G").architecture, Architecture::Separate);
-  EXPECT_EQ(parse_variant_name("DACN-G").rule, "G");
-  EXPECT_EQ(parse_variant_name("DDPG").architecture, Architecture::Reference);
-  EXPECT_EQ(parse_variant_name("TD3").architecture, Architecture::Reference);
-  EXPECT_EQ(parse_variant_name("DACN-").architecture, Architecture::Reference);  // no rule
-  EXPECT_EQ(parse_variant_name("C-DACN").architecture, Architecture::Reference);
+  using cdacn::agent::ActorRule;
+  using cdacn::agent::Variant;
+  const auto architecture = [](const char* name) {
+    return architecture_of(Variant::try_parse(name));
+  };
+  EXPECT_EQ(architecture("C-DACN-TD"), Architecture::Consolidated);
+  EXPECT_EQ(Variant::parse("C-DACN-TD").rule, ActorRule::TemporalDifference);
+  EXPECT_EQ(architecture("DACN-G"), Architecture::Separate);
+  EXPECT_EQ(Variant::parse("DACN-G").rule, ActorRule::Gradient);
+  // The other algorithms, with any architecture and rule, are references.
+  for (const char* reference : {"DDPG", "TD3", "C-DDPG", "C-TD3-S", "DDPG-H", "TD3-summed"})
+    EXPECT_EQ(architecture(reference), Architecture::Reference) << reference;
+  // Names that are no variant's name are read as references too.
+  for (const char* other : {"DACN-", "C-DACN", "C-DACN-summed", "C-DACN-X", "A2C"}) {
+    EXPECT_FALSE(Variant::try_parse(other).has_value()) << other;
+    EXPECT_EQ(architecture(other), Architecture::Reference) << other;
+  }
   // One Adam on the summed gradient: the same rule and architecture, marked.
-  EXPECT_EQ(parse_variant_name("C-DACN-S-summed").architecture, Architecture::Consolidated);
-  EXPECT_EQ(parse_variant_name("C-DACN-S-summed").rule, "S");
-  EXPECT_TRUE(parse_variant_name("C-DACN-S-summed").summed);
-  EXPECT_FALSE(parse_variant_name("C-DACN-S").summed);
-  EXPECT_EQ(parse_variant_name("C-DACN-summed").architecture, Architecture::Reference);
+  EXPECT_EQ(architecture("C-DACN-S-summed"), Architecture::Consolidated);
+  EXPECT_EQ(Variant::parse("C-DACN-S-summed").rule, ActorRule::Sample);
+  EXPECT_TRUE(Variant::parse("C-DACN-S-summed").summed);
+  EXPECT_FALSE(Variant::parse("C-DACN-S").summed);
+  EXPECT_EQ(architecture("DACN-H-summed"), Architecture::Separate);
 }
 
 TEST(ScanGrid, FindsRunsInThesisOrderAndNotesWhatItLeavesOut) {
@@ -282,7 +292,7 @@ TEST(ScanGrid, FindsRunsInThesisOrderAndNotesWhatItLeavesOut) {
   const fs::path g = dir.path();
   const std::string rows = metrics({{10, 0, 0}});
   for (const char* v : {"DDPG", "DACN-H", "C-DACN-H", "DACN-S", "C-DACN-G", "C-DACN-S", "C-DACN-TD",
-                        "C-DACN-X", "A2C"})
+                        "C-DACN-X", "A2C", "C-DACN-G-summed", "DDPG-summed", "TD3", "C-TD3-S"})
     write(g / "b-state" / v / "seed0/metrics.csv", rows);
   write(g / "a-pixels/C-DACN-G/seed10/metrics.csv", rows);
   write(g / "a-pixels/C-DACN-G/seed2/metrics.csv", rows);
@@ -299,9 +309,13 @@ TEST(ScanGrid, FindsRunsInThesisOrderAndNotesWhatItLeavesOut) {
   for (const auto& v : grid.variants) names.push_back(v.group + "/" + v.name);
   EXPECT_EQ(names, (std::vector<std::string>{
                        "a-pixels/C-DACN-G", "b-state/C-DACN-S", "b-state/C-DACN-TD",
-                       "b-state/C-DACN-G", "b-state/C-DACN-H", "b-state/C-DACN-X",
-                       "b-state/DACN-S", "b-state/DACN-H", "b-state/A2C", "b-state/DDPG"}));
-  const Variant& px = grid.variants[0];
+                       "b-state/C-DACN-G", "b-state/C-DACN-G-summed", "b-state/C-DACN-H",
+                       "b-state/DACN-S", "b-state/DACN-H",
+                       // references: not summed first, then by name; C-DACN-X (no such rule)
+                       // and A2C are no variant's name, read as references
+                       "b-state/A2C", "b-state/C-DACN-X", "b-state/C-TD3-S", "b-state/DDPG",
+                       "b-state/TD3", "b-state/DDPG-summed"}));
+  const VariantRuns& px = grid.variants[0];
   ASSERT_EQ(px.runs.size(), 2u);
   EXPECT_EQ(px.runs[0].seed, "seed2");  // by number, not by name
   EXPECT_EQ(px.runs[1].seed, "seed10");
@@ -338,7 +352,7 @@ TEST(ScanGrid, BadGridsAreErrors) {
 
 TEST(SummarizeVariant, HandComputedScoresOverSeeds) {
   // Seed 0: rewards 0.1, 0.3, 0.2; seed 1: 0.3, 0.1, 0.4 at iterations 10, 20, 30.
-  const Variant v = variant_of({{{10, 20, 30}, {0.1, 0.3, 0.2}, {1, 2, 3}},
+  const VariantRuns v = variant_of({{{10, 20, 30}, {0.1, 0.3, 0.2}, {1, 2, 3}},
                                 {{10, 20, 30}, {0.3, 0.1, 0.4}, {3, 4, 5}}});
   std::vector<std::string> notes;
   const VariantSummary s = summarize_variant(v, notes);
@@ -360,7 +374,7 @@ TEST(SummarizeVariant, HandComputedScoresOverSeeds) {
 
 // The iteration-0 row (the untrained policy) starts the curve but is left out of best and AUC.
 TEST(SummarizeVariant, TheUntrainedRowIsInTheCurveButNotInBestOrAuc) {
-  const Variant v = variant_of({{{0, 10, 20}, {0.9, 0.1, 0.3}, {7, 1, 2}},
+  const VariantRuns v = variant_of({{{0, 10, 20}, {0.9, 0.1, 0.3}, {7, 1, 2}},
                                 {{0, 10, 20}, {0.7, 0.3, 0.1}, {5, 3, 4}}});
   std::vector<std::string> notes;
   const VariantSummary s = summarize_variant(v, notes);
@@ -376,7 +390,7 @@ TEST(SummarizeVariant, TheUntrainedRowIsInTheCurveButNotInBestOrAuc) {
 
 TEST(SummarizeVariant, UnequalSeedsUseTheEvaluationsAllHave) {
   // Seed 1 stopped after 2 evaluations; seed 2 lacks iteration 10 (resumed elsewhere).
-  const Variant v = variant_of({{{10, 20, 30, 40}, {1, 2, 3, 4}, {0, 0, 0, 0}},
+  const VariantRuns v = variant_of({{{10, 20, 30, 40}, {1, 2, 3, 4}, {0, 0, 0, 0}},
                                 {{10, 20}, {3, 4}, {0, 0}},
                                 {{20, 30}, {5, 9}, {0, 0}}});
   std::vector<std::string> notes;
@@ -391,14 +405,14 @@ TEST(SummarizeVariant, UnequalSeedsUseTheEvaluationsAllHave) {
   EXPECT_NE(notes[0].find("1 evaluations up to 20 that all 3 have"), std::string::npos) << notes[0];
 
   // A shorter seed: the prefix the two share, and the scores over it only.
-  const Variant prefix = variant_of({{{10, 20, 30}, {1, 2, 9}, {0, 0, 0}}, {{10, 20}, {3, 6}, {0, 0}}});
+  const VariantRuns prefix = variant_of({{{10, 20, 30}, {1, 2, 9}, {0, 0, 0}}, {{10, 20}, {3, 6}, {0, 0}}});
   const VariantSummary p = summarize_variant(prefix, notes);
   EXPECT_EQ(p.iterations, (std::vector<std::int64_t>{10, 20}));
   EXPECT_DOUBLE_EQ(p.final_reward.mean, 4);   // 2 and 6
   EXPECT_DOUBLE_EQ(p.best_reward.mean, 4);    // 2 and 6, not 9
   EXPECT_DOUBLE_EQ(p.auc.mean, (1.5 + 4.5) / 2);
 
-  const Variant disjoint = variant_of({{{10}, {1}, {0}}, {{20}, {1}, {0}}});
+  const VariantRuns disjoint = variant_of({{{10}, {1}, {0}}, {{20}, {1}, {0}}});
   expect_error([&] { summarize_variant(disjoint, notes); }, {"g/C-DACN-G", "no evaluation"});
 }
 
@@ -457,6 +471,29 @@ TEST(Figures, OnePerGroupAndArchitectureWithReferencesInEach) {
                 0.2 + 0.1 * t1, 2 - t1, 2 + t1);
   EXPECT_NE(dat.find(expected), std::string::npos) << dat << "\nexpected " << expected;
   EXPECT_NE(data_text(summaries[2]).find("\n10 1.5 1.5 1.5 7 7 7\n"), std::string::npos);
+}
+
+TEST(Figures, ColoursPerRuleSummedDottedAndReferencesDashedWhateverTheirRule) {
+  TempDir dir;
+  const std::string rows = metrics({{10, 1, 1}, {20, 2, 2}});
+  for (const char* v : {"C-DACN-S", "C-DACN-S-summed", "C-DACN-H", "C-TD3-S", "A2C"})
+    write(dir.path() / "g" / v / "seed0/metrics.csv", rows);
+  std::vector<std::string> notes;
+  const auto summaries = summarize_grid(scan_grid(dir.path()), notes);
+  const auto figures = plan_figures(summaries);
+  ASSERT_EQ(figures.size(), 1u);
+  EXPECT_EQ(figures[0].stem, "g-consolidated");
+  const std::string gp = gnuplot_script(figures[0]);
+  const auto line = [](const char* variant, const char* style) {
+    return std::string("'data/g/") + variant + ".dat' using 1:2 with lines lw " + style +
+           " lc rgb '";
+  };
+  EXPECT_NE(gp.find(line("C-DACN-S", "2") + "#1f77b4'"), std::string::npos) << gp;
+  EXPECT_NE(gp.find(line("C-DACN-S-summed", "2 dt 3") + "#1f77b4'"), std::string::npos) << gp;
+  EXPECT_NE(gp.find(line("C-DACN-H", "2") + "#9467bd'"), std::string::npos) << gp;
+  // References in name order take the reference colours (C-TD3-S is not drawn as rule S).
+  EXPECT_NE(gp.find(line("A2C", "2 dt 2") + "#000000'"), std::string::npos) << gp;
+  EXPECT_NE(gp.find(line("C-TD3-S", "2 dt 2") + "#ff7f0e'"), std::string::npos) << gp;
 }
 
 // ---- the whole report, with the real gnuplot

@@ -71,11 +71,15 @@ std::vector<fs::path> subdirectories(const fs::path& dir, const fs::path& exclud
   return out;
 }
 
-int rule_rank(const std::string& rule) {
-  static const std::vector<std::string> kThesisOrder = {"S", "TD", "G", "H"};
-  const auto it = std::find(kThesisOrder.begin(), kThesisOrder.end(), rule);
-  return it == kThesisOrder.end() ? static_cast<int>(kThesisOrder.size())
-                                  : static_cast<int>(it - kThesisOrder.begin());
+// The thesis's order of the rules (section VII.A-D): S, TD, G, H.
+int rule_rank(agent::ActorRule rule) {
+  switch (rule) {
+    case agent::ActorRule::Sample: return 0;
+    case agent::ActorRule::TemporalDifference: return 1;
+    case agent::ActorRule::Gradient: return 2;
+    case agent::ActorRule::Hybrid: return 3;
+  }
+  return 4;
 }
 
 }  // namespace
@@ -145,16 +149,9 @@ Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
   return curve;
 }
 
-VariantName parse_variant_name(const std::string& name) {
-  const std::string suffix = "-summed";
-  const bool summed = name.size() > suffix.size() &&
-                      name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
-  const std::string base = summed ? name.substr(0, name.size() - suffix.size()) : name;
-  for (const auto& [prefix, arch] : {std::pair{std::string("C-DACN-"), Architecture::Consolidated},
-                                     std::pair{std::string("DACN-"), Architecture::Separate}})
-    if (base.size() > prefix.size() && base.compare(0, prefix.size(), prefix) == 0)
-      return {arch, base.substr(prefix.size()), summed};
-  return {Architecture::Reference, "", summed};
+Architecture architecture_of(const std::optional<agent::Variant>& variant) {
+  if (!variant || variant->algorithm != agent::Algorithm::Thesis) return Architecture::Reference;
+  return variant->consolidated ? Architecture::Consolidated : Architecture::Separate;
 }
 
 std::string architecture_name(Architecture a) {
@@ -166,9 +163,12 @@ std::string architecture_name(Architecture a) {
   return "?";
 }
 
-bool display_before(const Variant& a, const Variant& b) {
-  const auto key = [](const Variant& v) {
-    return std::tuple(static_cast<int>(v.kind.architecture), rule_rank(v.kind.rule), v.kind.summed,
+bool display_before(const VariantRuns& a, const VariantRuns& b) {
+  const auto key = [](const VariantRuns& v) {
+    const Architecture architecture = architecture_of(v.variant);
+    // References are ordered by name alone (after summed), whatever their rule.
+    const int rank = architecture == Architecture::Reference ? 0 : rule_rank(v.variant->rule);
+    return std::tuple(static_cast<int>(architecture), rank, v.variant && v.variant->summed,
                       v.name);
   };
   return key(a) < key(b);
@@ -184,12 +184,12 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
   std::size_t seed_dirs = 0;
   for (const fs::path& group_dir : subdirectories(dir, exclude)) {
     const std::string group = group_dir.filename().string();
-    std::vector<Variant> variants;
+    std::vector<VariantRuns> variants;
     for (const fs::path& variant_dir : subdirectories(group_dir, exclude)) {
-      Variant v;
+      VariantRuns v;
       v.group = group;
       v.name = variant_dir.filename().string();
-      v.kind = parse_variant_name(v.name);
+      v.variant = agent::Variant::try_parse(v.name);
       for (const fs::path& run_dir : subdirectories(variant_dir, exclude)) {
         const auto number = seed_number(run_dir.filename().string());
         if (!number) {

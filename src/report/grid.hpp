@@ -3,12 +3,17 @@
 //
 //   GRID/<group>/<variant>/seed<K>/metrics.csv   (and config.toml, which the report does not need)
 //
-// <group> is an environment set-up (acrobot-state, bounce-pixels, ...); <variant> is a thesis
-// name (C-DACN-<rule> consolidated, DACN-<rule> separate) or a reference algorithm (DDPG, TD3).
+// <group> is an environment set-up (acrobot-state, bounce-pixels, ...); <variant> is a variant
+// name (agent/variant.hpp): a thesis variant (C-DACN-<rule> consolidated, DACN-<rule> separate)
+// or a reference algorithm (DDPG, TD3, C-TD3-S, ...). A directory with another name is read as
+// a reference too.
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "agent/variant.hpp"
 
 namespace cdacn::report {
 
@@ -30,14 +35,10 @@ Curve read_metrics(const std::filesystem::path& csv, std::vector<std::string>* n
 
 enum class Architecture { Consolidated, Separate, Reference };
 
-// "C-DACN-TD" -> Consolidated, rule "TD"; "DACN-G" -> Separate, "G"; anything else
-// (DDPG, TD3) -> Reference with an empty rule.
-struct VariantName {
-  Architecture architecture = Architecture::Reference;
-  std::string rule;
-  bool summed = false;  // "-summed": the shared torso under one Adam on the summed gradient
-};
-VariantName parse_variant_name(const std::string& name);
+// Which figure a variant's lines belong to: a thesis variant's architecture (C-DACN-TD ->
+// Consolidated, DACN-G -> Separate); Reference for every other algorithm (DDPG, C-TD3-S, ...)
+// and for a directory name that is not a variant name (nullopt: A2C, C-DACN-X, ...).
+Architecture architecture_of(const std::optional<agent::Variant>& variant);
 std::string architecture_name(Architecture a);  // "consolidated", "separate", "reference"
 
 struct SeedRun {
@@ -47,15 +48,16 @@ struct SeedRun {
   Curve curve;  // at least one row
 };
 
-struct Variant {
-  std::string group, name;
-  VariantName kind;
-  std::vector<SeedRun> runs;  // ordered by seed number; at least one
+// One variant's runs in one group.
+struct VariantRuns {
+  std::string group, name;                // name: the directory name
+  std::optional<agent::Variant> variant;  // agent::Variant::try_parse(name)
+  std::vector<SeedRun> runs;              // ordered by seed number; at least one
 };
 
 struct Grid {
   std::filesystem::path dir;
-  std::vector<Variant> variants;  // ordered by group, then display_order
+  std::vector<VariantRuns> variants;  // ordered by group, then display_before
   // What was left out and why (a run without rows, a directory that is not a run, ...),
   // one line each, for stderr.
   std::vector<std::string> notes;
@@ -66,8 +68,8 @@ struct Grid {
 // that has rows, and every malformed metrics.csv (read_metrics).
 Grid scan_grid(const std::filesystem::path& dir, const std::filesystem::path& exclude = {});
 
-// Sort key within a group: consolidated S, TD, G, H (other rules after, by name), then the
-// same for separate, then references by name.
-bool display_before(const Variant& a, const Variant& b);
+// Sort key within a group: consolidated S, TD, G, H (each before its -summed form), then the
+// same for separate, then references by name (those without -summed first).
+bool display_before(const VariantRuns& a, const VariantRuns& b);
 
 }  // namespace cdacn::report

@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <map>
 
 #include "core/error.hpp"
 
@@ -22,15 +21,14 @@ namespace fs = std::filesystem;
 namespace {
 
 // Fixed colours per rule, so a rule looks the same in the consolidated and separate figures.
-std::string rule_colour(const std::string& rule) {
-  static const std::map<std::string, std::string> kColours = {
-      {"S", "#1f77b4"}, {"TD", "#d62728"}, {"G", "#2ca02c"}, {"H", "#9467bd"}};
-  const auto it = kColours.find(rule);
-  if (it != kColours.end()) return it->second;
-  static const std::vector<std::string> kOthers = {"#8c564b", "#e377c2", "#17becf", "#bcbd22"};
-  std::size_t h = 0;
-  for (char c : rule) h = h * 31 + static_cast<unsigned char>(c);
-  return kOthers[h % kOthers.size()];
+std::string rule_colour(agent::ActorRule rule) {
+  switch (rule) {
+    case agent::ActorRule::Sample: return "#1f77b4";
+    case agent::ActorRule::TemporalDifference: return "#d62728";
+    case agent::ActorRule::Gradient: return "#2ca02c";
+    case agent::ActorRule::Hybrid: return "#9467bd";
+  }
+  return "#8c564b";
 }
 
 const std::vector<std::string> kReferenceColours = {"#000000", "#ff7f0e", "#7f7f7f", "#8c564b",
@@ -60,10 +58,11 @@ std::string panel(const Figure& f, int mean_column) {
   std::vector<std::string> bands, lines;
   std::size_t reference = 0;
   for (const VariantSummary* s : f.lines) {
-    const bool is_reference = s->kind.architecture == Architecture::Reference;
+    // A thesis variant (not a reference) always has a parsed variant.
+    const bool is_reference = architecture_of(s->variant) == Architecture::Reference;
     const std::string colour = is_reference
                                    ? kReferenceColours[reference++ % kReferenceColours.size()]
-                                   : rule_colour(s->kind.rule);
+                                   : rule_colour(s->variant->rule);
     const std::string file = quote(data_file(*s).string());
     const std::string lc = " lc rgb '" + colour + "'";
     if (s->seeds_used() > 1)
@@ -73,8 +72,8 @@ std::string panel(const Figure& f, int mean_column) {
     // One evaluation makes no line: show it as a point.
     const std::string style = s->iterations.size() > 1 ? "lines" : "points pt 7 ps 1.2";
     lines.push_back(file + " using 1:" + std::to_string(mean_column) + " with " + style + " lw " +
-                    (is_reference ? "2 dt 2" : s->kind.summed ? "2 dt 3" : "2") + lc + " title " +
-                    quote(seeds_label(*s)));
+                    (is_reference ? "2 dt 2" : s->variant->summed ? "2 dt 3" : "2") + lc +
+                    " title " + quote(seeds_label(*s)));
   }
   std::string cmd = "plot \\\n";
   bands.insert(bands.end(), lines.begin(), lines.end());
@@ -93,7 +92,7 @@ std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries) {
   for (const std::string& group : groups) {
     std::vector<const VariantSummary*> references;
     for (const auto& s : summaries)
-      if (s.group == group && s.kind.architecture == Architecture::Reference)
+      if (s.group == group && architecture_of(s.variant) == Architecture::Reference)
         references.push_back(&s);
     bool any = false;
     for (Architecture a : {Architecture::Consolidated, Architecture::Separate}) {
@@ -103,7 +102,7 @@ std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries) {
                                                     : "separate actor and critic networks (DACN)"),
                {}};
       for (const auto& s : summaries)
-        if (s.group == group && s.kind.architecture == a) f.lines.push_back(&s);
+        if (s.group == group && architecture_of(s.variant) == a) f.lines.push_back(&s);
       if (f.lines.empty()) continue;
       any = true;
       f.lines.insert(f.lines.end(), references.begin(), references.end());

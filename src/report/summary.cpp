@@ -9,7 +9,7 @@ namespace cdacn::report {
 
 namespace {
 
-std::vector<std::int64_t> common_iterations(const Variant& v) {
+std::vector<std::int64_t> common_iterations(const VariantRuns& v) {
   std::vector<std::int64_t> common = v.runs.front().curve.iteration;
   for (const SeedRun& run : v.runs) {
     std::vector<std::int64_t> both;
@@ -35,12 +35,12 @@ std::vector<double> at(const Curve& c, const std::vector<double> Curve::*column,
 
 }  // namespace
 
-VariantSummary summarize_variant(const Variant& v, std::vector<std::string>& notes) {
+VariantSummary summarize_variant(const VariantRuns& v, std::vector<std::string>& notes) {
   const std::string label = v.group + "/" + v.name;
   VariantSummary s;
   s.group = v.group;
   s.name = v.name;
-  s.kind = v.kind;
+  s.variant = v.variant;
   s.iterations = common_iterations(v);
   if (s.iterations.empty())
     throw Error(label + ": its seeds have no evaluation (iteration) in common");
@@ -88,7 +88,7 @@ VariantSummary summarize_variant(const Variant& v, std::vector<std::string>& not
 
 std::vector<VariantSummary> summarize_grid(const Grid& grid, std::vector<std::string>& notes) {
   std::vector<VariantSummary> out;
-  for (const Variant& v : grid.variants) out.push_back(summarize_variant(v, notes));
+  for (const VariantRuns& v : grid.variants) out.push_back(summarize_variant(v, notes));
   return out;
 }
 

@@ -3,6 +3,7 @@
 // seeds have, and the per-seed scores (final, best, area under the curve) as estimates over
 // seeds (docs/report.md).
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,7 +14,7 @@ namespace cdacn::report {
 
 struct VariantSummary {
   std::string group, name;
-  VariantName kind;
+  std::optional<agent::Variant> variant;  // as in VariantRuns
   std::vector<std::string> seeds;         // the seed directories used
   std::vector<std::int64_t> iterations;   // evaluations every seed has, increasing
   std::vector<Estimate> reward, q;        // per iteration, over seeds
@@ -26,7 +27,7 @@ struct VariantSummary {
 // Uses the evaluations (iterations) that all of the variant's seeds have, so an unfinished
 // seed shortens the variant's curve; a note says so when seeds differ. Error if the seeds
 // share no evaluation.
-VariantSummary summarize_variant(const Variant& v, std::vector<std::string>& notes);
+VariantSummary summarize_variant(const VariantRuns& v, std::vector<std::string>& notes);
 
 std::vector<VariantSummary> summarize_grid(const Grid& grid, std::vector<std::string>& notes);
 
