@@ -1,8 +1,8 @@
 // cdacn play: a person as the teacher. The environment runs in the terminal at a fixed step
 // rate (raw keyboard input through termios, the colour frame drawn with ANSI colours and
 // half blocks); every episode played is written to a demonstrations file (teacher "human").
-// The game logic (keys, actions, drawing) is in src/teach/play.hpp; this file is only the
-// terminal: raw mode, timing, signals, and putting the terminal back whatever happens.
+// The game logic (keys, actions, drawing) is in src/teach/terminal_game.hpp; this file is only
+// the terminal: raw mode, timing, signals, and putting the terminal back whatever happens.
 #include <poll.h>
 #include <signal.h>
 #include <sys/ioctl.h>
@@ -24,7 +24,7 @@
 #include "cli/common.hpp"
 #include "core/error.hpp"
 #include "teach/demonstrations.hpp"
-#include "teach/play.hpp"
+#include "teach/terminal_game.hpp"
 #include "teach/teacher.hpp"
 
 namespace cdacn::cli {

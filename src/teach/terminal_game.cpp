@@ -1,4 +1,4 @@
-#include "teach/play.hpp"
+#include "teach/terminal_game.hpp"
 
 #include <algorithm>
 #include <cmath>

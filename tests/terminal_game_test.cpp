@@ -1,13 +1,13 @@
-// The game logic of `cdacn play` (src/teach/play.hpp), without a terminal: keyboard bytes ->
-// keys, keys -> actions (hold and sticky), the frame -> ANSI text renderer, and the layout
-// that fits a frame into a terminal.
+// The game logic of `cdacn play` (src/teach/terminal_game.hpp), without a terminal: keyboard
+// bytes -> keys, keys -> actions (hold and sticky), the frame -> ANSI text renderer, and the
+// layout that fits a frame into a terminal.
 #include <gtest/gtest.h>
 
 #include <string>
 #include <vector>
 
 #include "env/registry.hpp"
-#include "teach/play.hpp"
+#include "teach/terminal_game.hpp"
 
 namespace cdacn::teach {
 namespace {
