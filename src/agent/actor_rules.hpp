@@ -1,8 +1,8 @@
 #pragma once
-// The thesis's four actor update directions (section VII.A-D, SPEC section 2), as pure
+// The thesis's four actor update directions (section VII.A-D; docs/design.md), as pure
 // functions of per-sample tensors. Shapes: q_a, q_pi, delta_c are [B, 1]; a, pi, dq_da are
 // [B, N]; every result is deltaA, [B, N]. None of them needs gradients: the learner passes
-// detached values and uses the result as a constant target shift (SPEC section 1 step 6).
+// detached values and uses the result as a constant target shift (Algorithm 2 step 6).
 #include <string>
 #include <string_view>
 
@@ -12,10 +12,10 @@
 
 namespace cdacn::agent {
 
-// Eq. (2), S: 1[q_a > q_pi] * (q_a - q_pi) / (a - pi), elementwise over action dimensions.
-// Guard: the secant's run d_i = a_i - pi_i is taken as sign(d_i) * max(|d_i|, min_step), so
-// the slope is at most (q_a - q_pi) / min_step; a dimension with d_i == 0 exactly gets 0
-// (no direction to move in).
+// Eq. (2), the sample rule (S): 1[q_a > q_pi] * (q_a - q_pi) / (a - pi), elementwise over
+// action dimensions. Guard: the secant's run d_i = a_i - pi_i is taken as sign(d_i) *
+// max(|d_i|, min_step), so the slope is at most (q_a - q_pi) / min_step; a dimension with
+// d_i == 0 exactly gets 0 (no direction to move in).
 torch::Tensor delta_sample(const torch::Tensor& q_a, const torch::Tensor& q_pi,
                            const torch::Tensor& a, const torch::Tensor& pi, double min_step);
 
