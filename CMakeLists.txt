@@ -24,7 +24,7 @@ find_package(GIF REQUIRED)              # libgif-dev
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 
 # Two libraries, so code that needs no neural network (environments, rendering, replay)
-# builds, links and starts without LibTorch (a libtorch-linked test binary takes ~1-2 s to load).
+# builds, links and starts without LibTorch (loading LibTorch delays every test binary's start).
 #   cdacn_core:   core/, env/, render/, report/, teach/, agent/replay_memory, agent/exploration,
 #                 agent/actor_rule, agent/variant
 #                 (no LibTorch)
