@@ -12,10 +12,10 @@
 
 namespace cdacn::agent {
 
-// Eq. (2), S: 1[q_a > q_pi] * (q_a - q_pi) / (a - pi), elementwise over action dimensions.
-// Guard: the secant's run d_i = a_i - pi_i is taken as sign(d_i) * max(|d_i|, min_step), so
-// the slope is at most (q_a - q_pi) / min_step; a dimension with d_i == 0 exactly gets 0
-// (no direction to move in).
+// Eq. (2), the sample rule (S): 1[q_a > q_pi] * (q_a - q_pi) / (a - pi), elementwise over
+// action dimensions. Guard: the secant's run d_i = a_i - pi_i is taken as sign(d_i) *
+// max(|d_i|, min_step), so the slope is at most (q_a - q_pi) / min_step; a dimension with
+// d_i == 0 exactly gets 0 (no direction to move in).
 torch::Tensor delta_sample(const torch::Tensor& q_a, const torch::Tensor& q_pi,
                            const torch::Tensor& a, const torch::Tensor& pi, double min_step);
 
