@@ -1,6 +1,7 @@
-// Replay memory (SPEC section 1, steps 2-3). Frames are hand-built so that their bytes encode
-// (episode, step): every sampled stack is checked byte for byte against the stack FrameStack
-// would have shown, derived here from (episode, step) alone, not from the memory's indices.
+// Replay memory (thesis section VII, Algorithm 2, steps 2-3). Frames are hand-built so that
+// their bytes encode (episode, step): every sampled stack is checked byte for byte against the
+// stack FrameStack would have shown, derived here from (episode, step) alone, not from the
+// memory's indices.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -8,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -454,9 +456,10 @@ void fill_for_checkpoint(Driver& d) {
   for (int i = 0; i < 4; ++i) d.add();
 }
 
-void expect_same_batches(const PixelReplay& a, const PixelReplay& b, std::uint64_t seed) {
+template <class T>
+void expect_same_batches(const ReplayMemory<T>& a, const ReplayMemory<T>& b, std::uint64_t seed) {
   Rng ra(seed), rb(seed);
-  PixelReplay::Batch x, y;
+  typename ReplayMemory<T>::Batch x, y;
   for (int i = 0; i < 5; ++i) {
     a.sample(ra, 16, x);
     b.sample(rb, 16, y);
@@ -577,6 +580,120 @@ TEST(ReplayMemory, LoadRejectsMismatchedSizesAndType) {
   EXPECT_EQ(floats.size(), 0);
 }
 
+// replay.bin files written before the format moved to replay_file.cpp, byte for byte: the
+// pixel memory has wrapped its frame ring and has an episode in progress, the state memory
+// ended its episode by truncation. Checkpoints of earlier runs must keep loading, and the same
+// memory must keep saving to the same bytes (docs/replay.md, "Checkpoints").
+const unsigned char kPixelV1[] = {
+    0x43, 0x44, 0x41, 0x43, 0x4e, 0x52, 0x50, 0x4d, 0x01, 0x00, 0x00, 0x00,
+    0x04, 0x03, 0x02, 0x01, 0x01, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00,
+    0x03, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x02, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x02, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x06, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x04, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x02, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x04, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x01, 0x11, 0xc7, 0x12, 0xc6, 0x13, 0xc5, 0x20, 0xc8, 0x21, 0xc7, 0x02,
+    0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x00, 0x40, 0x3f, 0x00, 0x00, 0x90, 0x40, 0x01,
+    0x04, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x04, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xbf, 0x00, 0x00, 0x00, 0xc0,
+    0x00, 0x17, 0x93, 0xb9, 0xee, 0x37, 0x7d, 0x90, 0x21,
+};
+const unsigned char kStateV1[] = {
+    0x43, 0x44, 0x41, 0x43, 0x4e, 0x52, 0x50, 0x4d, 0x01, 0x00, 0x00, 0x00,
+    0x04, 0x03, 0x02, 0x01, 0x02, 0x00, 0x00, 0x00, 0x04, 0x00, 0x00, 0x00,
+    0x04, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x03, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x02, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x02, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x03, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x02, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x02, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x80, 0x00, 0x00, 0x40,
+    0x40, 0x00, 0x00, 0x00, 0x3f, 0x00, 0x00, 0x80, 0xbf, 0x00, 0x00, 0x80,
+    0x40, 0x00, 0x00, 0x80, 0x3f, 0x00, 0x00, 0x00, 0xc0, 0x00, 0x00, 0xa0,
+    0x40, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x00, 0xcd, 0xcc, 0xcc, 0x3d, 0xcd, 0xcc, 0x4c,
+    0xbe, 0x00, 0x00, 0x40, 0x3f, 0x00, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00,
+    0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xcd, 0xcc,
+    0x4c, 0x3e, 0xcd, 0xcc, 0xcc, 0xbe, 0x00, 0x00, 0xc0, 0x3f, 0x00, 0xda,
+    0x1c, 0xf5, 0x3d, 0xe1, 0x20, 0xdf, 0x86,
+};
+
+// The memories those files hold, built by the same calls that wrote them.
+PixelReplay golden_pixel_memory() {
+  PixelReplay p(3, 2, 2, 1, 1);
+  std::uint8_t f[2];
+  auto fr = [&](int e, int s) {
+    f[0] = static_cast<std::uint8_t>(16 * e + s);
+    f[1] = static_cast<std::uint8_t>(200 - s);
+    return std::span<const std::uint8_t>(f, 2);
+  };
+  p.begin_episode(fr(1, 0));
+  for (int s = 1; s <= 3; ++s) {
+    const float a = 0.25f * s;
+    p.add({&a, 1}, 1.5f * s, s == 3, false, fr(1, s));
+  }
+  p.begin_episode(fr(2, 0));
+  const float a = -0.5f;
+  p.add({&a, 1}, -2.0f, false, false, fr(2, 1));
+  return p;
+}
+
+StateReplay golden_state_memory() {
+  StateReplay q(4, 3, 1, 2);
+  float g[3];
+  auto st = [&](int s) {
+    g[0] = 0.5f * s;
+    g[1] = -1.0f * s;
+    g[2] = 3.0f + s;
+    return std::span<const float>(g, 3);
+  };
+  q.begin_episode(st(0));
+  for (int s = 1; s <= 2; ++s) {
+    const float a[2] = {0.1f * s, -0.2f * s};
+    q.add({a, 2}, 0.75f * s, false, s == 2, st(s));
+  }
+  return q;
+}
+
+template <class T>
+void expect_golden(const ReplayMemory<T>& built, const unsigned char* bytes, std::size_t n) {
+  const std::string golden(reinterpret_cast<const char*>(bytes), n);
+  std::ostringstream os;
+  built.save(os);
+  EXPECT_EQ(os.str(), golden) << "the same memory no longer saves to the same bytes";
+
+  ReplayMemory<T> loaded(built.capacity(), built.frame_size(), built.stack(), built.action_dim(),
+                         built.episode_reserve());
+  std::istringstream is(golden);
+  loaded.load(is);
+  EXPECT_EQ(loaded.oldest(), built.oldest());
+  EXPECT_EQ(loaded.added(), built.added());
+  std::ostringstream again;
+  loaded.save(again);
+  EXPECT_EQ(again.str(), golden);
+  expect_same_batches(built, loaded, 21);
+}
+
+TEST(ReplayMemory, FilesOfTheFirstFormatVersionLoadAndSaveUnchanged) {
+  const PixelReplay p = golden_pixel_memory();
+  ASSERT_GT(p.oldest(), 0);  // wrapped: the file holds only the newest frames
+  expect_golden(p, kPixelV1, sizeof kPixelV1);
+  expect_golden(golden_state_memory(), kStateV1, sizeof kStateV1);
+
+  // Hand-checked fields of the pixel file: magic, version 1, byte-order mark, uint8, size 1,
+  // capacity 3, then after the 5 sizes and 4 counters the phase "episode open".
+  const std::string head(reinterpret_cast<const char*>(kPixelV1), 20);
+  EXPECT_EQ(head.substr(0, 8), "CDACNRPM");
+  EXPECT_EQ(kPixelV1[8], 1);
+  EXPECT_EQ(kPixelV1[12], 0x04);
+  EXPECT_EQ(kPixelV1[16], 1);
+  EXPECT_EQ(kPixelV1[20], 1);
+  EXPECT_EQ(kPixelV1[24], 3);
+  EXPECT_EQ(kPixelV1[24 + 9 * 8], 1);
+}
+
 // bytes(): frame ring + 25 bytes of metadata per transition slot (two int64 serials, a float
 // action, a float reward, a byte flag) with one action dimension.
 TEST(ReplayMemory, BytesFormula) {
@@ -587,7 +704,7 @@ TEST(ReplayMemory, BytesFormula) {
   EXPECT_EQ(PixelReplay::bytes_for(10, 84 * 84, 4, 1), m.bytes());
   StateReplay s(10, 6, 1, 3, 4);
   EXPECT_EQ(s.bytes(), (10 + 0 + 4) * 6 * 4 + 10 * (16 + 12 + 4 + 1));
-  // The SPEC default: 100k pixel transitions, stack 4 -> 105,004 frames, 743.4 MB.
+  // The default (docs/replay.md, "Memory"): 100k pixel transitions, stack 4 -> 105,004 frames, 743.4 MB.
   EXPECT_EQ(PixelReplay::default_episode_reserve(100000), 5001);
   EXPECT_EQ(PixelReplay::bytes_for(100000, 84 * 84, 4, 1), 105004LL * 7056 + 100000LL * 25);
   EXPECT_EQ(PixelReplay::bytes_for(100000, 84 * 84, 4, 1), 743408224LL);
