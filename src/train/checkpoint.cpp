@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
+#include "core/hash.hpp"
 
 namespace cdacn::train {
 
@@ -110,12 +111,6 @@ void load_learner_state(agent::Learner& learner, const fs::path& file) {
   }
 }
 
-std::uint64_t file_fingerprint(const std::string& path) {
-  std::ifstream is(path, std::ios::binary);
-  if (!is) throw Error("cannot read " + path);
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (char c; is.get(c);) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ULL;
-  return h;
-}
+std::uint64_t file_fingerprint(const std::string& path) { return fnv1a_file(path); }
 
 }  // namespace cdacn::train

@@ -1,11 +1,12 @@
 #pragma once
-// Where a run's checkpoint lives and how it is swapped in atomically (issue 4). A checkpoint is
-// a directory RUN/checkpoint/ of files written by the trainer (state.pt: networks, optimisers;
-// replay.bin: replay memory; progress.json: counters, RNG states, the current episode) plus a
-// manifest.json, written last, that lists every file with its size. It is built in
-// RUN/checkpoint.tmp/ and then renamed into place, so RUN/checkpoint is always either the
-// previous complete checkpoint or the new complete one; a kill at any moment leaves one of
-// them (or RUN/checkpoint.old during the swap, which find_checkpoint also accepts).
+// Where a run's checkpoint lives and how it is swapped in atomically (docs/training.md,
+// "Checkpoints and resume"). A checkpoint is a directory RUN/checkpoint/ of files written by
+// the trainer (state.pt: networks, optimisers; replay.bin: replay memory; progress.json:
+// counters, RNG states, the current episode) plus a manifest.json, written last, that lists
+// every file with its size. It is built in RUN/checkpoint.tmp/ and then renamed into place,
+// so RUN/checkpoint is always either the previous complete checkpoint or the new complete
+// one; a kill at any moment leaves one of them (or RUN/checkpoint.old during the swap, which
+// find_checkpoint also accepts).
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -34,7 +35,8 @@ void remove_checkpoints(const std::filesystem::path& run_dir);
 void save_learner_state(agent::Learner& learner, const std::filesystem::path& file);
 void load_learner_state(agent::Learner& learner, const std::filesystem::path& file);
 
-// FNV-1a of a file's bytes (a resumed run must read the same demonstrations file).
+// FNV-1a 64 of a file's bytes (core/hash.hpp): a resumed run must read the same
+// demonstrations file. Stored in checkpoints, so the value must never change.
 std::uint64_t file_fingerprint(const std::string& path);
 
 }  // namespace cdacn::train
