@@ -2,16 +2,14 @@
 
 #include <algorithm>
 #include <array>
-#include <cerrno>
-#include <cstdio>
 #include <cstring>
+#include <optional>
 #include <vector>
 
-#include <fcntl.h>
 #include <gif_lib.h>
 #include <png.h>
-#include <unistd.h>
 
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
 
 namespace cdacn::render {
@@ -154,7 +152,8 @@ std::uint32_t pack(const std::uint8_t* p) {
 }  // namespace
 
 struct GifWriter::Impl {
-  std::string path, tmp;
+  std::string path;
+  std::optional<AtomicFile> file;  // "<path>.tmp" until close() commits it
   int width = 0, height = 0, delay = 0;
   GifFileType* gif = nullptr;
   std::vector<std::uint8_t> previous;  // the last frame, to find what changed
@@ -171,20 +170,24 @@ struct GifWriter::Impl {
   void abandon() {
     if (gif) EGifCloseFile(gif, nullptr);
     gif = nullptr;
-    std::remove(tmp.c_str());
+    file.reset();
+  }
+
+  // giflib's output callback: the bytes go to the atomic file's stream; a short count makes
+  // giflib report a write error.
+  static int write_bytes(GifFileType* g, const GifByteType* data, int n) {
+    std::ostream& os = static_cast<Impl*>(g->UserData)->file->stream();
+    os.write(reinterpret_cast<const char*>(data), n);
+    return os ? n : 0;
   }
 
   void open() {
-    // Opened here rather than by EGifOpenFileName, which creates files readable only by
+    // Through a stream rather than EGifOpenFileName, which creates files readable only by
     // their owner (0600); this gives the usual 0666 & ~umask.
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-    if (fd < 0) fail(std::strerror(errno));
+    file.emplace(path);
     int err = 0;
-    gif = EGifOpenFileHandle(fd, &err);
-    if (!gif) {
-      ::close(fd);
-      fail(GifErrorString(err));
-    }
+    gif = EGifOpen(this, &Impl::write_bytes, &err);
+    if (!gif) fail(GifErrorString(err));
     EGifSetGifVersion(gif, true);  // GIF89a: needed for delays and looping
     check(EGifPutScreenDesc(gif, width, height, 8, 0, nullptr));
     // The NETSCAPE2.0 application extension with loop count 0: repeat forever.
@@ -260,7 +263,6 @@ struct GifWriter::Impl {
 GifWriter::GifWriter(std::string path, int width, int height, int delay_centiseconds)
     : impl_(std::make_unique<Impl>()) {
   impl_->path = std::move(path);
-  impl_->tmp = impl_->path + ".tmp";
   if (width < 1 || height < 1 || width > 65535 || height > 65535)
     impl_->fail("frame size " + std::to_string(width) + "x" + std::to_string(height) +
                 " is outside 1..65535");
@@ -313,14 +315,11 @@ void GifWriter::close() {
   const int status = EGifCloseFile(m.gif, &err);
   m.gif = nullptr;
   if (status == GIF_ERROR) {
-    std::remove(m.tmp.c_str());
+    m.file.reset();
     m.fail(GifErrorString(err));
   }
-  if (std::rename(m.tmp.c_str(), m.path.c_str()) != 0) {
-    const int saved = errno;
-    std::remove(m.tmp.c_str());
-    m.fail(std::string("cannot rename the temporary file into place: ") + std::strerror(saved));
-  }
+  m.file->commit();  // Error naming the path; the temporary is gone either way
+  m.file.reset();
 }
 
 }  // namespace cdacn::render

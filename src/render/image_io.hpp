@@ -18,8 +18,8 @@ RgbImage read_png(const std::string& path);
 // are mapped exactly when the frame has at most 256 of them (our renders do), else to a fixed
 // 6x7x6 colour cube. Only the rectangle that changed since the previous frame is stored (the
 // rest is left in place), which keeps episode GIFs small; a decoder sees the full frames.
-// The file is written to "<path>.tmp" and renamed on close(), so a failed or interrupted
-// write never leaves a half-written GIF under the final name.
+// The file is written to "<path>.tmp" and renamed on close() (core/atomic_file.hpp), so a
+// failed or interrupted write never leaves a half-written GIF under the final name.
 class GifWriter {
  public:
   GifWriter(std::string path, int width, int height, int delay_centiseconds);

@@ -1,7 +1,6 @@
 #include "report/report.hpp"
 
-#include <fstream>
-
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "report/grid.hpp"
 #include "report/plot.hpp"
@@ -14,26 +13,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Written to FILE.tmp and renamed, so a failure never leaves a partial file under the name.
+// Atomic (core/atomic_file.hpp): a failure never leaves a partial file under the name. The
+// report folder is created here because the atomic write needs its directory to exist.
 void write_text(const fs::path& path, const std::string& text) {
   std::error_code ec;
   fs::create_directories(path.parent_path(), ec);
   if (ec) throw Error("cannot create folder '" + path.parent_path().string() + "': " + ec.message());
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) {
-      fs::remove(tmp, ec);
-      throw Error("cannot write '" + path.string() + "'");
-    }
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw Error("cannot write '" + path.string() + "': " + ec.message());
-  }
+  write_file_atomically(path, text);
 }
 
 }  // namespace

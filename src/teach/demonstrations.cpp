@@ -6,6 +6,7 @@
 #include <fstream>
 #include <set>
 
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/params.hpp"
 
@@ -206,25 +207,12 @@ void write_demonstrations(const Demonstrations& d, const std::string& path, bool
   if (!force && fs::exists(path))
     throw Error("'" + path + "' already exists (use --force to overwrite it)");
   validate_for_writing(d);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw Error("cannot write '" + tmp + "'");
+  // Atomic (core/atomic_file.hpp): a half-written file would fail to parse, or worse, hold
+  // fewer episodes than recorded.
+  write_file_atomically(path, [&](std::ostream& out) {
     out << header_line(d) << '\n';
     for (const auto& ep : d.episodes) out << episode_line(ep) << '\n';
-    out.flush();
-    if (!out) {
-      out.close();
-      fs::remove(tmp);
-      throw Error("cannot write '" + tmp + "' (disk full?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp);
-    throw Error("cannot rename '" + tmp + "' to '" + path + "': " + ec.message());
-  }
+  });
 }
 
 Demonstrations read_demonstrations(const std::string& path) {

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/hash.hpp"
 
@@ -55,11 +56,9 @@ void write_checkpoint(const fs::path& run, const std::function<void(const fs::pa
   for (const auto& entry : fs::directory_iterator(tmp))
     files[entry.path().filename().string()] = static_cast<std::uintmax_t>(entry.file_size());
   const nlohmann::json manifest = {{"format", kFormat}, {"version", kVersion}, {"files", files}};
-  {
-    std::ofstream os(tmp / kManifest);
-    os << manifest.dump(1) << '\n';
-    if (!os) throw Error("cannot write checkpoint manifest in " + tmp.string());
-  }
+  // Written last and atomically (core/atomic_file.hpp): a manifest present is a manifest
+  // complete, and it is what makes the directory a checkpoint.
+  write_file_atomically(tmp / kManifest, manifest.dump(1) + "\n");
   // Swap: checkpoint -> checkpoint.old, checkpoint.tmp -> checkpoint, drop the old one.
   fs::remove_all(previous(run));
   if (fs::exists(current(run))) fs::rename(current(run), previous(run));
