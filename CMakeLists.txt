@@ -25,12 +25,12 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 
 # Two libraries, so code that needs no neural network (environments, rendering, replay)
 # builds, links and starts without LibTorch (a libtorch-linked test binary takes ~1-2 s to load).
-#   cdacn_core:   core/, env/, render/, report/, teach/, agent/replay_memory, agent/exploration
-#                 (no LibTorch)
+#   cdacn_core:   core/, env/, render/, report/, teach/, agent/replay_memory, agent/replay_file,
+#                 agent/exploration (no LibTorch)
 #   cdacn_engine: nn/, agent/ (learner, rules), train/, bench/ (LibTorch)
 file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
   src/core/*.cpp src/env/*.cpp src/render/*.cpp src/report/*.cpp src/teach/*.cpp
-  src/agent/replay_memory.cpp src/agent/exploration.cpp)
+  src/agent/replay_memory.cpp src/agent/replay_file.cpp src/agent/exploration.cpp)
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(cdacn_core PUBLIC
@@ -39,6 +39,7 @@ target_link_libraries(cdacn_core PUBLIC
 file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp src/train/*.cpp
   src/bench/*.cpp)
 list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/replay_memory.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/replay_file.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/exploration.cpp)
 add_library(cdacn_engine ${CDACN_ENGINE_SOURCES})
 target_link_libraries(cdacn_engine PUBLIC cdacn_core ${TORCH_LIBRARIES})
