@@ -4,7 +4,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/hash.hpp"
 
 namespace cdacn::train {
 
@@ -54,11 +56,9 @@ void write_checkpoint(const fs::path& run, const std::function<void(const fs::pa
   for (const auto& entry : fs::directory_iterator(tmp))
     files[entry.path().filename().string()] = static_cast<std::uintmax_t>(entry.file_size());
   const nlohmann::json manifest = {{"format", kFormat}, {"version", kVersion}, {"files", files}};
-  {
-    std::ofstream os(tmp / kManifest);
-    os << manifest.dump(1) << '\n';
-    if (!os) throw Error("cannot write checkpoint manifest in " + tmp.string());
-  }
+  // Written last and atomically (core/atomic_file.hpp): a manifest present is a manifest
+  // complete, and it is what makes the directory a checkpoint.
+  write_file_atomically(tmp / kManifest, manifest.dump(1) + "\n");
   // Swap: checkpoint -> checkpoint.old, checkpoint.tmp -> checkpoint, drop the old one.
   fs::remove_all(previous(run));
   if (fs::exists(current(run))) fs::rename(current(run), previous(run));
@@ -110,12 +110,6 @@ void load_learner_state(agent::Learner& learner, const fs::path& file) {
   }
 }
 
-std::uint64_t file_fingerprint(const std::string& path) {
-  std::ifstream is(path, std::ios::binary);
-  if (!is) throw Error("cannot read " + path);
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (char c; is.get(c);) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ULL;
-  return h;
-}
+std::uint64_t file_fingerprint(const std::string& path) { return fnv1a_file(path); }
 
 }  // namespace cdacn::train
