@@ -29,7 +29,7 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 #                 (no LibTorch)
 #   cdacn_engine: nn/, agent/ (learner, rules), train/, bench/ (LibTorch)
 file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/env/*.cpp src/render/*.cpp src/report/*.cpp src/teach/*.cpp
+  src/core/*.cpp src/env/*.cpp src/env/*/*.cpp src/render/*.cpp src/report/*.cpp src/teach/*.cpp
   src/agent/replay_memory.cpp src/agent/exploration.cpp)
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)

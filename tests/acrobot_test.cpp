@@ -13,9 +13,10 @@
 #include <vector>
 
 #include "core/error.hpp"
-#include "env/acrobot.hpp"
+#include "env/acrobot/acrobot.hpp"
+#include "env/acrobot/controller.hpp"
 #include "env/env_checker.hpp"
-#include "env/pendulum.hpp"
+#include "env/pendulum/pendulum.hpp"
 #include "env/registry.hpp"
 
 // Counts heap allocations, to check that step() makes none. (GCC mistakes the malloc/free

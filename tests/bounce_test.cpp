@@ -15,9 +15,10 @@
 #include <set>
 
 #include "core/error.hpp"
-#include "env/bounce.hpp"
+#include "env/bounce/bounce.hpp"
+#include "env/bounce/controller.hpp"
 #include "env/env_checker.hpp"
-#include "env/pendulum.hpp"
+#include "env/pendulum/pendulum.hpp"
 #include "env/registry.hpp"
 
 namespace cdacn::env {

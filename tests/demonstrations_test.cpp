@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "core/error.hpp"
-#include "env/bounce.hpp"
+#include "env/bounce/bounce.hpp"
 #include "env/frame_stack.hpp"
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"

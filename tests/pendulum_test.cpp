@@ -7,7 +7,7 @@
 
 #include "core/error.hpp"
 #include "env/env_checker.hpp"
-#include "env/pendulum.hpp"
+#include "env/pendulum/pendulum.hpp"
 #include "env/registry.hpp"
 
 namespace cdacn::env {

@@ -1,9 +1,9 @@
 #include "env/registry.hpp"
 
 #include "core/error.hpp"
-#include "env/acrobot.hpp"
-#include "env/bounce.hpp"
-#include "env/pendulum.hpp"
+#include "env/acrobot/controller.hpp"
+#include "env/bounce/controller.hpp"
+#include "env/pendulum/controller.hpp"
 
 namespace cdacn::env {
 

@@ -1,5 +1,5 @@
 #pragma once
-// Bounce (SPEC section 4, thesis VIII.B): the thesis's Breakout look-alike. A square ball in a
+// Bounce (thesis VIII.B, docs/env/bounce.md): the thesis's Breakout look-alike. A square ball in a
 // box with walls left, right and top; it leaves only through the bottom. A paddle at the
 // bottom moves by a * paddle_speed per step (a in [-1, 1]) and passes part of its horizontal
 // velocity to the ball on contact (friction), which is how the agent aims. Hitting a green
@@ -11,6 +11,8 @@
 // Collisions are exact swept tests of the ball's square against walls, blocks and the paddle's
 // top edge (which moves during the step), so nothing tunnels at any speed.
 // See docs/env/bounce.md for every constant and the reasons behind the defaults.
+// This folder: bounce.cpp the config, spec, rules and collisions; render.cpp the pictures;
+// controller.hpp/.cpp the scripted player.
 #include <array>
 #include <cstdint>
 #include <string>
@@ -156,9 +158,5 @@ class Bounce final : public Env {
 };
 
 std::unique_ptr<Env> make_bounce(const Overrides& overrides);
-// A paddle that predicts where the ball will reach it (mirroring off the side walls) and, in
-// the step of the contact, picks the paddle velocity whose friction sends the ball towards a
-// green block (see docs/env/bounce.md). Error if env is not a Bounce.
-Controller make_bounce_controller(const Env& env);
 
 }  // namespace cdacn::env

@@ -9,7 +9,7 @@
 #include <memory>
 
 #include "core/error.hpp"
-#include "env/acrobot.hpp"
+#include "env/acrobot/controller.hpp"
 
 namespace cdacn::env {
 

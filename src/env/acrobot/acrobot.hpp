@@ -1,5 +1,5 @@
 #pragma once
-// Acrobot (SPEC section 4, thesis VIII.A): a two-link pendulum hanging from a fixed pivot,
+// Acrobot (thesis VIII.A, docs/env/acrobot.md): a two-link pendulum hanging from a fixed pivot,
 // driven by a torque at the joint between the links (the "elbow"). One code path, two presets:
 //   "acrobot"            the thesis task: torque 5a, |dtheta| <= 5, reward = height of the
 //                        links (+0.1 upright, -0.1 hanging), no termination, time limit only.
@@ -10,6 +10,8 @@
 // Angles: theta1 = 0 is link 1 hanging straight down, theta2 is link 2 relative to link 1;
 // positive angles turn counter-clockwise as drawn (x right, y up), as in Gymnasium.
 // See docs/env/acrobot.md for every constant and the reasons behind the defaults.
+// This folder: acrobot.cpp the config, spec and dynamics; render.cpp the pictures;
+// controller.hpp/.cpp the scripted policy.
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -127,25 +129,5 @@ class Acrobot final : public Env {
 
 std::unique_ptr<Env> make_acrobot(const Overrides& overrides);
 std::unique_ptr<Env> make_acrobot_gymnasium(const Overrides& overrides);
-
-// The scripted acrobot policy's constants (docs/env/acrobot.md explains the control law).
-struct AcrobotControllerGains {
-  // Swing-up by energy shaping through collocated partial feedback linearisation: the torque
-  // that gives the elbow the acceleration
-  //   ddtheta2 = -kp theta2 - kd dtheta2 + ke clip((E_top - E) dtheta1, -pump_max, pump_max).
-  double ke = 3.0, kp = 40.0, kd = 5.0, pump_max = 20.0;
-  // While E < E_top - bang_margin (and always when the motor cannot hold link 2 against
-  // gravity, torque_scale < m2 lc2 g) the swing-up is bang-bang: full torque along dtheta2.
-  double bang_margin = 30.0;
-  // Balancing: discrete LQR around upright, cost sum x'Qx + r tau^2 with
-  // Q = diag(q_angle, q_angle, q_vel, q_vel), switched in when x'Px < catch_cost.
-  double q_angle = 10.0, q_vel = 1.0, r = 1.0;
-  double catch_cost = 300.0;
-};
-
-// Swing-up plus discrete LQR balancing near upright, computed from the env's own config.
-// Error if env is not an Acrobot.
-Controller make_acrobot_controller(const Env& env);
-Controller make_acrobot_controller_with_gains(const Env& env, const AcrobotControllerGains& gains);
 
 }  // namespace cdacn::env

@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "core/error.hpp"
-#include "env/bounce.hpp"
+#include "env/bounce/controller.hpp"
 
 namespace cdacn::env {
 

@@ -1,10 +1,7 @@
-#include "env/pendulum.hpp"
+#include "env/pendulum/pendulum.hpp"
 
 #include <algorithm>
 #include <cmath>
-
-#include "core/error.hpp"
-#include "render/canvas.hpp"
 
 namespace cdacn::env {
 
@@ -77,54 +74,8 @@ void Pendulum::observe(std::span<float> out) const {
   out[2] = static_cast<float>(theta_dot_);
 }
 
-namespace {
-// The rod drawn from the pivot at the image centre; theta = 0 points up, positive theta
-// turns counter-clockwise as in Gymnasium's rendering.
-template <class Pixel>
-void draw_pendulum(render::Canvas<Pixel>& c, double theta, Pixel bg, Pixel rod, Pixel pivot) {
-  c.clear(bg);
-  const double cx = c.width() / 2.0, cy = c.height() / 2.0;
-  const double len = 0.42 * c.width();
-  const double tx = cx - len * std::sin(theta), ty = cy - len * std::cos(theta);
-  c.fill_capsule(cx, cy, tx, ty, 0.05 * c.width(), rod);
-  c.fill_disc(cx, cy, 0.025 * c.width(), pivot);
-}
-}  // namespace
-
-void Pendulum::render_gray(std::span<std::uint8_t> out) const {
-  render::GrayCanvas c(out.data(), kPixelSize, kPixelSize);
-  draw_pendulum<std::uint8_t>(c, theta_, 0, 200, 90);
-}
-
-render::RgbImage Pendulum::render_rgb() const {
-  render::RgbImage img(spec().rgb_width, spec().rgb_height);
-  auto c = render::canvas_of(img);
-  draw_pendulum<render::Rgb>(c, theta_, {255, 255, 255}, {204, 77, 77}, {0, 0, 0});
-  return img;
-}
-
 std::unique_ptr<Env> make_pendulum(const Overrides& overrides) {
   return build_env<Pendulum>(Pendulum::Config{}, overrides);
-}
-
-Controller make_pendulum_controller(const Env& env) {
-  const auto* p = dynamic_cast<const Pendulum*>(&env);
-  if (!p) throw Error("the pendulum controller needs a pendulum environment");
-  return [](const Env& e, std::span<double> action) {
-    const auto& pend = static_cast<const Pendulum&>(e);
-    const auto& c = pend.config();
-    const auto s = pend.physical_state();
-    const double th = angle_normalize(s[0]), w = s[1];
-    double u;
-    if (std::abs(th) < 0.3) {
-      u = -(10.0 * th + 2.0 * w);  // PD catch and hold near the top
-    } else {
-      // Rod energy relative to upright (inertia m l^2 / 3 about the pivot); pump while short.
-      const double energy = c.m * c.l * c.l / 6.0 * w * w + c.m * c.g * c.l / 2.0 * (std::cos(th) - 1.0);
-      u = energy < 0 ? (w >= 0 ? c.max_torque : -c.max_torque) : -0.5 * w;
-    }
-    action[0] = std::clamp(u / c.max_torque, -1.0, 1.0);
-  };
 }
 
 }  // namespace cdacn::env

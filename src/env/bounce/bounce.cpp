@@ -1,4 +1,4 @@
-#include "env/bounce.hpp"
+#include "env/bounce/bounce.hpp"
 
 #include <algorithm>
 #include <cmath>

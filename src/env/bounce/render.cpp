@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "env/bounce.hpp"
+#include "env/bounce/bounce.hpp"
 #include "render/canvas.hpp"
 
 namespace cdacn::env {

@@ -1,6 +1,8 @@
 #pragma once
-// Pendulum: Gymnasium's Pendulum-v1, exactly, as an outside yardstick (SPEC section 4).
+// Pendulum: Gymnasium's Pendulum-v1, exactly, as an outside yardstick (docs/env/pendulum.md).
 // Not in the thesis. theta = 0 is upright; the action a in [-1, 1] is torque u = max_torque*a.
+// This folder: pendulum.cpp the config, spec and dynamics; render.cpp the pictures;
+// controller.hpp/.cpp the scripted policy.
 #include "core/params.hpp"
 #include "env/env.hpp"
 #include "env/registry.hpp"
@@ -50,7 +52,5 @@ class Pendulum final : public Env {
 };
 
 std::unique_ptr<Env> make_pendulum(const Overrides& overrides);
-// Energy-pumping swing-up with a PD catch near the top (see docs/environments.md).
-Controller make_pendulum_controller(const Env& env);
 
 }  // namespace cdacn::env
