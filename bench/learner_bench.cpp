@@ -34,9 +34,9 @@ void BM_Act(benchmark::State& state, const std::string& observation, const std::
   auto c = cdacn::bench::variant_config("acrobot", observation, variant);
   c.threads = state.range(0);
   cdacn::train::configure_compute(c);
-  const auto env = cdacn::env::make_env(c.env, c.env_settings);
-  const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
-  cdacn::agent::Learner learner(c.net_config(obs_dim, env->spec().action_dim),
+  const auto spec = cdacn::env::env_spec(c.env, c.env_settings);
+  const std::int64_t obs_dim = static_cast<std::int64_t>(spec.observation.size());
+  cdacn::agent::Learner learner(c.net_config(obs_dim, spec.action_dim),
                                 c.learner_config());
   const auto x = c.pixels() ? torch::randint(0, 256, {1, c.frames, 84, 84}, torch::kUInt8)
                             : torch::randn({1, obs_dim});

@@ -43,11 +43,11 @@ void check_counts(std::int64_t iterations, int repeats) {
 }
 
 std::int64_t obs_dim_of(const train::TrainConfig& c) {
-  return static_cast<std::int64_t>(env::make_env(c.env, c.env_settings)->spec().observation.size());
+  return static_cast<std::int64_t>(env::env_spec(c.env, c.env_settings).observation.size());
 }
 
 std::int64_t action_dim_of(const train::TrainConfig& c) {
-  return env::make_env(c.env, c.env_settings)->spec().action_dim;
+  return env::env_spec(c.env, c.env_settings).action_dim;
 }
 
 // A replay memory of `n` transitions of random frames (uniform bytes) or states (standard

@@ -108,9 +108,9 @@ int run_bench(const BenchOptions& o) {
   const std::int64_t iterations = o.iterations > 0 ? o.iterations : pixels ? 100 : 2000;
   const std::int64_t train_its =
       o.train_iterations > 0 ? o.train_iterations : pixels ? 300 : 3000;
-  const auto env = env::make_env(c.env, c.env_settings);
-  const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
-  const std::int64_t action_dim = env->spec().action_dim;
+  const env::EnvSpec spec = env::env_spec(c.env, c.env_settings);
+  const std::int64_t obs_dim = static_cast<std::int64_t>(spec.observation.size());
+  const std::int64_t action_dim = spec.action_dim;
 
   nlohmann::json out = {{"machine", bench::machine_description()},
                         {"date", utc_now()},

@@ -19,8 +19,7 @@ std::string joined(const std::vector<std::string>& names) {
 void print_env(const env::EnvInfo& info, std::ostream& out) {
   out << info.name << ": " << info.description << "\n";
   try {
-    const auto env = info.make({});
-    const env::EnvSpec& s = env->spec();
+    const env::EnvSpec s = info.spec({});
     out << "  action dim " << s.action_dim << " (in [-1, 1]), observation size "
         << s.observation.size() << " (" << joined(s.observation_names) << "), time limit ";
     if (s.max_episode_steps > 0) out << s.max_episode_steps << " steps\n";

@@ -19,7 +19,7 @@
 
 namespace cdacn::env {
 
-// Side of the square grayscale observation (SPEC section 3: 84x84 frames).
+// Side of the square grayscale observation (thesis Figure 5: 84x84 frames).
 inline constexpr int kPixelSize = 84;
 inline constexpr int kPixelCount = kPixelSize * kPixelSize;
 
@@ -27,6 +27,7 @@ struct Box {
   std::vector<double> low, high;
   std::size_t size() const { return low.size(); }
   bool contains(std::span<const float> x) const;
+  bool operator==(const Box&) const = default;
 };
 
 struct EnvSpec {
@@ -38,6 +39,9 @@ struct EnvSpec {
   std::vector<std::string> physical_state_names;  // what physical_state() holds, in order
   int rgb_width = 0, rgb_height = 0;              // size of render_rgb()
   nlohmann::json config;      // the resolved configuration (every constant)
+  // Every field: registry_test compares env_spec with a built env's spec through it, so a
+  // field added later is compared too.
+  bool operator==(const EnvSpec&) const = default;
 };
 
 struct StepResult {

@@ -59,7 +59,9 @@ double float_ceiling(double v) {
   return f;
 }
 
-EnvSpec acrobot_spec(Acrobot::Config c) {
+}  // namespace
+
+EnvSpec Acrobot::spec_of(Config c) {
   EnvSpec s;
   s.name = c.name;
   const double v1 = float_ceiling(c.max_vel1), v2 = float_ceiling(c.max_vel2);
@@ -74,8 +76,6 @@ EnvSpec acrobot_spec(Acrobot::Config c) {
   return s;
 }
 
-}  // namespace
-
 Acrobot::Coeffs Acrobot::coeffs_of(const Config& c) {
   Coeffs k;
   k.d1_const = c.m1 * c.lc1 * c.lc1 + c.m2 * (c.l1 * c.l1 + c.lc2 * c.lc2) + c.I1 + c.I2;
@@ -89,7 +89,7 @@ Acrobot::Coeffs Acrobot::coeffs_of(const Config& c) {
 }
 
 Acrobot::Acrobot(const Config& config)
-    : Env(acrobot_spec(config)),
+    : Env(spec_of(config)),
       cfg_(config),
       k_(coeffs_of(config)),
       book_(config.dynamics == "book"),

@@ -45,6 +45,9 @@ class Acrobot final : public Env {
   };
   static Config thesis_config();
   static Config gymnasium_config();
+  // The spec an instance built from `config` has, without building it (the registry's
+  // env_spec: callers that only need sizes do not pay for an instance).
+  static EnvSpec spec_of(Config config);
 
   // The physical state, in the order of physical_state().
   struct State {

@@ -95,7 +95,9 @@ void validate(const Bounce::Config& c) {
   require(n_red < n, "red_fraction " + num(c.red_fraction) + " leaves no green block");
 }
 
-EnvSpec bounce_spec(Bounce::Config c) {
+}  // namespace
+
+EnvSpec Bounce::spec_of(Config c) {
   validate(c);
   EnvSpec s;
   s.name = "bounce";
@@ -120,9 +122,7 @@ EnvSpec bounce_spec(Bounce::Config c) {
   return s;
 }
 
-}  // namespace
-
-Bounce::Bounce(const Config& config) : Env(bounce_spec(config)), cfg_(config) {
+Bounce::Bounce(const Config& config) : Env(spec_of(config)), cfg_(config) {
   terminate_on_clear_ = cfg_.on_clear == "terminate";
   max_speed_ = std::max(cfg_.ball_speed, std::hypot(cfg_.serve_vx_max, cfg_.serve_vy_max));
   cell_width_ = cfg_.width / static_cast<double>(cfg_.block_cols);

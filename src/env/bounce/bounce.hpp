@@ -84,6 +84,11 @@ class Bounce final : public Env {
     double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
   };
 
+  // The spec an instance built from `config` has, without building it (the registry's
+  // env_spec: callers that only need sizes do not pay for an instance).
+  // Error for settings that are inconsistent together (docs/env/bounce.md).
+  static EnvSpec spec_of(Config config);
+
   explicit Bounce(const Config& config);
 
   void observe(std::span<float> out) const override;

@@ -31,8 +31,7 @@ ParamSet Pendulum::Config::params() {
   return p;
 }
 
-namespace {
-EnvSpec pendulum_spec(Pendulum::Config c) {
+EnvSpec Pendulum::spec_of(Config c) {
   EnvSpec s;
   s.name = "pendulum";
   s.observation = {{-1.0, -1.0, -c.max_speed}, {1.0, 1.0, c.max_speed}};
@@ -44,9 +43,8 @@ EnvSpec pendulum_spec(Pendulum::Config c) {
   s.config = c.params().to_json();
   return s;
 }
-}  // namespace
 
-Pendulum::Pendulum(const Config& config) : Env(pendulum_spec(config)), cfg_(config) {}
+Pendulum::Pendulum(const Config& config) : Env(spec_of(config)), cfg_(config) {}
 
 double Pendulum::reward(double theta, double theta_dot, double u) {
   const double th = angle_normalize(theta);

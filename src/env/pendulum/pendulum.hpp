@@ -27,6 +27,10 @@ class Pendulum final : public Env {
     ParamSet params();
   };
 
+  // The spec an instance built from `config` has, without building it (the registry's
+  // env_spec: callers that only need sizes do not pay for an instance).
+  static EnvSpec spec_of(Config config);
+
   explicit Pendulum(const Config& config);
 
   void observe(std::span<float> out) const override;
