@@ -20,11 +20,13 @@
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
 #include "teach/teacher.hpp"
+#include "test_util.hpp"
 
 namespace cdacn::teach {
 namespace {
 
 namespace fs = std::filesystem;
+using cdacn::testing::error_of;
 
 class TempDir {
  public:
@@ -55,17 +57,6 @@ std::string slurp(const std::string& path) {
 }
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-
-// The message of the Error f throws ("" if it throws none).
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 Demonstrations bounce_demos(std::vector<DemoEpisode> episodes) {
   const auto env = env::make_env("bounce");

@@ -9,9 +9,12 @@
 
 #include "core/error.hpp"
 #include "env/registry.hpp"
+#include "test_util.hpp"
 
 namespace cdacn::env {
 namespace {
+
+using cdacn::testing::error_of;
 
 // Field by field (readable failures), then operator== (every field, including any added later).
 void expect_same_spec(const EnvSpec& unbuilt, const EnvSpec& built, const std::string& what) {
@@ -27,17 +30,6 @@ void expect_same_spec(const EnvSpec& unbuilt, const EnvSpec& built, const std::s
   EXPECT_EQ(unbuilt.rgb_height, built.rgb_height);
   EXPECT_EQ(unbuilt.config, built.config);
   EXPECT_TRUE(unbuilt == built);
-}
-
-// The message make_env / env_spec throws, or "" if it does not throw.
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 TEST(Registry, SpecWithoutAnInstanceEqualsTheBuiltEnvsSpecAtEveryPreset) {

@@ -1,5 +1,5 @@
 #pragma once
-// Helpers shared by the tests: a fresh temporary directory and whole-file reads.
+// Helpers shared by the tests: a fresh temporary directory, whole-file reads, error messages.
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -8,6 +8,8 @@
 #include <iterator>
 #include <string>
 #include <vector>
+
+#include "core/error.hpp"
 
 namespace cdacn::testing {
 
@@ -50,6 +52,17 @@ inline std::vector<std::string> lines_of(const std::string& text) {
   std::istringstream in(text);
   for (std::string l; std::getline(in, l);) lines.push_back(l);
   return lines;
+}
+
+// The message of the cdacn::Error f throws ("" if it throws none): tests compare messages.
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 }  // namespace cdacn::testing
