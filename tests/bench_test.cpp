@@ -1,4 +1,5 @@
-// `cdacn bench` (src/bench/bench.cpp, src/cli/bench.cpp): variant names, the FLOP count by
+// `cdacn bench` (src/bench/bench.cpp, src/cli/bench.cpp): variant names, the layer shapes the
+// FLOP count reads (src/nn/layer_shapes.hpp) against a built network, the FLOP count by
 // hand, replay bytes, the PyTorch-Python reference's protocol (a stand-in script and the real
 // bench/reference.py), and the command's bad-input handling. Speed itself is never asserted.
 #include <gtest/gtest.h>
@@ -15,6 +16,8 @@
 #include "bench/bench.hpp"
 #include "core/allocator.hpp"
 #include "core/error.hpp"
+#include "nn/layer_shapes.hpp"
+#include "nn/networks.hpp"
 #include "test_util.hpp"
 #include "train/trainer.hpp"
 
@@ -105,6 +108,175 @@ TEST(BenchArithmetic, PixelIterationFlopsByHand) {
   const auto d = variant_config("acrobot", "pixels", "DACN-G");
   EXPECT_DOUBLE_EQ(iteration_flops(d, 6, 1),
                    3'335'299'328.0 + 2.0 * 32 * (2 * 14'471'168.0 + 2 * 14'471'168.0 - 6'553'600));
+}
+
+// --- layer shapes (the FLOP count's source) ---------------------------------------------
+
+using nn::LayerShape;
+using nn::PartShape;
+
+TEST(LayerShapes, PixelNetByHand) {
+  nn::NetConfig c;
+  c.pixels = true;
+  const auto parts = nn::layer_shapes(c);
+  ASSERT_EQ(parts.size(), 3u);  // consolidated, one critic: torso, actor, critic
+  const PartShape& torso = nn::find_part(parts, "torso");
+  ASSERT_EQ(torso.layers.size(), 4u);
+  // Figure 5: 4x84x84 -> 64x20x20 -> 64x9x9 -> 64x7x7 -> 256.
+  const std::int64_t sides[][2] = {{84, 20}, {20, 9}, {9, 7}};
+  const std::int64_t kernels[][2] = {{8, 4}, {4, 2}, {3, 1}};
+  for (int i = 0; i < 3; ++i) {
+    const LayerShape& l = torso.layers[static_cast<std::size_t>(i)];
+    EXPECT_EQ(l.kind, LayerShape::Kind::Conv2d) << i;
+    EXPECT_EQ(l.in_channels, i == 0 ? 4 : 64) << i;
+    EXPECT_EQ(l.out_channels, 64) << i;
+    EXPECT_EQ(l.in_side, sides[i][0]) << i;
+    EXPECT_EQ(l.out_side, sides[i][1]) << i;
+    EXPECT_EQ(l.kernel, kernels[i][0]) << i;
+    EXPECT_EQ(l.stride, kernels[i][1]) << i;
+  }
+  EXPECT_EQ(torso.layers[3].kind, LayerShape::Kind::Linear);
+  EXPECT_EQ(torso.layers[3].in_size(), 3136);
+  EXPECT_EQ(torso.layers[3].out_size(), 256);
+  // Multiply-accumulates per sample: 20*20*64 outputs of 4*8*8 each, and so on.
+  EXPECT_EQ(torso.layers[0].macs(), 6'553'600);
+  EXPECT_EQ(torso.layers[1].macs(), 5'308'416);
+  EXPECT_EQ(torso.layers[2].macs(), 1'806'336);
+  EXPECT_EQ(torso.layers[3].macs(), 802'816);
+  EXPECT_EQ(torso.macs(), 14'471'168);
+  EXPECT_EQ(nn::find_part(parts, "actor").macs(), 256 * 128 + 128 * 1);
+  EXPECT_EQ(nn::find_part(parts, "critic").macs(), (256 + 1) * 128 + 128);
+  EXPECT_THROW(nn::find_part(parts, "critic_torso"), Error);
+}
+
+// Every part of a built ActorCritic, in registration order, against layer_shapes: the
+// submodule names, each conv's and linear's options and parameter sizes, and each conv's
+// output side from running the built conv itself.
+void expect_shapes_match_the_network(const nn::NetConfig& c, const std::string& what) {
+  SCOPED_TRACE(what);
+  const auto parts = nn::layer_shapes(c);
+  nn::ActorCritic net(c);
+  const auto children = net->named_children();
+  ASSERT_EQ(children.size(), parts.size());
+  for (std::size_t p = 0; p < parts.size(); ++p) {
+    const PartShape& part = parts[p];
+    EXPECT_EQ(children[p].key(), part.name);
+    std::vector<std::shared_ptr<torch::nn::Module>> layers;
+    for (const auto& m : children[p].value()->modules(/*include_self=*/false))
+      if (m->as<torch::nn::Conv2dImpl>() || m->as<torch::nn::LinearImpl>()) layers.push_back(m);
+    ASSERT_EQ(layers.size(), part.layers.size()) << part.name;
+    torch::NoGradGuard no_grad;
+    torch::Tensor x;
+    for (std::size_t i = 0; i < layers.size(); ++i) {
+      const LayerShape& l = part.layers[i];
+      SCOPED_TRACE(part.name + " layer " + std::to_string(i));
+      if (auto* conv = layers[i]->as<torch::nn::Conv2dImpl>()) {
+        ASSERT_EQ(l.kind, LayerShape::Kind::Conv2d);
+        EXPECT_EQ(conv->options.in_channels(), l.in_channels);
+        EXPECT_EQ(conv->options.out_channels(), l.out_channels);
+        EXPECT_EQ((*conv->options.kernel_size())[0], l.kernel);
+        EXPECT_EQ((*conv->options.kernel_size())[1], l.kernel);
+        EXPECT_EQ((*conv->options.stride())[0], l.stride);
+        EXPECT_EQ((*conv->options.stride())[1], l.stride);
+        EXPECT_EQ(conv->weight.sizes().vec(), l.weight_sizes());
+        EXPECT_EQ(conv->bias.sizes().vec(), std::vector<std::int64_t>{l.out_channels});
+        if (i == 0) x = torch::zeros({1, l.in_channels, l.in_side, l.in_side});
+        ASSERT_EQ(x.size(2), l.in_side);
+        x = conv->forward(x);
+        EXPECT_EQ(x.size(1), l.out_channels);
+        EXPECT_EQ(x.size(2), l.out_side);
+        EXPECT_EQ(x.size(3), l.out_side);
+        EXPECT_EQ(x.numel(), l.out_size());
+      } else {
+        auto* fc = layers[i]->as<torch::nn::LinearImpl>();
+        ASSERT_EQ(l.kind, LayerShape::Kind::Linear);
+        EXPECT_EQ(fc->options.in_features(), l.in_size());
+        EXPECT_EQ(fc->options.out_features(), l.out_size());
+        EXPECT_EQ(fc->weight.sizes().vec(), l.weight_sizes());
+        EXPECT_EQ(fc->bias.sizes().vec(), std::vector<std::int64_t>{l.out_channels});
+        // A layer reads what the one before it wrote (the flatten after the convs).
+        if (i > 0) EXPECT_EQ(l.in_size(), part.layers[i - 1].out_size());
+      }
+    }
+  }
+  // All trainable scalars are in the listed layers: weights plus one bias per output channel.
+  std::int64_t scalars = 0;
+  for (const auto& part : parts)
+    for (const auto& l : part.layers) {
+      std::int64_t w = 1;
+      for (auto d : l.weight_sizes()) w *= d;
+      scalars += w + l.out_channels;
+    }
+  EXPECT_EQ(scalars, nn::parameter_count(*net));
+}
+
+TEST(LayerShapes, MatchTheBuiltNetwork) {
+  for (bool pixels : {true, false})
+    for (bool consolidated : {true, false})
+      for (int critics : {1, 2}) {
+        nn::NetConfig c;
+        c.pixels = pixels;
+        c.obs_dim = 6;
+        c.action_dim = pixels ? 1 : 3;
+        c.consolidated = consolidated;
+        c.critics = critics;
+        expect_shapes_match_the_network(
+            c, std::string(pixels ? "pixels" : "state") +
+                   (consolidated ? " consolidated" : " separate") + " critics " +
+                   std::to_string(critics));
+      }
+  nn::NetConfig deep;  // extra state-torso layers, other widths, two frames
+  deep.obs_dim = 11;
+  deep.state_hidden = {64, 32};
+  deep.features = 48;
+  deep.head_hidden = 20;
+  deep.action_dim = 2;
+  expect_shapes_match_the_network(deep, "state with hidden layers");
+  nn::NetConfig two_frames;
+  two_frames.pixels = true;
+  two_frames.frames = 2;
+  two_frames.consolidated = false;
+  expect_shapes_match_the_network(two_frames, "pixels, 2 frames, separate");
+}
+
+TEST(LayerShapes, RefuseWhatTheNetworkRefusesWithItsMessage) {
+  nn::NetConfig no_frames;
+  no_frames.pixels = true;
+  no_frames.frames = 0;
+  nn::NetConfig no_obs;  // state, obs_dim 0
+  nn::NetConfig no_action;
+  no_action.obs_dim = 3;
+  no_action.action_dim = 0;
+  nn::NetConfig three_critics;
+  three_critics.obs_dim = 3;
+  three_critics.critics = 3;
+  for (const auto& c : {no_frames, no_obs, no_action, three_critics}) {
+    const std::string from_shapes = cdacn::testing::error_of([&] { nn::layer_shapes(c); });
+    EXPECT_FALSE(from_shapes.empty());
+    EXPECT_EQ(from_shapes, cdacn::testing::error_of([&] { nn::ActorCritic net(c); }));
+  }
+}
+
+TEST(BenchArithmetic, FlopsFollowTheLayerShapes) {
+  // The count reads the shapes: wider torso features change it by exactly the extra
+  // multiply-adds (state, consolidated, S rule, summed update: one torso backward).
+  auto c = variant_config("acrobot", "state", "C-DACN-S");
+  c.torso_update = "summed";
+  const double n = 1, b = static_cast<double>(c.batch_size);
+  const auto flops_at = [&](std::int64_t features) {
+    auto d = c;
+    d.features = features;
+    return iteration_flops(d, 6, 1);
+  };
+  // Per sample, with torso M_t = 6 f, actor M_a = f h + h n, critic M_c = (f + n) h + h:
+  // 2 (M_t + M_a + M_c) + M_c + 2 (M_a + M_c) + (2 M_t - M_t); plus the act M_t + M_a.
+  const auto by_hand = [&](double f) {
+    const double h = static_cast<double>(c.head_hidden);
+    const double mt = 6 * f, ma = f * h + h * n, mc = (f + n) * h + h;
+    return 2 * ((2 * (mt + ma + mc) + mc + 2 * (ma + mc) + mt) * b + mt + ma);
+  };
+  EXPECT_DOUBLE_EQ(flops_at(256), by_hand(256));
+  EXPECT_DOUBLE_EQ(flops_at(100), by_hand(100));
 }
 
 TEST(BenchReplay, PixelTransitionsFitTheBudget) {

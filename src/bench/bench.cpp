@@ -19,6 +19,7 @@
 #include "core/error.hpp"
 #include "core/rng.hpp"
 #include "env/registry.hpp"
+#include "nn/layer_shapes.hpp"
 #include "train/batch_tensors.hpp"
 #include "train/observer.hpp"
 #include "train/trainer.hpp"
@@ -360,20 +361,16 @@ Reference run_reference(const std::string& python, const std::string& script,
 
 double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
                        std::int64_t action_dim) {
-  // Multiply-adds per sample of each part of the networks (src/nn/networks.cpp).
-  double torso = 0, first = 0;
-  if (c.pixels()) {
-    first = 20.0 * 20 * 64 * (c.frames * 8 * 8);   // conv 8x8/4 -> 64x20x20
-    torso = first + 9.0 * 9 * 64 * (64 * 4 * 4)     // conv 4x4/2 -> 64x9x9
-            + 7.0 * 7 * 64 * (64 * 3 * 3)           // conv 3x3/1 -> 64x7x7
-            + 64.0 * 7 * 7 * c.features;            // fc -> features
-  } else {
-    first = static_cast<double>(obs_dim) * c.features;
-    torso = first;
-  }
-  const double h = static_cast<double>(c.head_hidden), f = static_cast<double>(c.features);
-  const double n = static_cast<double>(action_dim);
-  const double actor = f * h + h * n, critic = (f + n) * h + h;
+  // Multiply-adds per sample of each part of the networks, from the layer shapes the network
+  // is built with (src/nn/layer_shapes.hpp). The parts are identical copies when there are
+  // several torsos, so one is counted and multiplied below. A twin critic (TD3) is not
+  // counted: the figure is that of the single-critic iteration.
+  const auto parts = nn::layer_shapes(c.net_config(obs_dim, action_dim));
+  const nn::PartShape& torso_part = nn::find_part(parts, "torso");
+  const double torso = static_cast<double>(torso_part.macs());
+  const double first = static_cast<double>(torso_part.layers.front().macs());
+  const double actor = static_cast<double>(nn::find_part(parts, "actor").macs());
+  const double critic = static_cast<double>(nn::find_part(parts, "critic").macs());
   const double torsos = c.consolidated ? 1 : 2;  // forward passes through torsos per batch
   // A shared torso trained by both losses with two Adam updates is backpropagated once per loss.
   const bool two_backwards =

@@ -1,5 +1,5 @@
 #pragma once
-// `cdacn bench` (issue 5, docs/benchmarks.md): throughput of the learner, the training loop,
+// `cdacn bench` (docs/benchmarks.md): throughput of the learner, the training loop,
 // the environments and acting, each measured `repeats` times so the median can be reported,
 // plus replay memory bytes per stored transition and the PyTorch-Python reference
 // (bench/reference.py) of the same learner iteration.
@@ -20,10 +20,10 @@ train::TrainConfig variant_config(const std::string& env, const std::string& obs
 
 double median(std::vector<double> samples);  // Error if empty
 
-// One learner iteration on synthetic data, as the issue defines it: act once at batch 1,
-// sample a minibatch from a replay memory filled with `memory` random transitions (uniform
-// bytes or normal states, uniform actions, normal rewards), one critic + actor update, and the
-// hard target copy every C iterations.
+// One learner iteration on synthetic data (docs/benchmarks.md, "learner"): act once at
+// batch 1, sample a minibatch from a replay memory filled with `memory` random transitions
+// (uniform bytes or normal states, uniform actions, normal rewards), one critic + actor
+// update, and the hard target copy every C iterations.
 class SyntheticLearner {
  public:
   explicit SyntheticLearner(const train::TrainConfig& c, std::int64_t memory = 5'000);
@@ -79,9 +79,10 @@ Reference run_reference(const std::string& python, const std::string& script,
 bool reference_supports(const train::TrainConfig& c);
 
 // Floating-point operations of one learner iteration (multiply-add = 2), counted from the
-// layer shapes: target and online forward passes, Q(s, pi(s)) (and dQ/da for G and H),
-// weight gradients of every layer and input gradients of all but the first, and the act at
-// batch 1. Elementwise work (activations, Adam) is left out: it is under 1% for pixels.
+// layer shapes the network is built with (nn::layer_shapes): target and online forward
+// passes, Q(s, pi(s)) (and dQ/da for G and H), weight gradients of every layer and input
+// gradients of all but the first, and the act at batch 1. Elementwise work (activations,
+// Adam) is left out: it is under 1% for pixels.
 double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
                        std::int64_t action_dim);
 
