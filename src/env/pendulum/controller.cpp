@@ -21,7 +21,8 @@ Controller make_pendulum_controller(const Env& env) {
       u = -(10.0 * th + 2.0 * w);  // PD catch and hold near the top
     } else {
       // Rod energy relative to upright (inertia m l^2 / 3 about the pivot); pump while short.
-      const double energy = c.m * c.l * c.l / 6.0 * w * w + c.m * c.g * c.l / 2.0 * (std::cos(th) - 1.0);
+      const double energy =
+          c.m * c.l * c.l / 6.0 * w * w + c.m * c.g * c.l / 2.0 * (std::cos(th) - 1.0);
       u = energy < 0 ? (w >= 0 ? c.max_torque : -c.max_torque) : -0.5 * w;
     }
     action[0] = std::clamp(u / c.max_torque, -1.0, 1.0);
