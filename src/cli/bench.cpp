@@ -74,7 +74,7 @@ std::string si(double v) {
   return buf;
 }
 
-// "52.3 it/s  (median of 5: 50.1 .. 53.0)"
+// "<median> it/s  (median of <repeats>: <lowest> .. <highest>)"
 std::string summary(const std::vector<double>& v, const std::string& unit) {
   const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
   return si(bench::median(v)) + " " + unit + "  (median of " + std::to_string(v.size()) +
