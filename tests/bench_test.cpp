@@ -195,7 +195,9 @@ void expect_shapes_match_the_network(const nn::NetConfig& c, const std::string& 
         EXPECT_EQ(fc->weight.sizes().vec(), l.weight_sizes());
         EXPECT_EQ(fc->bias.sizes().vec(), std::vector<std::int64_t>{l.out_channels});
         // A layer reads what the one before it wrote (the flatten after the convs).
-        if (i > 0) EXPECT_EQ(l.in_size(), part.layers[i - 1].out_size());
+        if (i > 0) {
+          EXPECT_EQ(l.in_size(), part.layers[i - 1].out_size());
+        }
       }
     }
   }
