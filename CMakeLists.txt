@@ -31,7 +31,7 @@ set(CDACN_CORE_AGENT_SOURCES replay_memory replay_file exploration actor_rule va
 list(TRANSFORM CDACN_CORE_AGENT_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/)
 list(TRANSFORM CDACN_CORE_AGENT_SOURCES APPEND .cpp)
 file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/env/*.cpp src/render/*.cpp src/report/*.cpp src/teach/*.cpp)
+  src/core/*.cpp src/env/*.cpp src/env/*/*.cpp src/render/*.cpp src/report/*.cpp src/teach/*.cpp)
 list(APPEND CDACN_CORE_SOURCES ${CDACN_CORE_AGENT_SOURCES})
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)

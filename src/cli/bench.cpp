@@ -74,7 +74,7 @@ std::string si(double v) {
   return buf;
 }
 
-// "52.3 it/s  (median of 5: 50.1 .. 53.0)"
+// "<median> it/s  (median of <repeats>: <lowest> .. <highest>)"
 std::string summary(const std::vector<double>& v, const std::string& unit) {
   const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
   return si(bench::median(v)) + " " + unit + "  (median of " + std::to_string(v.size()) +
@@ -108,9 +108,9 @@ int run_bench(const BenchOptions& o) {
   const std::int64_t iterations = o.iterations > 0 ? o.iterations : pixels ? 100 : 2000;
   const std::int64_t train_its =
       o.train_iterations > 0 ? o.train_iterations : pixels ? 300 : 3000;
-  const auto env = env::make_env(c.run.env, c.env_settings);
-  const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
-  const std::int64_t action_dim = env->spec().action_dim;
+  const env::EnvSpec spec = env::env_spec(c.run.env, c.env_settings);
+  const std::int64_t obs_dim = static_cast<std::int64_t>(spec.observation.size());
+  const std::int64_t action_dim = spec.action_dim;
 
   nlohmann::json out = {{"machine", bench::machine_description()},
                         {"date", utc_now()},

@@ -1,6 +1,8 @@
 #pragma once
-// Pendulum: Gymnasium's Pendulum-v1, exactly, as an outside yardstick (SPEC section 4).
+// Pendulum: Gymnasium's Pendulum-v1, exactly, as an outside yardstick (docs/env/pendulum.md).
 // Not in the thesis. theta = 0 is upright; the action a in [-1, 1] is torque u = max_torque*a.
+// This folder: pendulum.cpp the config, spec and dynamics; render.cpp the pictures;
+// controller.hpp/.cpp the scripted policy.
 #include "core/params.hpp"
 #include "env/env.hpp"
 #include "env/registry.hpp"
@@ -24,6 +26,10 @@ class Pendulum final : public Env {
     std::int64_t max_episode_steps = 200;
     ParamSet params();
   };
+
+  // The spec an instance built from `config` has, without building it (the registry's
+  // env_spec: callers that only need sizes do not pay for an instance).
+  static EnvSpec spec_of(Config config);
 
   explicit Pendulum(const Config& config);
 
@@ -50,7 +56,5 @@ class Pendulum final : public Env {
 };
 
 std::unique_ptr<Env> make_pendulum(const Overrides& overrides);
-// Energy-pumping swing-up with a PD catch near the top (see docs/environments.md).
-Controller make_pendulum_controller(const Env& env);
 
 }  // namespace cdacn::env
