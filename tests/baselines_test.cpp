@@ -185,7 +185,7 @@ TEST(Baselines, CriticWeightDecayAndBadSwitches) {
 
 TEST(Baselines, PresetsCarryThePapersSwitchesAndNames) {
   const auto ddpg = train::preset("ddpg");
-  EXPECT_EQ(ddpg.variant(), "DDPG");
+  EXPECT_EQ(ddpg.variant().to_string(), "DDPG");
   EXPECT_EQ(ddpg.exploration.kind, Exploration::OrnsteinUhlenbeck);
   EXPECT_EQ(ddpg.learner.tau, 0.001);
   EXPECT_FALSE(ddpg.net.twin_critics);
@@ -193,7 +193,7 @@ TEST(Baselines, PresetsCarryThePapersSwitchesAndNames) {
   EXPECT_EQ(ddpg.learner.actor_lr, 1e-4);  // the paper's, a tenth of the critic's
   EXPECT_EQ(ddpg.learner.critic_lr, 1e-3);
   const auto td3 = train::preset("td3");
-  EXPECT_EQ(td3.variant(), "TD3");
+  EXPECT_EQ(td3.variant().to_string(), "TD3");
   EXPECT_TRUE(td3.net.twin_critics);
   EXPECT_EQ(td3.learner.policy_delay, 2);
   EXPECT_EQ(td3.learner.target_noise, 0.2);
@@ -207,13 +207,13 @@ TEST(Baselines, PresetsCarryThePapersSwitchesAndNames) {
   train::TrainConfig t = td3;
   t.learner.rule = ActorRule::Sample;
   t.net.consolidated = true;
-  EXPECT_EQ(t.variant(), "C-TD3-S");
+  EXPECT_EQ(t.variant().to_string(), "C-TD3-S");
   train::TrainConfig never = train::preset("acrobot-state");
   never.set("agent.target_period", "0");
   EXPECT_THROW(never.validate(), Error);  // targets would never move
   never.set("agent.tau", "0.01");
   never.validate();
-  EXPECT_EQ(never.variant(), "C-DDPG");
+  EXPECT_EQ(never.variant().to_string(), "C-DDPG");
   EXPECT_THROW(never.set("agent.exploration", "boltzmann"), Error);
 }
 

@@ -50,7 +50,7 @@ TEST(BenchVariants, NamesMapToTheLearnerSwitches) {
   EXPECT_TRUE(c.net.consolidated);
   EXPECT_EQ(c.learner.rule, agent::ActorRule::Sample);
   EXPECT_TRUE(c.pixels());
-  EXPECT_EQ(c.variant(), "C-DACN-S");
+  EXPECT_EQ(c.variant().to_string(), "C-DACN-S");
   c = variant_config("bounce", "state", "DACN-TD");
   EXPECT_FALSE(c.net.consolidated);
   EXPECT_EQ(c.learner.rule, agent::ActorRule::TemporalDifference);
@@ -58,11 +58,16 @@ TEST(BenchVariants, NamesMapToTheLearnerSwitches) {
   c = variant_config("pendulum", "state", "TD3");
   EXPECT_TRUE(c.net.twin_critics);
   EXPECT_FALSE(c.net.consolidated);
-  EXPECT_EQ(c.variant(), "TD3");
+  EXPECT_EQ(c.variant().to_string(), "TD3");
   c = variant_config("pendulum", "state", "C-DDPG");
   EXPECT_GT(c.learner.tau, 0);
   EXPECT_TRUE(c.net.consolidated);
-  EXPECT_EQ(c.variant(), "C-DDPG");
+  EXPECT_EQ(c.variant().to_string(), "C-DDPG");
+  c = variant_config("acrobot", "pixels", "C-DACN-H-summed");  // the one-Adam torso update
+  EXPECT_EQ(c.learner.torso_update, agent::TorsoUpdate::Summed);
+  EXPECT_EQ(c.learner.rule, agent::ActorRule::Hybrid);
+  EXPECT_EQ(c.variant().to_string(), "C-DACN-H-summed");
+  EXPECT_THROW(variant_config("acrobot", "pixels", "DACN-H-summed"), Error);  // no shared torso
 }
 
 TEST(BenchVariants, UnknownNamesAreErrors) {
@@ -221,7 +226,7 @@ TEST(LayerShapes, MatchTheBuiltNetwork) {
         c.obs_dim = 6;
         c.action_dim = pixels ? 1 : 3;
         c.consolidated = consolidated;
-        c.critics = critics;
+        c.twin_critics = critics == 2;
         expect_shapes_match_the_network(
             c, std::string(pixels ? "pixels" : "state") +
                    (consolidated ? " consolidated" : " separate") + " critics " +
@@ -249,10 +254,7 @@ TEST(LayerShapes, RefuseWhatTheNetworkRefusesWithItsMessage) {
   nn::NetConfig no_action;
   no_action.obs_dim = 3;
   no_action.action_dim = 0;
-  nn::NetConfig three_critics;
-  three_critics.obs_dim = 3;
-  three_critics.critics = 3;
-  for (const auto& c : {no_frames, no_obs, no_action, three_critics}) {
+  for (const auto& c : {no_frames, no_obs, no_action}) {
     const std::string from_shapes = cdacn::testing::error_of([&] { nn::layer_shapes(c); });
     EXPECT_FALSE(from_shapes.empty());
     EXPECT_EQ(from_shapes, cdacn::testing::error_of([&] { nn::ActorCritic net(c); }));
@@ -263,17 +265,17 @@ TEST(BenchArithmetic, FlopsFollowTheLayerShapes) {
   // The count reads the shapes: wider torso features change it by exactly the extra
   // multiply-adds (state, consolidated, S rule, summed update: one torso backward).
   auto c = variant_config("acrobot", "state", "C-DACN-S");
-  c.torso_update = "summed";
-  const double n = 1, b = static_cast<double>(c.batch_size);
+  c.learner.torso_update = agent::TorsoUpdate::Summed;
+  const double n = 1, b = static_cast<double>(c.replay.batch_size);
   const auto flops_at = [&](std::int64_t features) {
     auto d = c;
-    d.features = features;
+    d.net.features = features;
     return iteration_flops(d, 6, 1);
   };
   // Per sample, with torso M_t = 6 f, actor M_a = f h + h n, critic M_c = (f + n) h + h:
   // 2 (M_t + M_a + M_c) + M_c + 2 (M_a + M_c) + (2 M_t - M_t); plus the act M_t + M_a.
   const auto by_hand = [&](double f) {
-    const double h = static_cast<double>(c.head_hidden);
+    const double h = static_cast<double>(c.net.head_hidden);
     const double mt = 6 * f, ma = f * h + h * n, mc = (f + n) * h + h;
     return 2 * ((2 * (mt + ma + mc) + mc + 2 * (ma + mc) + mt) * b + mt + ma);
   };

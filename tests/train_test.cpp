@@ -128,16 +128,16 @@ TEST(TrainConfig, DefaultsAreTheThesisHyperParameters) {
 TEST(TrainConfig, VariantNamesFollowTheThesis) {
   TrainConfig c;
   c.learner.rule = agent::ActorRule::TemporalDifference;
-  EXPECT_EQ(c.variant(), "C-DACN-TD");
+  EXPECT_EQ(c.variant().to_string(), "C-DACN-TD");
   c.net.consolidated = false;
   c.learner.rule = agent::ActorRule::Hybrid;
-  EXPECT_EQ(c.variant(), "DACN-H");
+  EXPECT_EQ(c.variant().to_string(), "DACN-H");
   c.learner.torso_update = agent::TorsoUpdate::Summed;  // no shared torso: the mode changes nothing, nor the name
-  EXPECT_EQ(c.variant(), "DACN-H");
+  EXPECT_EQ(c.variant().to_string(), "DACN-H");
   c.net.consolidated = true;
-  EXPECT_EQ(c.variant(), "C-DACN-H-summed");
+  EXPECT_EQ(c.variant().to_string(), "C-DACN-H-summed");
   c.net.routing = nn::TorsoRouting::CriticOnly;  // only the critic's loss trains the torso: one Adam either way
-  EXPECT_EQ(c.variant(), "C-DACN-H");
+  EXPECT_EQ(c.variant().to_string(), "C-DACN-H");
 }
 
 TEST(TrainConfig, SetValidatesKeysTypesAndRanges) {
@@ -292,9 +292,9 @@ TEST(Train, AllEightVariantsRun) {
       c.run.iterations = 200;
       c.run.eval_every = 200;
       c.run.eval_steps = 10;
-      const std::string out = root + "/" + c.variant();
-      ASSERT_NO_THROW(train(c, out)) << c.variant();
-      EXPECT_EQ(lines(read(out + "/metrics.csv")).size(), 3u) << c.variant();
+      const std::string out = root + "/" + c.variant().to_string();
+      ASSERT_NO_THROW(train(c, out)) << c.variant().to_string();
+      EXPECT_EQ(lines(read(out + "/metrics.csv")).size(), 3u) << c.variant().to_string();
     }
   fs::remove_all(root);
 }

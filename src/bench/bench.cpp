@@ -92,21 +92,18 @@ train::TrainConfig variant_config(const std::string& env, const std::string& obs
   train::TrainConfig c;
   c.run.env = env;
   c.run.observation = train::observation_names().parse(observation);
-  std::string name = variant;
-  const bool consolidated = name.rfind("C-", 0) == 0;
-  if (consolidated) name = name.substr(2);
-  if (name == "DDPG" || name == "TD3") {
-    train::apply_baseline(c, name == "DDPG" ? "ddpg" : "td3");
-    c.net.consolidated = consolidated;
-  } else if (name.rfind("DACN-", 0) == 0 &&
-             (name == "DACN-S" || name == "DACN-TD" || name == "DACN-G" || name == "DACN-H")) {
-    c.learner.rule = agent::parse_actor_rule(name.substr(5));
-    c.net.consolidated = consolidated;
-  } else {
+  const auto v = agent::Variant::try_parse(variant);
+  if (!v)
     throw Error("unknown variant '" + variant +
                 "' (known: C-DACN-<rule> or DACN-<rule> with rule S, TD, G or H; DDPG, C-DDPG, "
-                "TD3, C-TD3)");
-  }
+                "TD3, C-TD3; -summed after a consolidated one)");
+  if (v->algorithm != agent::Algorithm::Thesis)
+    train::apply_baseline(c, v->algorithm == agent::Algorithm::DDPG ? "ddpg" : "td3");
+  c.net.consolidated = v->consolidated;
+  c.learner.rule = v->rule;
+  if (v->summed) c.learner.torso_update = agent::TorsoUpdate::Summed;
+  if (c.variant() != *v)  // "-summed" without a shared torso
+    throw Error("variant '" + variant + "' has no configuration (-summed needs a consolidated network)");
   c.validate();
   return c;
 }
@@ -318,7 +315,7 @@ Reference run_reference(const std::string& python, const std::string& script,
   check_counts(iterations, repeats);
   Reference r;
   if (!reference_supports(c)) {
-    r.why = "the reference implements the thesis's variants in fp32 only (not " + c.variant() +
+    r.why = "the reference implements the thesis's variants in fp32 only (not " + c.variant().to_string() +
             (c.learner.precision == agent::Precision::FP32 ? "" : " in " + agent::to_string(c.learner.precision)) + ")";
     return r;
   }

@@ -116,12 +116,12 @@ int run_bench(const BenchOptions& o) {
                         {"date", utc_now()},
                         {"env", c.run.env},
                         {"observation", train::to_string(c.run.observation)},
-                        {"variant", c.variant()},
+                        {"variant", c.variant().to_string()},
                         {"precision", agent::to_string(c.learner.precision)},
                         {"threads", c.resolved_threads()},
                         {"repeats", o.repeats}};
   std::printf("cdacn bench: %s %s %s %s, %d thread(s); %s; %s\n", c.run.env.c_str(),
-              train::to_string(c.run.observation).c_str(), c.variant().c_str(),
+              train::to_string(c.run.observation).c_str(), c.variant().to_string().c_str(),
               agent::to_string(c.learner.precision).c_str(),
               c.resolved_threads(),
               bench::machine_description().c_str(), utc_now().c_str());

@@ -160,9 +160,9 @@ int run_train(const TrainOptions& o) {
   }
   const std::string out =
       !o.out.empty() ? o.out
-                     : "runs/" + o.preset + "-" + cfg.variant() + "-seed" +
+                     : "runs/" + o.preset + "-" + cfg.variant().to_string() + "-seed" +
                            std::to_string(cfg.run.seed) + "-" + timestamp();
-  std::cerr << "cdacn train: " << cfg.variant() << " on " << cfg.run.env << " (" << train::to_string(cfg.run.observation)
+  std::cerr << "cdacn train: " << cfg.variant().to_string() << " on " << cfg.run.env << " (" << train::to_string(cfg.run.observation)
             << "), " << cfg.run.iterations << " iterations, output " << out << "\n";
   return report(train::train(cfg, out, console_hooks(cfg)), out);
 }
@@ -180,7 +180,7 @@ void run_eval(const EvalOptions& o) {
   auto env = env::make_env(loaded.config.run.env, loaded.config.env_settings);
   train::Observer observer(*env, loaded.config.pixels(), static_cast<int>(loaded.config.net.frames));
   const auto e = train::evaluate(*loaded.learner, observer, steps, seed);
-  nlohmann::json j = {{"run", o.run},           {"variant", loaded.config.variant()},
+  nlohmann::json j = {{"run", o.run},           {"variant", loaded.config.variant().to_string()},
                       {"env", loaded.config.run.env}, {"steps", steps},
                       {"avg_reward", e.avg_reward}, {"avg_q", e.avg_q},
                       {"episodes", e.episodes}};

@@ -67,7 +67,7 @@ int run(const VideoOptions& o) {
   gif.close();
 
   std::cout << "wrote " << o.out << ": " << gif.frames() << " frames " << s.last_frame.width
-            << "x" << s.last_frame.height << " at " << delay << " cs; " << loaded.config.variant()
+            << "x" << s.last_frame.height << " at " << delay << " cs; " << loaded.config.variant().to_string()
             << " (" << train::to_string(loaded.config.run.observation) << ") greedy in " << spec.name << ", seed "
             << seed << ", " << s.steps << " steps" << (s.ended ? " (episode ended)" : "")
             << ", total reward " << format_real(s.total_reward) << "\n";

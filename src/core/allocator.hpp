@@ -4,9 +4,9 @@
 //
 // With glibc's defaults such blocks are either mmap()ed and unmapped on free, or returned to
 // the kernel by trimming the heap top, so every iteration page-faults its working set in
-// again: 30-60% of a pixel training iteration was kernel time (docs/benchmarks.md, "Profile").
-// Keeping freed memory in the process makes the same iteration 2.3x faster. It changes no
-// result, only where freed memory goes.
+// again, and much of a pixel training iteration was kernel time (docs/benchmarks.md, "Profile",
+// has the figures). Keeping freed memory in the process avoids that. It changes no result,
+// only where freed memory goes.
 namespace cdacn {
 
 // Sets M_MMAP_THRESHOLD to its maximum (32 MiB: smaller blocks come from the heap) and

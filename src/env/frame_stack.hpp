@@ -1,5 +1,5 @@
 #pragma once
-// The agent's pixel observation (SPEC section 3): the last k (= 4) 84x84 grayscale frames.
+// The agent's pixel observation (thesis Figure 5): the last k (= 4) 84x84 grayscale frames.
 // At reset every slot holds the first frame (as DQN does), so the stack is never partly empty.
 #include <cstdint>
 #include <span>

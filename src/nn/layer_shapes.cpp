@@ -65,7 +65,6 @@ std::vector<LayerShape> torso_layers(const NetConfig& c) {
 std::vector<PartShape> layer_shapes(const NetConfig& c) {
   // ActorCriticImpl's checks, in its order, so a refused config fails here the same way.
   if (c.action_dim < 1) throw Error("network: action_dim must be >= 1");
-  if (c.critics != 1 && c.critics != 2) throw Error("network: critics must be 1 or 2");
   const auto torso = torso_layers(c);
   const std::vector<LayerShape> actor = {linear(c.features, c.head_hidden),
                                          linear(c.head_hidden, c.action_dim)};
@@ -76,7 +75,7 @@ std::vector<PartShape> layer_shapes(const NetConfig& c) {
   if (!c.consolidated) parts.push_back({"critic_torso", torso});
   parts.push_back({"actor", actor});
   parts.push_back({"critic", critic});
-  if (c.critics == 2) {
+  if (c.twin_critics) {
     if (!c.consolidated) parts.push_back({"critic2_torso", torso});
     parts.push_back({"critic2", critic});
   }

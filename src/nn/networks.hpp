@@ -37,9 +37,9 @@ struct NetConfig {
   std::vector<std::int64_t> state_hidden{};  // extra hidden layers of the state torso
   double leaky_slope = 0.01;
   // Pixel input reordered to channels-last (NHWC) before the first conv, so oneDNN runs every
-  // conv, forward and backward, without reordering (1.2-1.5x faster per iteration, docs/benchmarks.md).
-  // The same maths; the sums are taken in another order, so results differ from NCHW in the
-  // last bits of fp32 (tests/networks_test.cpp bounds the difference).
+  // conv, forward and backward, without reordering (faster; docs/benchmarks.md). The same
+  // maths; the sums are taken in another order, so results differ from NCHW in the last bits
+  // of fp32 (tests/learner_test.cpp `ChannelsLastIsTheSameMathsAsNchw` bounds the difference).
   bool channels_last = true;
 
   int critics() const { return twin_critics ? 2 : 1; }

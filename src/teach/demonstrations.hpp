@@ -1,5 +1,5 @@
 #pragma once
-// Experience from a teacher (SPEC section 6, thesis VII): because the policy is deterministic
+// Experience from a teacher (thesis section VII; docs/teachers.md): because the policy is deterministic
 // and the critic learns off-policy, what a scripted controller or a person did can fill replay
 // memory. A demonstration episode is stored as (seed, actions) only: the environments are
 // deterministic, so replaying the actions from reset(seed) regenerates every observation, and

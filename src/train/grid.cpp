@@ -52,7 +52,7 @@ void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
   c.validate();
   GridRun r;
   r.group = c.run.env + "-" + to_string(c.run.observation);
-  r.variant = c.variant();
+  r.variant = c.variant().to_string();
   r.seed = seed;
   r.dir = (fs::path(root) / r.group / r.variant / ("seed" + std::to_string(seed))).string();
   const fs::path cfg = fs::path(r.dir) / "config.toml";

@@ -111,9 +111,9 @@ void TrainConfig::validate() const {
   if (learner.target_period == 0 && learner.tau == 0)
     throw Error("agent.target_period = 0 and agent.tau = 0: the target networks would never "
                 "update (set one of them)");
-  const auto e = env::make_env(run.env, env_settings);  // throws for bad env.* settings
+  const env::EnvSpec spec = env::env_spec(run.env, env_settings);  // Error for bad env.* settings
   if (!run.demonstrations.empty()) {
-    teach::check_compatible(teach::read_demonstrations(run.demonstrations), e->spec());
+    teach::check_compatible(teach::read_demonstrations(run.demonstrations), spec);
   } else if (replay.demo_fraction > 0) {
     throw Error("agent.demo_fraction > 0 needs run.demonstrations (a teacher file)");
   }
@@ -138,18 +138,19 @@ int TrainConfig::resolved_threads() const {
   return pixels() ? 2 : 1;
 }
 
-std::string TrainConfig::variant() const {
-  const bool baseline = net.twin_critics || learner.tau > 0 ||
-                        exploration.kind != agent::Exploration::Epsilon;
-  const std::string rule = agent::to_string(learner.rule);
-  // One Adam over the summed gradient is another algorithm than the thesis's C-DACN.
-  const std::string mode = net.consolidated && net.routing == nn::TorsoRouting::Both &&
-                                   learner.torso_update == agent::TorsoUpdate::Summed
-                               ? "-summed"
-                               : "";
-  if (!baseline) return std::string(net.consolidated ? "C-DACN-" : "DACN-") + rule + mode;
-  return std::string(net.consolidated ? "C-" : "") + (net.twin_critics ? "TD3" : "DDPG") +
-         (rule == "G" ? "" : "-" + rule) + mode;
+agent::Variant TrainConfig::variant() const {
+  agent::Variant v;
+  // Twin critics make it TD3; soft targets or noise exploration with one critic DDPG.
+  if (net.twin_critics) v.algorithm = agent::Algorithm::TD3;
+  else if (learner.tau > 0 || exploration.kind != agent::Exploration::Epsilon)
+    v.algorithm = agent::Algorithm::DDPG;
+  v.consolidated = net.consolidated;
+  v.rule = learner.rule;
+  // One Adam over the summed gradient is another algorithm than the thesis's C-DACN; it only
+  // differs where both losses train the shared torso.
+  v.summed = net.consolidated && net.routing == nn::TorsoRouting::Both &&
+             learner.torso_update == agent::TorsoUpdate::Summed;
+  return v;
 }
 
 namespace {
@@ -189,10 +190,10 @@ std::string TrainConfig::to_toml() const {
   }
   // The environment's full resolved settings, not only the overrides.
   if (!run.demonstrations.empty()) runt.emplace_back("demonstrations", run.demonstrations);
-  const auto env = env::make_env(run.env, env_settings);
-  for (const auto& [key, value] : env->spec().config.items()) envt.emplace_back(key, value);
+  const env::EnvSpec spec = env::env_spec(run.env, env_settings);  // outlives the loop below
+  for (const auto& [key, value] : spec.config.items()) envt.emplace_back(key, value);
   std::ostringstream os;
-  os << "# cdacn training configuration (" << variant() << ")\n";
+  os << "# cdacn training configuration (" << variant().to_string() << ")\n";
   toml_section(os, "run", runt);
   toml_section(os, "agent", agent);
   toml_section(os, "env", envt);

@@ -10,6 +10,7 @@
 #include "agent/exploration.hpp"
 #include "agent/learner.hpp"
 #include "agent/replay_config.hpp"
+#include "agent/variant.hpp"
 #include "core/names.hpp"
 #include "core/params.hpp"
 #include "nn/networks.hpp"
@@ -60,10 +61,10 @@ struct TrainConfig {
   // sizes (from the environment), the learner's noise seed (from run.seed).
   nn::NetConfig net_config(std::int64_t obs_dim, std::int64_t action_dim) const;
   agent::LearnerConfig learner_config() const;
-  // The thesis's name of this run's algorithm (agent::Variant): C-DACN-G, DACN-TD, ...; twin
-  // critics make it TD3, soft targets or noise exploration DDPG; "-summed" marks a shared torso
-  // trained by one Adam on the summed gradient.
-  std::string variant() const;
+  // This run's algorithm in the thesis's naming (C-DACN-G, DACN-TD, ...; TD3 with twin critics,
+  // DDPG with soft targets or noise exploration; "-summed" for a shared torso trained by one
+  // Adam on the summed gradient): agent::Variant::to_string().
+  agent::Variant variant() const;
 
   std::string to_toml() const;
 };

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/allocator.hpp"
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/rng.hpp"
 #include "env/registry.hpp"
@@ -34,16 +35,6 @@ void prepare_output_dir(const std::string& dir) {
 }
 
 namespace {
-
-void write_file_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream os(tmp, std::ios::binary);
-    os << text;
-    if (!os) throw Error("cannot write " + tmp.string());
-  }
-  fs::rename(tmp, path);
-}
 
 std::string read_file(const fs::path& path) {
   std::ifstream is(path, std::ios::binary);
@@ -83,10 +74,8 @@ class Run {
     const TrainOutcome outcome =
         cfg_.pixels() ? algorithm2<std::uint8_t>(resume) : algorithm2<float>(resume);
     if (!outcome.finished) return outcome;
-    const fs::path model = fs::path(out_) / "model.pt";
-    const fs::path tmp = model.string() + ".tmp";
-    torch::save(learner_->online(), tmp.string());
-    fs::rename(tmp, model);
+    write_file_atomically(fs::path(out_) / "model.pt",
+                          [&](std::ostream& os) { torch::save(learner_->online(), os); });
     remove_checkpoints(out_);
     return outcome;
   }
@@ -218,11 +207,9 @@ class Run {
     p.log_sizes = log_->sizes();
     write_checkpoint(out_, [&](const fs::path& dir) {
       save_learner_state(*learner_, dir / "state.pt");
-      std::ofstream replay_file(dir / "replay.bin", std::ios::binary);
-      memory.replay().save(replay_file);
-      std::ofstream progress(dir / "progress.json");
-      progress << progress_to_json(p) << '\n';
-      if (!progress) throw Error("cannot write " + (dir / "progress.json").string());
+      write_file_atomically(dir / "replay.bin",
+                            [&](std::ostream& os) { memory.replay().save(os); });
+      write_file_atomically(dir / "progress.json", progress_to_json(p) + "\n");
     });
   }
 
@@ -331,10 +318,10 @@ LoadedRun load_run(const std::string& run_dir) {
   r.config = load_recorded_config(cfg_path.string());
   r.config.validate();
   configure_compute(r.config);
-  const auto env = env::make_env(r.config.run.env, r.config.env_settings);
-  const std::int64_t obs_dim = static_cast<std::int64_t>(env->spec().observation.size());
-  r.learner = std::make_unique<agent::Learner>(
-      r.config.net_config(obs_dim, env->spec().action_dim), r.config.learner_config());
+  const env::EnvSpec spec = env::env_spec(r.config.run.env, r.config.env_settings);
+  const std::int64_t obs_dim = static_cast<std::int64_t>(spec.observation.size());
+  r.learner = std::make_unique<agent::Learner>(r.config.net_config(obs_dim, spec.action_dim),
+                                               r.config.learner_config());
   try {
     torch::load(r.learner->online(), model.string());
   } catch (const c10::Error& e) {
