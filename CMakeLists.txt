@@ -19,6 +19,7 @@ find_package(tomlplusplus REQUIRED)     # libtomlplusplus-dev
 find_package(nlohmann_json REQUIRED)    # nlohmann-json3-dev
 find_package(PNG REQUIRED)              # libpng-dev
 find_package(GIF REQUIRED)              # libgif-dev
+find_package(OpenSSL REQUIRED)          # libssl-dev: SHA-256 of checkpoints and models
 
 # -Wno-restrict: GCC 12 false positive in std::string concatenation (GCC bug 105329).
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
@@ -36,7 +37,7 @@ list(APPEND CDACN_CORE_SOURCES ${CDACN_CORE_AGENT_SOURCES})
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(cdacn_core PUBLIC
-  nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus PNG::PNG GIF::GIF)
+  nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus PNG::PNG GIF::GIF OpenSSL::Crypto)
 
 file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp src/train/*.cpp
   src/bench/*.cpp)
@@ -61,7 +62,7 @@ if(CDACN_BUILD_TESTS)
     teacher_training_test
     train_test)
   # Tests that run the real `cdacn` binary.
-  set(CDACN_CLI_TESTS bench_test checkpoint_test cli_test grid_test report_test teach_cli_test train_test)
+  set(CDACN_CLI_TESTS bench_test checkpoint_test cli_test grid_test output_safety_test report_test teach_cli_test train_test)
   foreach(src ${CDACN_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})

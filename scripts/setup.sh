@@ -12,6 +12,7 @@ PACKAGES=(
   libtomlplusplus-dev   # config files (TOML)
   nlohmann-json3-dev    # JSON
   libpng-dev libgif-dev # images: PNG frames, GIF videos
+  libssl-dev            # SHA-256 checksums of checkpoints and models (OpenSSL)
   libgtest-dev          # tests
   libbenchmark-dev      # micro-benchmarks
   gnuplot-nox           # cdacn report: figures (PNG)

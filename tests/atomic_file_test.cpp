@@ -3,16 +3,19 @@
 // temporary behind.
 #include <gtest/gtest.h>
 
+#include <cerrno>
 #include <filesystem>
 #include <functional>
 #include <stdexcept>
 #include <string>
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/file_io.hpp"
 #include "test_util.hpp"
 
 namespace cdacn {
@@ -138,20 +141,19 @@ TEST(AtomicFile, TemporaryThatCannotBeCreatedKeepsTheOldTarget) {
   EXPECT_TRUE(fs::is_directory(temporary_path(target)));
 }
 
-// A disk that fills up: /dev/full accepts the open and fails every write, which the stream
-// only reports at the final flush or close. It cannot be renamed over, so the check after
-// close must be what catches it. The temporary is the symlink "<target>.tmp" -> /dev/full.
-TEST(AtomicFile, FailureAtCloseIsAnErrorAndNothingIsRenamed) {
+// A device that fails every write (/dev/full) behind a file descriptor: the first failed
+// write is remembered and commit() reports it with the system's reason. (A real full disk is
+// tests/file_io_test.cpp, FullDisk.)
+TEST(AtomicFile, FailedWritesAreReportedAtCommitWithTheReason) {
   if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
-  TempDir dir;
-  const fs::path target = dir.file("out.txt");
-  write_file_atomically(target, std::string_view("old"));
-  fs::create_symlink("/dev/full", temporary_path(target));
-  const std::string msg =
-      error_of([&] { write_file_atomically(target, std::string_view("small")); }, target);
-  EXPECT_NE(msg.find("failed"), std::string::npos) << msg;
-  EXPECT_EQ(read_file(target), "old");
-  expect_only(dir.path(), "out.txt");  // the temporary (the symlink) was removed
+  const int fd = ::open("/dev/full", O_WRONLY);
+  ASSERT_GE(fd, 0);
+  FdStreamBuf buf(fd);
+  std::ostream os(&buf);
+  os << std::string(100000, 'x');
+  EXPECT_TRUE(os.good());  // the stream never fails (LibTorch's writer would abort)
+  EXPECT_EQ(buf.flush_and_error(), ENOSPC);
+  ::close(fd);
 }
 
 TEST(AtomicFile, ObjectWithoutCommitLeavesNothing) {
@@ -172,14 +174,17 @@ TEST(AtomicFile, ObjectWithoutCommitLeavesNothing) {
   EXPECT_EQ(read_file(target), "kept");
 }
 
-TEST(AtomicFile, RenameFailureIsAnErrorAndRemovesTheTemporary) {
+// Something that is not a regular file appears under the target's name while the file is
+// written: commit() refuses to rename over it and removes the temporary.
+TEST(AtomicFile, ADirectoryAppearingAtTheTargetIsNotReplaced) {
   TempDir dir;
   const fs::path target = dir.file("taken");
+  AtomicFile f(target);
+  f.stream() << "x";
   fs::create_directory(target);
-  fs::create_directory(target / "child");  // a non-empty directory cannot be renamed over
-  const std::string msg =
-      error_of([&] { write_file_atomically(target, std::string_view("x")); }, target);
-  EXPECT_NE(msg.find("rename"), std::string::npos) << msg;
+  fs::create_directory(target / "child");
+  const std::string msg = error_of([&] { f.commit(); }, target);
+  EXPECT_NE(msg.find("not a regular file"), std::string::npos) << msg;
   EXPECT_TRUE(fs::is_directory(target / "child"));
   EXPECT_FALSE(fs::exists(temporary_path(target)));
 }

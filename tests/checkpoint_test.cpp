@@ -8,16 +8,20 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
+#include "core/hash.hpp"
+#include "core/run_lock.hpp"
 #include "test_util.hpp"
 #include "train/checkpoint.hpp"
 #include "train/train_config.hpp"
@@ -57,6 +61,15 @@ void expect_same_results(const fs::path& a, const fs::path& b) {
   EXPECT_EQ(read(a / "metrics.csv"), read(b / "metrics.csv"));
   EXPECT_EQ(read(a / "episodes.csv"), read(b / "episodes.csv"));
   EXPECT_FALSE(read(a / "metrics.csv").empty());
+}
+
+// After a deliberate edit of a checkpoint file, records its new size and SHA-256 in the
+// manifest, as a consistent (but wrong) checkpoint would have it.
+void reseal(const fs::path& checkpoint, const std::string& name) {
+  auto manifest = nlohmann::json::parse(read(checkpoint / "manifest.json"));
+  manifest["files"][name] = {{"bytes", fs::file_size(checkpoint / name)},
+                             {"sha256", sha256_file(checkpoint / name)}};
+  std::ofstream(checkpoint / "manifest.json") << manifest.dump(1) << '\n';
 }
 
 class Resume : public ::testing::TestWithParam<std::string> {};
@@ -142,7 +155,112 @@ TEST_F(BadCheckpoint, CorruptStateWithTheRightSize) {
   std::string bytes = read(ckpt("state.pt"));
   for (std::size_t i = 0; i < bytes.size(); i += 97) bytes[i] = static_cast<char>(~bytes[i]);
   std::ofstream(ckpt("state.pt"), std::ios::binary) << bytes;
+  expect_refused("does not match its SHA-256");
+  // Even with a manifest that agrees, LibTorch's refusal is a one-line error.
+  reseal(fs::path(run_) / "checkpoint", "state.pt");
   expect_refused("cannot load");
+}
+
+// One flipped byte anywhere in any file of the checkpoint is found before anything is loaded
+// (LibTorch does not verify its zip checksums; progress.json can stay valid JSON).
+TEST_F(BadCheckpoint, AByteFlippedInAnyFileIsRejected) {
+  for (const std::string name : {"state.pt", "replay.bin", "progress.json", "manifest.json"}) {
+    const std::string original = read(ckpt(name));
+    for (const double where : {0.0, 0.013, 0.5, 0.77, 0.999}) {
+      std::string bytes = original;
+      const auto at = static_cast<std::size_t>(where * static_cast<double>(bytes.size() - 1));
+      bytes[at] = static_cast<char>(bytes[at] ^ 0x10);
+      std::ofstream(ckpt(name), std::ios::binary) << bytes;
+      SCOPED_TRACE(name + " byte " + std::to_string(at));
+      expect_refused(name == "manifest.json" ? "checkpoint" : "does not match its SHA-256");
+    }
+    std::ofstream(ckpt(name), std::ios::binary) << original;
+  }
+  ASSERT_TRUE(resume(run_).finished);  // the restored checkpoint is whole again
+}
+
+// Files of a checkpoint of the same configuration taken at another moment: each swap is found.
+TEST_F(BadCheckpoint, FilesSwappedInFromAnotherRunAreRejected) {
+  const std::string other = root_ + "/other";
+  ASSERT_FALSE(train(small(), other, stop_at(450)).finished);
+  for (const std::string name : {"state.pt", "replay.bin", "progress.json"}) {
+    const std::string mine = read(ckpt(name));
+    fs::copy_file(fs::path(other) / "checkpoint" / name, ckpt(name),
+                  fs::copy_options::overwrite_existing);
+    SCOPED_TRACE(name);
+    expect_refused("checkpoint");
+    std::ofstream(ckpt(name), std::ios::binary) << mine;
+  }
+}
+
+// Valid JSON, resealed, but not a state this run can be in: each field is checked.
+TEST_F(BadCheckpoint, ProgressFieldsOutsideTheRunAreRejected) {
+  const std::string original = read(ckpt("progress.json"));
+  const auto edit = [&](const std::function<void(nlohmann::json&)>& change) {
+    auto j = nlohmann::json::parse(original);
+    change(j);
+    std::ofstream(ckpt("progress.json")) << j.dump() << '\n';
+    reseal(fs::path(run_) / "checkpoint", "progress.json");
+  };
+  edit([](nlohmann::json& j) { j["iteration"] = 1'000'000'000'000LL; });
+  expect_refused("inconsistent: iteration");
+  edit([](nlohmann::json& j) { j["iteration"] = 900; });  // the last one: never checkpointed
+  expect_refused("inconsistent: iteration");
+  edit([](nlohmann::json& j) { j["eval_index"] = j["eval_index"].get<int>() + 1; });
+  expect_refused("inconsistent: eval_index");
+  edit([](nlohmann::json& j) { j["episode_count"] = j["episode_count"].get<int>() + 1; });
+  expect_refused("episodes.csv does not hold");
+  edit([](nlohmann::json& j) { j["learner_updates"] = -1; });
+  expect_refused("inconsistent: learner_updates");
+  edit([](nlohmann::json& j) { j["episode_actions"].push_back({0.5}); });
+  expect_refused("inconsistent: episode_actions");
+  edit([](nlohmann::json& j) { j["episode_actions"][0][0] = 7.0; });
+  expect_refused("outside [-1, 1]");
+  edit([](nlohmann::json& j) { j["agent_rng"] = {0, 0, 0, 0}; });
+  expect_refused("all zeros");
+  edit([](nlohmann::json& j) { j["files"]["metrics.csv"] = 3; });
+  expect_refused("metrics.csv does not hold");
+  // A file outside the run named in "files": refused, and never truncated.
+  const std::string outside = root_ + "/outside.txt";
+  std::ofstream(outside) << "precious";
+  edit([&](nlohmann::json& j) { j["files"][outside] = 0; });
+  expect_refused("\"files\" must name");
+  edit([&](nlohmann::json& j) { j["files"].erase("timing.csv"); j["files"]["../timing.csv"] = 0; });
+  expect_refused("\"files\" must name");
+  EXPECT_EQ(read(outside), "precious");
+  std::ofstream(ckpt("progress.json")) << original;
+  reseal(fs::path(run_) / "checkpoint", "progress.json");
+  ASSERT_TRUE(resume(run_).finished);
+}
+
+// A checkpoint written before checksums existed (manifest version 1: sizes only) resumes.
+TEST_F(BadCheckpoint, AVersionOneManifestStillResumesCheckedBySize) {
+  auto manifest = nlohmann::json::parse(read(ckpt("manifest.json")));
+  EXPECT_EQ(manifest["version"], 2);
+  nlohmann::json sizes = nlohmann::json::object();
+  for (const auto& [name, entry] : manifest["files"].items()) sizes[name] = entry["bytes"];
+  std::ofstream(ckpt("manifest.json")) << nlohmann::json{
+      {"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
+  fs::resize_file(ckpt("replay.bin"), fs::file_size(ckpt("replay.bin")) - 1);
+  expect_refused("truncated");
+  std::ofstream(ckpt("manifest.json")) << nlohmann::json{
+      {"format", "cdacn-checkpoint"}, {"version", 7}, {"files", sizes}}.dump(1);
+  expect_refused("unsupported version");
+}
+
+TEST(Resume, AVersionOneCheckpointResumesExactly) {
+  const std::string root = temp_dir();
+  ASSERT_TRUE(train(small(), root + "/straight").finished);
+  const fs::path run = root + "/old";
+  ASSERT_FALSE(train(small(), run.string(), stop_at(430)).finished);
+  auto manifest = nlohmann::json::parse(read(run / "checkpoint" / "manifest.json"));
+  nlohmann::json sizes = nlohmann::json::object();
+  for (const auto& [name, entry] : manifest["files"].items()) sizes[name] = entry["bytes"];
+  std::ofstream(run / "checkpoint" / "manifest.json") << nlohmann::json{
+      {"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
+  ASSERT_TRUE(resume(run.string()).finished);
+  expect_same_results(root + "/straight", run);
+  fs::remove_all(root);
 }
 
 TEST_F(BadCheckpoint, MissingManifest) {
@@ -170,9 +288,7 @@ TEST_F(BadCheckpoint, ACheckpointFromBeforeANewKeyStillResumes) {
     progress.erase(at, key.size());
   }
   std::ofstream(ckpt("progress.json")) << progress;
-  auto manifest = nlohmann::json::parse(read(ckpt("manifest.json")));  // its size changed
-  manifest["files"]["progress.json"] = progress.size();
-  std::ofstream(ckpt("manifest.json")) << manifest.dump(1) << '\n';
+  reseal(fs::path(run_) / "checkpoint", "progress.json");  // its size changed
   const std::string straight = root_ + "/straight";
   ASSERT_TRUE(train(small(), straight).finished);
   ASSERT_TRUE(resume(run_).finished);
@@ -180,16 +296,14 @@ TEST_F(BadCheckpoint, ACheckpointFromBeforeANewKeyStillResumes) {
 }
 
 // Deletes `key` (as it appears in the text) from a checkpoint's progress.json and fixes the
-// manifest's size for it.
+// manifest's size and checksum for it.
 void erase_from_progress(const fs::path& checkpoint, const std::string& key) {
   std::string progress = read(checkpoint / "progress.json");
   const auto at = progress.find(key);
   ASSERT_NE(at, std::string::npos) << key;
   progress.erase(at, key.size());
   std::ofstream(checkpoint / "progress.json") << progress;
-  auto manifest = nlohmann::json::parse(read(checkpoint / "manifest.json"));
-  manifest["files"]["progress.json"] = progress.size();
-  std::ofstream(checkpoint / "manifest.json") << manifest.dump(1) << '\n';
+  reseal(checkpoint, "progress.json");
 }
 
 // A run made before agent.torso_update existed (its config.toml and checkpoint lack the key)
@@ -244,19 +358,30 @@ TEST(Resume, MissingOrNonRunDirectory) {
 TEST(Checkpoint, SwapKeepsTheOldOneUntilTheNewOneIsComplete) {
   const fs::path root = temp_dir();
   EXPECT_FALSE(find_checkpoint(root).has_value());
-  write_checkpoint(root, [](const fs::path& d) { std::ofstream(d / "a.txt") << "one"; });
+  const auto fill_with = [](const std::string& text) {
+    return [text](const fs::path& d) {
+      for (const char* name : kCheckpointFiles) std::ofstream(d / name) << text;
+    };
+  };
+  write_checkpoint(root, fill_with("one"));
   ASSERT_TRUE(find_checkpoint(root).has_value());
-  EXPECT_EQ(read(*find_checkpoint(root) / "a.txt"), "one");
-  // A fill that fails leaves the previous checkpoint in place.
+  EXPECT_EQ(read(*find_checkpoint(root) / "state.pt"), "one");
+  // A fill that fails leaves the previous checkpoint in place and no partial one.
   EXPECT_THROW(write_checkpoint(root, [](const fs::path& d) {
-                 std::ofstream(d / "a.txt") << "two";
+                 std::ofstream(d / "state.pt") << "two";
                  throw Error("disk full");
                }),
                Error);
-  EXPECT_EQ(read(*find_checkpoint(root) / "a.txt"), "one");
+  EXPECT_EQ(read(*find_checkpoint(root) / "state.pt"), "one");
+  EXPECT_FALSE(fs::exists(root / "checkpoint.tmp"));
+  // A manifest that lacks one of the parts is not a checkpoint.
+  write_checkpoint(root, [](const fs::path& d) { std::ofstream(d / "state.pt") << "x"; });
+  EXPECT_NE(cdacn::testing::error_of([&] { find_checkpoint(root); }).find("does not list"),
+            std::string::npos);
+  write_checkpoint(root, fill_with("one"));
   // Killed mid-swap: only checkpoint.old is left; it is still found.
   fs::rename(root / "checkpoint", root / "checkpoint.old");
-  EXPECT_EQ(read(*find_checkpoint(root) / "a.txt"), "one");
+  EXPECT_EQ(read(*find_checkpoint(root) / "state.pt"), "one");
   remove_checkpoints(root);
   EXPECT_FALSE(find_checkpoint(root).has_value());
   fs::remove_all(root);
@@ -325,6 +450,214 @@ TEST(ResumeCli, KilledOrTerminatedRunsResumeToTheSameResult) {
 
   EXPECT_EQ(run_cli("train --resume " + root + "/nowhere"), 2);
   EXPECT_EQ(run_cli("train --resume " + root + "/term --preset td3"), 2);  // exclusive
+  fs::remove_all(root);
+}
+
+// ---- A full disk (docs/training.md, "What a checkpoint guarantees") ----
+// The run is on a small tmpfs that fills up at a chosen iteration; each failure is one Error
+// with the system's reason, nothing is reported done, and the run resumes, after space is
+// freed, to the results of a run straight through. checkpoint_every = 350 and 950 iterations
+// put a checkpoint (350, 700), an evaluation (every 150), an episode end (every 200) and the
+// model (950) each on an iteration of its own.
+TrainConfig on_disk() {
+  TrainConfig c = small();
+  c.run.iterations = 950;
+  c.run.checkpoint_every = 350;
+  return c;
+}
+
+TrainHooks fill_when(cdacn::testing::SmallDisk& disk, std::int64_t at) {
+  TrainHooks h;
+  h.on_iteration = [&disk, at](std::int64_t done, agent::Learner&, const agent::TrainBatch*) {
+    if (done == at) disk.fill();
+  };
+  return h;
+}
+
+class FullDisk : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    straight_root_ = temp_dir();
+    ASSERT_TRUE(train(on_disk(), straight_root_ + "/straight").finished);
+  }
+  static void TearDownTestSuite() { fs::remove_all(straight_root_); }
+
+  // Trains on a disk that fills at `at`; expects an Error naming `fragment` and the reason;
+  // frees the space, resumes and compares with the straight run.
+  void expect_failure_then_resume(std::int64_t at, const std::string& fragment,
+                                  bool checkpoint_kept, const TrainConfig& config = on_disk(),
+                                  const std::string& straight = straight_root_ + "/straight") {
+    cdacn::testing::SmallDisk disk(64 << 20);
+    if (!disk.mounted()) GTEST_SKIP() << disk.skip_reason();
+    const std::string run = disk.file("run");
+    const std::string msg = cdacn::testing::error_of([&] { train(config, run, fill_when(disk, at)); });
+    EXPECT_NE(msg.find(fragment), std::string::npos) << msg;
+    EXPECT_NE(msg.find("No space left on device"), std::string::npos) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos);
+    EXPECT_FALSE(fs::exists(fs::path(run) / "model.pt"));
+    EXPECT_FALSE(fs::exists(fs::path(run) / "checkpoint.tmp"));
+    EXPECT_EQ(find_checkpoint(run).has_value(), checkpoint_kept);
+    disk.free_up();
+    ASSERT_TRUE(resume(run).finished);
+    expect_same_results(straight, run);
+    EXPECT_NO_THROW(load_run(run));
+  }
+
+  static std::string straight_root_;
+};
+std::string FullDisk::straight_root_;
+
+TEST_F(FullDisk, WhileWritingConfig) {
+  cdacn::testing::SmallDisk disk(64 << 20);
+  if (!disk.mounted()) GTEST_SKIP() << disk.skip_reason();
+  disk.fill();
+  const std::string run = disk.file("run");
+  const std::string msg = cdacn::testing::error_of([&] { train(on_disk(), run); });
+  EXPECT_NE(msg.find("config.toml': No space left on device"), std::string::npos) << msg;
+  EXPECT_FALSE(fs::exists(fs::path(run) / "config.toml"));
+  // The directory holds only its lock file, so the same command works once there is space.
+  for (const auto& e : fs::directory_iterator(run))
+    EXPECT_EQ(e.path().filename(), RunLock::kFileName) << e.path();
+  disk.free_up();
+  ASSERT_TRUE(train(on_disk(), run).finished);
+  expect_same_results(straight_root_ + "/straight", run);
+}
+
+// On a full tmpfs an append inside the file's last page still succeeds; only a row that needs
+// a new page fails. With an evaluation every 10 iterations metrics.csv passes 4096 bytes
+// within the run: the disk fills just before the row that crosses it.
+TEST_F(FullDisk, WhileWritingAMetricsRow) {
+  TrainConfig c = on_disk();
+  c.run.eval_every = 10;
+  const std::string straight = straight_root_ + "/every10";
+  if (!fs::exists(straight)) ASSERT_TRUE(train(c, straight).finished);
+  const std::string metrics = read(fs::path(straight) / "metrics.csv");
+  ASSERT_GT(metrics.size(), 4096u);
+  const auto line_start = metrics.rfind('\n', 4095) + 1;  // the row that crosses the page
+  const std::int64_t crossing = std::stoll(metrics.substr(line_start));
+  ASSERT_GT(crossing, 350);  // after the first checkpoint
+  expect_failure_then_resume(crossing - 1, "metrics.csv': No space left on device", true, c,
+                             straight);
+}
+
+TEST_F(FullDisk, WhileWritingTheFirstCheckpoint) {
+  expect_failure_then_resume(350, "no checkpoint at iteration 350", false);
+}
+
+TEST_F(FullDisk, WhileWritingACheckpointTheLastOneIsKept) {
+  expect_failure_then_resume(700, "no checkpoint at iteration 700", true);
+}
+
+TEST_F(FullDisk, WhileWritingTheModel) {
+  expect_failure_then_resume(950, "model.pt", true);
+}
+
+// ---- One writer per run (core/run_lock.hpp) ----
+TEST(RunLock, ASecondTrainOnAHeldDirectoryIsRefusedBeforeItLooks) {
+  const std::string root = temp_dir();
+  const std::string run = root + "/run";
+  fs::create_directories(run);
+  {
+    const RunLock held(run);  // as a concurrent `train --out` that has not written yet
+    const std::string msg = cdacn::testing::error_of([&] { train(small(), run); });
+    EXPECT_NE(msg.find("in use by another cdacn process (pid " + std::to_string(getpid())),
+              std::string::npos) << msg;
+    EXPECT_FALSE(fs::exists(fs::path(run) / "config.toml"));
+  }
+  ASSERT_FALSE(train(small(), run, stop_at(300)).finished);
+  {
+    const RunLock held(run);
+    EXPECT_NE(cdacn::testing::error_of([&] { resume(run); }).find("in use"), std::string::npos);
+  }
+  ASSERT_TRUE(resume(run).finished);
+  fs::remove_all(root);
+}
+
+// The real binary: a resume while another resume of the same run is paused mid-run is refused
+// with the holder's pid, and the run's logs hold each row once.
+TEST(ResumeCli, TwoResumesOfOneRunAtOnce) {
+  const std::string root = temp_dir();
+  ASSERT_EQ(run_cli("train " + quick_args(root + "/straight")), 0);
+  const std::string run = root + "/run";
+  const std::string marker1 = root + "/first.paused";
+  const pid_t first = spawn(quick_args(run), root + "/first.log", "CDACN_PAUSE_AT=700:" + marker1 + " ");
+  wait_for(marker1);
+  kill(first, SIGTERM);
+  int st = 0;
+  waitpid(first, &st, 0);
+  ASSERT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 128 + SIGTERM) << read(root + "/first.log");
+
+  const std::string marker2 = root + "/a.paused";
+  const pid_t a = spawn("--resume " + run, root + "/a.log", "CDACN_PAUSE_AT=1500:" + marker2 + " ");
+  wait_for(marker2);
+  const std::string b_log = root + "/b.log";
+  const int rc = std::system((std::string(CDACN_BINARY) + " train --resume " + run + " >" +
+                              b_log + " 2>&1").c_str());
+  EXPECT_EQ(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, 2);
+  const std::string b = read(b_log);
+  EXPECT_NE(b.find("cdacn: error: run directory '" + run + "' is in use by another cdacn process (pid " +
+                   std::to_string(a) + ")"), std::string::npos) << b;
+  EXPECT_EQ(std::count(b.begin(), b.end(), '\n'), 1) << b;
+  // A fresh run into the same directory is refused the same way, before anything is printed.
+  EXPECT_EQ(run_cli("train " + quick_args(run)), 2);
+  kill(a, SIGTERM);
+  waitpid(a, &st, 0);
+  EXPECT_EQ(run_cli("train --resume " + run), 0);
+  expect_same_results(root + "/straight", run);
+  fs::remove_all(root);
+}
+
+// SIGTERM on a full disk: the checkpoint cannot be written, which is said in one line with
+// exit 2 (not "checkpoint written"); the previous one is intact and resumes exactly.
+TEST(ResumeCli, StoppedOnAFullDisk) {
+  cdacn::testing::SmallDisk disk(64 << 20);
+  if (!disk.mounted()) GTEST_SKIP() << disk.skip_reason();
+  const std::string root = temp_dir();
+  ASSERT_EQ(run_cli("train " + quick_args(root + "/straight")), 0);
+  const std::string run = disk.file("run");
+  const std::string marker = root + "/paused";
+  const pid_t p = spawn(quick_args(run), root + "/log", "CDACN_PAUSE_AT=1234:" + marker + " ");
+  wait_for(marker);
+  disk.fill();
+  kill(p, SIGTERM);
+  int st = 0;
+  waitpid(p, &st, 0);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 2);
+  const std::string log = read(root + "/log");
+  EXPECT_EQ(log.find("checkpoint written"), std::string::npos) << log;
+  EXPECT_NE(log.find("cdacn: error: no checkpoint at iteration 1234"), std::string::npos) << log;
+  EXPECT_NE(log.find("No space left on device"), std::string::npos) << log;
+  EXPECT_EQ(nlohmann::json::parse(read(fs::path(run) / "checkpoint" / "progress.json"))["iteration"],
+            1200);
+  disk.free_up();
+  EXPECT_EQ(run_cli("train --resume " + run), 0);
+  expect_same_results(root + "/straight", run);
+  fs::remove_all(root);
+}
+
+// A model.pt that is not the one written is never loaded by eval (or video, which loads the
+// same way): one line, exit 2.
+TEST(ResumeCli, EvalRefusesAFlippedModel) {
+  const std::string root = temp_dir();
+  ASSERT_TRUE(train(small(), root + "/run").finished);
+  const fs::path model = fs::path(root) / "run" / "model.pt";
+  ASSERT_TRUE(fs::exists(checksum_sidecar(model)));
+  EXPECT_EQ(run_cli("eval --run " + root + "/run --steps 10"), 0);
+  std::string bytes = read(model);
+  bytes[bytes.size() / 2] = static_cast<char>(bytes[bytes.size() / 2] ^ 1);
+  std::ofstream(model, std::ios::binary) << bytes;
+  const std::string log = root + "/eval.log";
+  const int rc = std::system((std::string(CDACN_BINARY) + " eval --run " + root + "/run >" + log +
+                              " 2>&1").c_str());
+  EXPECT_EQ(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, 2);
+  const std::string said = read(log);
+  EXPECT_NE(said.find("does not match its checksum"), std::string::npos) << said;
+  EXPECT_EQ(std::count(said.begin(), said.end(), '\n'), 1) << said;
+  EXPECT_NE(cdacn::testing::error_of([&] { load_run(root + "/run"); }).find("checksum"),
+            std::string::npos);
+  fs::remove(checksum_sidecar(model));
+  EXPECT_NE(cdacn::testing::error_of([&] { load_run(root + "/run"); }).find("has no checksum file"),
+            std::string::npos);
   fs::remove_all(root);
 }
 

@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
+#include "core/run_lock.hpp"
 #include "test_util.hpp"
 #include "train/grid.hpp"
 
@@ -200,6 +201,58 @@ TEST(GridCli, StoppedAndRestartedGridEqualsOneStraightThrough) {
     }
   EXPECT_EQ(run_cli("grid --out " + root + " --rules X"), 2);
   EXPECT_EQ(run_cli("grid --out " + root + " --seeds 0"), 2);
+  fs::remove_all(root);
+}
+
+// A grid killed with SIGKILL cannot forward anything, yet its runs must not go on beside the
+// next grid: each child gets SIGTERM when the grid dies (PR_SET_PDEATHSIG), writes its
+// checkpoint and exits; while it still runs, a second grid on the same directory is refused
+// with the run and its pid, before it starts anything.
+TEST(GridCli, AKilledGridTakesItsRunsWithItAndNoSecondGridWritesBesideThem) {
+  const std::string one_run =
+      "grid --envs pendulum --observation state --rules G --arch consolidated --seeds 1 "
+      "--set run.iterations=1500 --set run.eval_every=250 --set run.eval_steps=50 "
+      "--set agent.warmup=100 --set agent.eps_decay=1000 --set run.checkpoint_every=200 --out ";
+  const std::string root = temp_dir();
+  ASSERT_EQ(run_cli(one_run + root + "/straight"), 0);
+  const std::string marker = root + "/paused";
+  const pid_t grid = fork();
+  if (grid == 0) {
+    const std::string cmd = "CDACN_PAUSE_AT=700:" + marker + " exec " + CDACN_BINARY + " " +
+                            one_run + root + "/killed >/dev/null 2>&1";
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (!fs::exists(marker) && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(fs::exists(marker));
+  const std::string run = root + "/killed/pendulum-state/C-DACN-G/seed0";
+  const auto child = RunLock::holder(run);
+  ASSERT_TRUE(child.has_value());
+  EXPECT_NE(*child, grid);
+
+  const std::string second_log = root + "/second.log";
+  const int rc = std::system((std::string(CDACN_BINARY) + " " + one_run + root + "/killed >" +
+                              second_log + " 2>&1").c_str());
+  EXPECT_EQ(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, 2);
+  const std::string said = read(second_log);
+  EXPECT_NE(said.find("cdacn: error: grid: " + run + " is in use by another cdacn process (pid " +
+                      std::to_string(*child) + ")"), std::string::npos) << said;
+  EXPECT_EQ(said.find("start"), std::string::npos) << said;  // nothing was launched
+
+  kill(grid, SIGKILL);
+  waitpid(grid, nullptr, 0);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(1);
+  while (RunLock::holder(run) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_FALSE(RunLock::holder(run).has_value()) << "the killed grid's run is still running";
+  EXPECT_EQ(nlohmann::json::parse(read(fs::path(run) / "checkpoint" / "progress.json"))["iteration"],
+            700);
+  ASSERT_EQ(run_cli(one_run + root + "/killed"), 0);
+  const fs::path rel = "pendulum-state/C-DACN-G/seed0";
+  EXPECT_EQ(read(fs::path(root) / "straight" / rel / "metrics.csv"), read(fs::path(run) / "metrics.csv"));
+  EXPECT_EQ(read(fs::path(root) / "straight" / rel / "episodes.csv"), read(fs::path(run) / "episodes.csv"));
   fs::remove_all(root);
 }
 

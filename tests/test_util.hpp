@@ -1,11 +1,16 @@
 #pragma once
 // Helpers shared by the tests: a fresh temporary directory, whole-file reads, error messages.
+#include <sys/mount.h>
+
+#include <cerrno>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 #include <iterator>
+#include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -44,6 +49,47 @@ class TempDir {
 
  private:
   std::filesystem::path path_;
+};
+
+// A small file system of its own (a tmpfs of `bytes`) mounted on a fresh temporary directory,
+// to fill up on purpose: writes there fail with ENOSPC as on a full disk. Mounting needs root
+// (CAP_SYS_ADMIN); mounted() says whether it worked, and tests skip with skip_reason()
+// otherwise.
+class SmallDisk {
+ public:
+  explicit SmallDisk(std::size_t bytes) : dir_("cdacn-disk") {
+    const std::string options = "size=" + std::to_string(bytes) + ",mode=0755";
+    mounted_ = ::mount("tmpfs", dir_.path().c_str(), "tmpfs", 0, options.c_str()) == 0;
+    if (!mounted_) reason_ = std::string("cannot mount a tmpfs: ") + std::strerror(errno);
+  }
+  ~SmallDisk() {
+    if (mounted_) ::umount2(dir_.path().c_str(), MNT_DETACH);
+  }
+  SmallDisk(const SmallDisk&) = delete;
+  SmallDisk& operator=(const SmallDisk&) = delete;
+  bool mounted() const { return mounted_; }
+  const std::string& skip_reason() const { return reason_; }
+  std::string file(const std::string& name) const { return dir_.file(name); }
+  const std::filesystem::path& path() const { return dir_.path(); }
+
+  // Writes a filler file until the file system is full (every byte taken).
+  void fill() {
+    std::FILE* f = std::fopen(file(".filler").c_str(), "ab");
+    if (!f) return;
+    std::setvbuf(f, nullptr, _IONBF, 0);
+    const std::string block(4096, 'x');
+    while (std::fwrite(block.data(), 1, block.size(), f) == block.size()) {
+    }
+    while (std::fwrite(block.data(), 1, 1, f) == 1) {
+    }
+    std::fclose(f);
+  }
+  void free_up() { std::filesystem::remove(file(".filler")); }
+
+ private:
+  TempDir dir_;
+  bool mounted_ = false;
+  std::string reason_;
 };
 
 // The lines of a text, without their newlines.

@@ -396,6 +396,27 @@ TEST(TrainCli, BadConfigsAreOneLineErrorsAndCreateNothing) {
   fs::remove_all(root);
 }
 
+// Errors that need the output directory or the demonstrations file come before the banner
+// and before --out is created.
+TEST(TrainCli, OutputAndDemonstrationErrorsComeBeforeAnythingIsPrintedOrMade) {
+  const std::string root = temp_dir();
+  fs::create_directories(root + "/full");
+  write(root + "/full/x", "earlier result");
+  write(root + "/demos.jsonl", "{\"not\": \"a teacher file\"}\n");
+  for (const std::string& args : std::vector<std::string>{
+           "--out " + root + "/full",
+           "--demonstrations " + root + "/demos.jsonl --out " + root + "/out",
+           "--demonstrations " + root + "/absent.jsonl --out " + root + "/out"}) {
+    const Ran r = run_cli("train --preset quick " + args, root);
+    EXPECT_EQ(r.status, 2) << args;
+    EXPECT_EQ(r.err.rfind("cdacn: error: ", 0), 0u) << args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": " << r.err;
+    EXPECT_FALSE(fs::exists(root + "/out")) << args;
+  }
+  EXPECT_EQ(read(root + "/full/x"), "earlier result");
+  fs::remove_all(root);
+}
+
 TEST(TrainCli, TrainThenEvalPrintsBothFigures) {
   const std::string root = temp_dir();
   const std::string quick_args =

@@ -7,6 +7,7 @@
 #include <iostream>
 #include <limits>
 
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/rng.hpp"
 #include "core/text.hpp"
@@ -152,9 +153,17 @@ int frame_delay_cs(const env::EnvSpec& spec) {
   return static_cast<int>(std::clamp(cs, 2.0, 65535.0));
 }
 
+void check_output_file(const std::string& path, bool force) {
+  std::error_code ec;
+  const auto st = std::filesystem::symlink_status(path, ec);
+  if (st.type() == std::filesystem::file_type::not_found) return;
+  // --force replaces an earlier output, never a device, a folder or a link's target.
+  require_replaceable(path);
+  if (!force) throw Error("'" + path + "' already exists (use --force to overwrite it)");
+}
+
 void prepare_output_file(const std::string& path, bool force) {
-  if (!force && std::filesystem::exists(path))
-    throw Error("'" + path + "' already exists (use --force to overwrite it)");
+  check_output_file(path, force);
   const auto parent = std::filesystem::path(path).parent_path();
   std::error_code ec;
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);

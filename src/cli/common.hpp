@@ -76,7 +76,11 @@ int view_height(const env::EnvSpec& spec, View view);
 int frame_delay_cs(const env::EnvSpec& spec);
 
 // Refuses an existing file (Error "'FILE' already exists (use --force to overwrite it)")
-// unless force, and creates the file's missing parent folders.
+// unless force, and anything at `path` that is not a regular file even with force (a device,
+// a directory, a symbolic link: "'X' is a character device, not a regular file ..."). Creates
+// nothing.
+void check_output_file(const std::string& path, bool force);
+// check_output_file, then creates the file's missing parent folders.
 void prepare_output_file(const std::string& path, bool force);
 
 // Default episode length for videos: the env's time limit, at most 1000 steps.

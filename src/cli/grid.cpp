@@ -3,6 +3,7 @@
 // ones, so a grid can be stopped (Ctrl-C, SIGTERM, a reboot) and started again with the same
 // command. Each run's output goes to GRID/<group>/<variant>/seed<k>.log.
 #include <fcntl.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,7 +12,6 @@
 #include <csignal>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <sstream>
@@ -19,7 +19,10 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/file_io.hpp"
+#include "core/run_lock.hpp"
 #include "train/grid.hpp"
 
 namespace cdacn::cli {
@@ -88,34 +91,53 @@ std::string self_path() {
   return p.string();
 }
 
-// Starts `cdacn train` for one run, output to its log file.
+// Error when another process (a grid started twice, a killed grid's last child) holds the
+// lock of one of the runs: the grid must never write a run beside it.
+void require_unlocked(const train::GridRun& run) {
+  if (const auto pid = RunLock::holder(run.dir))
+    throw Error("grid: " + run.dir + " is in use by another cdacn process" +
+                (*pid > 0 ? " (pid " + std::to_string(*pid) + ")" : std::string()) +
+                "; stop it or wait for it, then run the grid again");
+}
+
+// Starts `cdacn train` for one run, output to its log file. The child gets SIGTERM when the
+// grid dies, however it dies (PR_SET_PDEATHSIG): it writes its checkpoint and exits instead
+// of running on beside the next grid.
 pid_t launch(const std::string& exe, const train::GridRun& run) {
   const fs::path dir(run.dir);
-  fs::create_directories(dir.parent_path());
+  std::error_code ec;
+  fs::create_directories(dir.parent_path(), ec);
+  if (ec) throw Error("cannot create " + dir.parent_path().string() + ": " + ec.message());
   std::vector<std::string> args{exe, "train"};
   if (run.status == train::RunStatus::Interrupted) {
     args.insert(args.end(), {"--resume", run.dir});
   } else {
     const std::string spec = run.dir + ".toml";
-    std::ofstream(spec) << run.config.to_toml();
+    write_file_atomically(spec, run.config.to_toml());
     args.insert(args.end(), {"--config", spec, "--out", run.dir});
   }
   const std::string log = run.dir + ".log";
+  const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) throw Error("cannot write '" + log + "': " + system_reason(errno));
+  const pid_t parent = getpid();
   const pid_t pid = fork();
-  if (pid < 0) throw Error(std::string("cannot start a run: ") + std::strerror(errno));
+  if (pid < 0) {
+    close(fd);
+    throw Error(std::string("cannot start a run: ") + std::strerror(errno));
+  }
   if (pid == 0) {
-    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-    if (fd >= 0) {
-      dup2(fd, STDOUT_FILENO);
-      dup2(fd, STDERR_FILENO);
-      close(fd);
-    }
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent) _exit(128 + SIGTERM);  // the grid died before prctl took effect
+    dup2(fd, STDOUT_FILENO);  // dup2 clears O_CLOEXEC on the copies
+    dup2(fd, STDERR_FILENO);
+    close(fd);
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
     execv(exe.c_str(), argv.data());
     _exit(127);
   }
+  close(fd);
   return pid;
 }
 
@@ -143,6 +165,8 @@ int run_grid(const GridOptions& o) {
     return kExitOk;
   }
 
+  for (const auto& r : runs)
+    if (r.status != train::RunStatus::Finished) require_unlocked(r);
   const std::string exe = self_path();
   g_grid_stop = 0;
   // Without SA_RESTART, so a signal interrupts waitpid() below and is passed on at once.

@@ -162,9 +162,14 @@ int run_train(const TrainOptions& o) {
       !o.out.empty() ? o.out
                      : "runs/" + o.preset + "-" + cfg.variant().to_string() + "-seed" +
                            std::to_string(cfg.run.seed) + "-" + timestamp();
-  std::cerr << "cdacn train: " << cfg.variant().to_string() << " on " << cfg.run.env << " (" << train::to_string(cfg.run.observation)
-            << "), " << cfg.run.iterations << " iterations, output " << out << "\n";
-  return report(train::train(cfg, out, console_hooks(cfg)), out);
+  train::TrainHooks hooks = console_hooks(cfg);
+  // After the output directory is claimed: an error comes before anything is printed.
+  hooks.on_start = [&] {
+    std::cerr << "cdacn train: " << cfg.variant().to_string() << " on " << cfg.run.env << " ("
+              << train::to_string(cfg.run.observation) << "), " << cfg.run.iterations
+              << " iterations, output " << out << "\n";
+  };
+  return report(train::train(cfg, out, hooks), out);
 }
 
 struct EvalOptions {

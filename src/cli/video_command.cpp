@@ -36,8 +36,7 @@ int run(const VideoOptions& o) {
   const View view = parse_view(o.view);
   if (!o.steps.empty()) parse_integer(o.steps, "--steps", 1, 1'000'000);  // fail early
   // Checked before the (slow) model load, so a refused output costs nothing.
-  if (!o.force && std::filesystem::exists(o.out))
-    throw Error("'" + o.out + "' already exists (use --force to overwrite it)");
+  check_output_file(o.out, o.force);
 
   if (!std::filesystem::is_directory(o.run))
     throw Error("run directory '" + o.run + "' does not exist");

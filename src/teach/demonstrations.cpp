@@ -204,6 +204,7 @@ std::string config_difference(const nlohmann::json& file, const nlohmann::json& 
 }  // namespace
 
 void write_demonstrations(const Demonstrations& d, const std::string& path, bool force) {
+  require_replaceable(path);  // even with force: never a device, a folder or a link
   if (!force && fs::exists(path))
     throw Error("'" + path + "' already exists (use --force to overwrite it)");
   validate_for_writing(d);

@@ -6,6 +6,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/file_io.hpp"
 #include "core/hash.hpp"
 
 namespace cdacn::train {
@@ -15,54 +16,92 @@ namespace fs = std::filesystem;
 namespace {
 const char* const kManifest = "manifest.json";
 const char* const kFormat = "cdacn-checkpoint";
-constexpr int kVersion = 1;
+// Version 1 recorded sizes; version 2 adds each file's SHA-256. Version 1 checkpoints, written
+// before the checksums, are still resumed, checked by size only (docs/training.md).
+constexpr int kVersion = 2;
 
 fs::path current(const fs::path& run) { return run / "checkpoint"; }
 fs::path building(const fs::path& run) { return run / "checkpoint.tmp"; }
 fs::path previous(const fs::path& run) { return run / "checkpoint.old"; }
 
-void validate(const fs::path& dir) {
-  const fs::path manifest = dir / kManifest;
+nlohmann::json read_manifest(const fs::path& manifest) {
   std::ifstream is(manifest);
-  if (!is) throw Error("checkpoint " + dir.string() + " is incomplete (no manifest.json)");
-  nlohmann::json j;
+  if (!is) throw Error("checkpoint " + manifest.parent_path().string() +
+                       " is incomplete (no manifest.json)");
   try {
-    is >> j;
+    return nlohmann::json::parse(is);
   } catch (const nlohmann::json::exception&) {
     throw Error("checkpoint " + manifest.string() + " is corrupt (not JSON)");
   }
-  if (!j.is_object() || j.value("format", "") != kFormat || !j.contains("files") ||
+}
+
+void validate(const fs::path& dir) {
+  const fs::path manifest = dir / kManifest;
+  const nlohmann::json j = read_manifest(manifest);
+  if (!j.is_object() || !j.contains("format") || j["format"] != kFormat || !j.contains("files") ||
       !j["files"].is_object())
     throw Error("checkpoint " + manifest.string() + " is not a cdacn checkpoint manifest");
-  if (j.value("version", 0) != kVersion)
+  const auto version = j.value("version", nlohmann::json()).is_number_integer()
+                           ? j["version"].get<int>() : 0;
+  if (version != 1 && version != kVersion)
     throw Error("checkpoint " + manifest.string() + " has an unsupported version");
-  for (const auto& [name, size] : j["files"].items()) {
+  for (const char* required : kCheckpointFiles)
+    if (!j["files"].contains(required))
+      throw Error("checkpoint " + manifest.string() + " does not list " + required);
+  for (const auto& [name, entry] : j["files"].items()) {
+    if (name.empty() || name.find('/') != std::string::npos || name == "." || name == "..")
+      throw Error("checkpoint " + manifest.string() + " names a file outside the checkpoint");
+    const nlohmann::json size = version == 1 ? entry : entry.value("bytes", nlohmann::json());
+    const fs::path file = dir / name;
     std::error_code ec;
-    const auto actual = fs::file_size(dir / name, ec);
+    const auto actual = fs::file_size(file, ec);
     if (ec) throw Error("checkpoint " + dir.string() + " is missing " + name);
     if (!size.is_number_unsigned() || actual != size.get<std::uintmax_t>())
-      throw Error("checkpoint file " + (dir / name).string() + " is truncated or corrupt (" +
+      throw Error("checkpoint file " + file.string() + " is truncated or corrupt (" +
                   std::to_string(actual) + " bytes, manifest says " + size.dump() + ")");
+    if (version == 1) continue;
+    const nlohmann::json sum = entry.value("sha256", nlohmann::json());
+    if (!sum.is_string() || sha256_file(file) != sum.get<std::string>())
+      throw Error("checkpoint file " + file.string() +
+                  " does not match its SHA-256 in manifest.json: corrupt or replaced");
   }
+}
+
+// Builds the checkpoint in `tmp`; everything in it is synced before the manifest is written.
+void build(const fs::path& tmp, const std::function<void(const fs::path&)>& fill) {
+  std::error_code ec;
+  fs::remove_all(tmp, ec);
+  if (ec) throw Error("cannot remove " + tmp.string() + ": " + ec.message());
+  fs::create_directories(tmp, ec);
+  if (ec) throw Error("cannot create " + tmp.string() + ": " + ec.message());
+  fill(tmp);  // each file through write_file_atomically: written, checked and fsynced
+  nlohmann::json files = nlohmann::json::object();
+  for (const auto& entry : fs::directory_iterator(tmp))
+    files[entry.path().filename().string()] = {
+        {"bytes", static_cast<std::uintmax_t>(entry.file_size())},
+        {"sha256", sha256_file(entry.path())}};
+  const nlohmann::json manifest = {{"format", kFormat}, {"version", kVersion}, {"files", files}};
+  // Written last and atomically (core/atomic_file.hpp): a manifest present is a manifest
+  // complete, and it is what makes the directory a checkpoint.
+  write_file_atomically(tmp / kManifest, manifest.dump(1) + "\n");
 }
 }  // namespace
 
 void write_checkpoint(const fs::path& run, const std::function<void(const fs::path&)>& fill) {
   const fs::path tmp = building(run);
-  fs::remove_all(tmp);
-  fs::create_directories(tmp);
-  fill(tmp);
-  nlohmann::json files = nlohmann::json::object();
-  for (const auto& entry : fs::directory_iterator(tmp))
-    files[entry.path().filename().string()] = static_cast<std::uintmax_t>(entry.file_size());
-  const nlohmann::json manifest = {{"format", kFormat}, {"version", kVersion}, {"files", files}};
-  // Written last and atomically (core/atomic_file.hpp): a manifest present is a manifest
-  // complete, and it is what makes the directory a checkpoint.
-  write_file_atomically(tmp / kManifest, manifest.dump(1) + "\n");
-  // Swap: checkpoint -> checkpoint.old, checkpoint.tmp -> checkpoint, drop the old one.
+  try {
+    build(tmp, fill);
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(tmp, ec);  // the previous checkpoint stays as it was
+    throw;
+  }
+  // Swap: checkpoint -> checkpoint.old, checkpoint.tmp -> checkpoint, then drop the old one,
+  // only after the new one is in place and the directory entry is on disk.
   fs::remove_all(previous(run));
   if (fs::exists(current(run))) fs::rename(current(run), previous(run));
   fs::rename(tmp, current(run));
+  sync_directory(run);
   fs::remove_all(previous(run));
 }
 
@@ -89,7 +128,9 @@ void save_learner_state(agent::Learner& learner, const fs::path& file) {
   archive.write("target", target);
   archive.write("actor_optimizer", actor_opt);
   archive.write("critic_optimizer", critic_opt);
-  archive.save_to(file.string());
+  // Through the checked atomic write: LibTorch's own file writer aborts the process from a
+  // destructor when the disk is full.
+  write_file_atomically(file, [&](std::ostream& os) { archive.save_to(os); });
 }
 
 void load_learner_state(agent::Learner& learner, const fs::path& file) {

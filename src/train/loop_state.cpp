@@ -1,5 +1,9 @@
 #include "train/loop_state.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <set>
+
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
@@ -67,6 +71,57 @@ Progress progress_from_json(const std::string& text, const std::string& name) {
   } catch (const nlohmann::json::exception& e) {
     throw Error("checkpoint " + name + " is malformed: " + e.what());
   }
+}
+
+void check_progress(const Progress& p, const ProgressBounds& b, const std::string& name) {
+  const auto bad = [&](const std::string& what) {
+    throw Error("checkpoint " + name + " is inconsistent: " + what);
+  };
+  const auto within = [&](const char* field, std::int64_t v, std::int64_t lo, std::int64_t hi) {
+    if (v < lo || v > hi)
+      bad(std::string(field) + " = " + std::to_string(v) + " is outside [" + std::to_string(lo) +
+          ", " + std::to_string(hi) + "]");
+  };
+  const auto finite = [&](const char* field, double v) {
+    if (!std::isfinite(v)) bad(std::string(field) + " is not finite");
+  };
+  const LoopState& s = p.loop;
+  // A checkpoint is written after an iteration and never at the last one.
+  within("iteration", s.iteration, 1, b.iterations - 1);
+  within("episode_count", s.episodes, 0, s.iteration);
+  within("eval_index", s.evaluations, s.iteration / b.eval_every, s.iteration / b.eval_every);
+  within("episode_length", s.episode_length, 0,
+         b.max_episode_steps > 0 ? std::min(b.max_episode_steps, s.iteration) : s.iteration);
+  if (static_cast<std::int64_t>(s.episode_actions.size()) != s.episode_length)
+    bad("episode_actions holds " + std::to_string(s.episode_actions.size()) +
+        " actions for an episode of " + std::to_string(s.episode_length) + " steps");
+  for (const auto& a : s.episode_actions) {
+    if (static_cast<std::int64_t>(a.size()) != b.action_dim)
+      bad("an action of episode_actions has " + std::to_string(a.size()) + " values, not " +
+          std::to_string(b.action_dim));
+    for (double x : a)
+      if (!std::isfinite(x) || x < -1.0 || x > 1.0) bad("an action is outside [-1, 1]");
+  }
+  finite("episode_return", s.episode_return);
+  const RowAccumulator& a = s.since_last_row;
+  within("accumulator updates", a.updates, 0, std::min(s.iteration, b.eval_every));
+  within("accumulator actor updates", a.actor_updates, 0, a.updates);
+  within("accumulator episodes", a.episodes, 0, s.episodes);
+  for (double v : {a.critic, a.actor, a.active, a.returns}) finite("accumulator", v);
+  within("learner_updates", p.learner_updates, 0, s.iteration);
+  if (!p.ou_state.empty() && static_cast<std::int64_t>(p.ou_state.size()) != b.action_dim)
+    bad("ou_state has " + std::to_string(p.ou_state.size()) + " values, not " +
+        std::to_string(b.action_dim));
+  for (double v : p.ou_state) finite("ou_state", v);
+  if (!std::isfinite(p.wall_seconds) || p.wall_seconds < 0) bad("wall_seconds is not a duration");
+  for (const Rng::State* r : {&p.agent_rng, &p.noise_rng, &s.episode_rng})
+    if (std::all_of(r->begin(), r->end(), [](std::uint64_t w) { return w == 0; }))
+      bad("an RNG state is all zeros (xoshiro256** cannot run from it)");
+  std::set<std::string> logs;
+  for (const auto& [file, bytes] : p.log_sizes) logs.insert(file);
+  if (logs != std::set<std::string>(std::begin(kLogNames), std::end(kLogNames)) ||
+      logs.size() != p.log_sizes.size())
+    bad("\"files\" must name metrics.csv, episodes.csv and timing.csv, each once");
 }
 
 }  // namespace cdacn::train

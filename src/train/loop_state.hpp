@@ -40,6 +40,22 @@ struct Progress {
 };
 
 std::string progress_to_json(const Progress& p);  // one line
+
+// What the run's configuration allows a progress.json to hold.
+struct ProgressBounds {
+  std::int64_t iterations = 0;   // run.iterations
+  std::int64_t eval_every = 1;   // run.eval_every
+  std::int64_t action_dim = 1;
+  std::int64_t max_episode_steps = 0;  // 0: no time limit
+};
+
+// Checks every field of a parsed progress.json against the run (a checksum proves the file is
+// the one written; this proves the one written makes sense): the iteration inside the run, the
+// counters consistent with each other (episodes and updates at most the iterations, one
+// evaluation per eval_every), the current episode's actions of the env's size, finite and in
+// [-1, 1], RNG states that xoshiro can run from, and exactly the run's three logs in "files".
+// Error "checkpoint <name> is inconsistent: <field> ..." for the first field that is not.
+void check_progress(const Progress& p, const ProgressBounds& bounds, const std::string& name);
 // Error "checkpoint <name> is corrupt" (not JSON) or "... is malformed: ..." (a key missing or
 // of the wrong type).
 Progress progress_from_json(const std::string& text, const std::string& name);

@@ -1,5 +1,7 @@
 #include "train/run_log.hpp"
 
+#include <algorithm>
+#include <fstream>
 #include <limits>
 #include <sstream>
 
@@ -15,9 +17,6 @@ const char* const kMetricsHeader =
 const char* const kTimingHeader = "iteration,wall_seconds";
 const char* const kEpisodesHeader = "episode,iteration,return,length";
 
-namespace {
-const char* const kLogNames[] = {"metrics.csv", "episodes.csv", "timing.csv"};
-}
 
 std::string format_log_number(double v) {
   std::ostringstream os;
@@ -51,41 +50,71 @@ void RowAccumulator::fill(MetricsRow& row) const {
                                   : std::numeric_limits<double>::quiet_NaN();
 }
 
-RunLog::RunLog(const fs::path& run_dir, bool continuing) : dir_(run_dir) {
-  const auto mode = std::ios::out | (continuing ? std::ios::app : std::ios::trunc);
-  metrics_.open(dir_ / kLogNames[0], mode);
-  episodes_.open(dir_ / kLogNames[1], mode);
-  timing_.open(dir_ / kLogNames[2], mode);
-  if (!metrics_ || !episodes_ || !timing_)
-    throw Error("cannot write into output directory '" + dir_.string() + "'");
+RunLog::RunLog(const fs::path& run_dir, bool continuing)
+    : dir_(run_dir),
+      metrics_(dir_ / kLogNames[0], !continuing),
+      episodes_(dir_ / kLogNames[1], !continuing),
+      timing_(dir_ / kLogNames[2], !continuing) {
   if (continuing) return;
-  metrics_ << kMetricsHeader << '\n' << std::flush;
-  episodes_ << kEpisodesHeader << '\n' << std::flush;
-  timing_ << kTimingHeader << '\n' << std::flush;
+  metrics_.write(std::string(kMetricsHeader) + '\n');
+  episodes_.write(std::string(kEpisodesHeader) + '\n');
+  timing_.write(std::string(kTimingHeader) + '\n');
 }
 
 void RunLog::episode(std::int64_t index, std::int64_t iteration, double episode_return,
                      std::int64_t length) {
-  episodes_ << index << ',' << iteration << ',' << format_log_number(episode_return) << ','
-            << length << '\n';
+  std::ostringstream row;
+  row << index << ',' << iteration << ',' << format_log_number(episode_return) << ',' << length
+      << '\n';
+  episodes_.write(row.str());
 }
 
 void RunLog::evaluation(const MetricsRow& r) {
   const auto f = format_log_number;
-  metrics_ << r.iteration << ',' << f(r.eval.avg_reward) << ',' << f(r.eval.avg_q) << ','
-           << f(r.eval.avg_return) << ',' << f(r.epsilon) << ',' << r.episodes << ','
-           << f(r.train_return) << ',' << f(r.critic_loss) << ',' << f(r.actor_loss) << ','
-           << f(r.active_fraction) << ',' << r.updates << '\n'
-           << std::flush;
-  episodes_ << std::flush;
-  timing_ << r.iteration << ',' << f(r.wall_seconds) << '\n' << std::flush;
+  std::ostringstream row, time;
+  row << r.iteration << ',' << f(r.eval.avg_reward) << ',' << f(r.eval.avg_q) << ','
+      << f(r.eval.avg_return) << ',' << f(r.epsilon) << ',' << r.episodes << ','
+      << f(r.train_return) << ',' << f(r.critic_loss) << ',' << f(r.actor_loss) << ','
+      << f(r.active_fraction) << ',' << r.updates << '\n';
+  time << r.iteration << ',' << f(r.wall_seconds) << '\n';
+  metrics_.write(row.str());
+  timing_.write(time.str());
+  for (AppendFile* log : {&metrics_, &episodes_, &timing_}) log->sync();
 }
 
 std::vector<std::pair<std::string, std::uintmax_t>> RunLog::sizes() {
-  for (std::ofstream* f : {&metrics_, &episodes_, &timing_}) f->flush();
   std::vector<std::pair<std::string, std::uintmax_t>> out;
-  for (const char* name : kLogNames) out.emplace_back(name, fs::file_size(dir_ / name));
+  for (AppendFile* log : {&metrics_, &episodes_, &timing_}) {
+    log->sync();  // a checkpoint never records rows that are not on the disk
+    out.emplace_back(log->path().filename().string(), log->size());
+  }
   return out;
+}
+
+void RunLog::check_rows(const fs::path& run_dir,
+                        const std::vector<std::pair<std::string, std::uintmax_t>>& sizes,
+                        std::int64_t evaluations, std::int64_t episodes) {
+  for (const auto& [name, bytes] : sizes) {
+    const bool is_episodes = name == kLogNames[1];
+    const char* header = name == kLogNames[0] ? kMetricsHeader
+                         : is_episodes        ? kEpisodesHeader
+                         : name == kLogNames[2] ? kTimingHeader : nullptr;
+    if (!header) throw Error("'" + name + "' is not one of the run's logs");
+    // Header, the row of iteration 0 and one per later evaluation; or one per episode.
+    const std::int64_t rows = is_episodes ? 1 + episodes : 2 + evaluations;
+    const fs::path f = run_dir / name;
+    std::error_code ec;
+    const auto actual = fs::file_size(f, ec);
+    if (ec || actual < bytes) throw Error(name + " is shorter than when the checkpoint was written");
+    std::ifstream is(f, std::ios::binary);
+    std::string prefix(bytes, '\0');
+    if (!is.read(prefix.data(), static_cast<std::streamsize>(bytes)))
+      throw Error("cannot read " + f.string());
+    const auto lines = std::count(prefix.begin(), prefix.end(), '\n');
+    if (lines != rows || prefix.back() != '\n' || prefix.rfind(std::string(header) + '\n', 0) != 0)
+      throw Error(name + " does not hold the " + std::to_string(rows) +
+                  " lines the checkpoint's counters imply (the log or the checkpoint was edited)");
+  }
 }
 
 void RunLog::cut_back(const fs::path& run_dir,

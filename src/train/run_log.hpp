@@ -2,16 +2,17 @@
 // A run's three logs (docs/training.md, "Output directory"): metrics.csv, one row per
 // evaluation and a pure function of the config; timing.csv, the wall-clock time of each row,
 // kept apart so metrics.csv stays reproducible; episodes.csv, one row per training episode.
-// Rows are written as they happen and flushed at every evaluation, so a stopped run loses at
-// most the rows since its last checkpoint, which resume() cuts off anyway.
+// Rows are written as they happen (each write checked: a full disk is an Error naming the log)
+// and fsynced at every evaluation and checkpoint, so a stopped run loses at most the rows since
+// its last checkpoint, which resume() cuts off anyway.
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "agent/learner.hpp"
+#include "core/file_io.hpp"
 
 namespace cdacn::train {
 
@@ -46,6 +47,9 @@ struct RowAccumulator {
   void fill(MetricsRow& row) const;
 };
 
+// The logs' file names, the only files a checkpoint may cut back.
+inline constexpr const char* kLogNames[] = {"metrics.csv", "episodes.csv", "timing.csv"};
+
 extern const char* const kMetricsHeader;
 extern const char* const kTimingHeader;
 extern const char* const kEpisodesHeader;
@@ -57,18 +61,23 @@ class RunLog {
 
   void episode(std::int64_t index, std::int64_t iteration, double episode_return,
                std::int64_t length);
-  void evaluation(const MetricsRow& row);  // a metrics and a timing row; flushes all three
+  void evaluation(const MetricsRow& row);  // a metrics and a timing row; fsyncs all three
 
-  // File name and size of each log, flushed first (what a checkpoint records).
+  // File name and size of each log, fsynced first (what a checkpoint records).
   std::vector<std::pair<std::string, std::uintmax_t>> sizes();
   // Cuts each log back to the recorded size (rows written after a checkpoint); Error when a
   // file is missing or shorter, or a name is not one of the logs.
+  // Checks that the first `sizes` bytes of each log are its header and exactly the rows a
+  // checkpoint with these counters implies, each complete; Error otherwise. Reads only.
+  static void check_rows(const std::filesystem::path& run_dir,
+                         const std::vector<std::pair<std::string, std::uintmax_t>>& sizes,
+                         std::int64_t evaluations, std::int64_t episodes);
   static void cut_back(const std::filesystem::path& run_dir,
                        const std::vector<std::pair<std::string, std::uintmax_t>>& sizes);
 
  private:
   std::filesystem::path dir_;
-  std::ofstream metrics_, episodes_, timing_;
+  AppendFile metrics_, episodes_, timing_;
 };
 
 // The number as the logs print it (10 significant digits; "nan" for NaN).

@@ -9,6 +9,8 @@
 #include "core/allocator.hpp"
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/hash.hpp"
+#include "core/run_lock.hpp"
 #include "core/rng.hpp"
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
@@ -21,17 +23,21 @@ namespace cdacn::train {
 
 namespace fs = std::filesystem;
 
-void prepare_output_dir(const std::string& dir) {
+RunLock claim_output_dir(const std::string& dir) {
   std::error_code ec;
-  if (fs::exists(dir, ec)) {
-    if (!fs::is_directory(dir, ec)) throw Error("output path '" + dir + "' is not a directory");
-    if (!fs::is_empty(dir, ec))
-      throw Error("output directory '" + dir + "' already exists and is not empty (refusing to "
-                  "overwrite; choose another --out)");
-    return;
-  }
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw Error("output path '" + dir + "' is not a directory");
   fs::create_directories(dir, ec);
   if (ec) throw Error("cannot create output directory '" + dir + "': " + ec.message());
+  // Locked before the emptiness check: of two runs started on one directory at once, one gets
+  // the lock and the other an error, instead of both finding it empty.
+  RunLock lock(dir);
+  for (const auto& entry : fs::directory_iterator(dir, ec))
+    if (entry.path().filename() != RunLock::kFileName)
+      throw Error("output directory '" + dir + "' already exists and is not empty (refusing to "
+                  "overwrite; choose another --out)");
+  if (ec) throw Error("cannot read output directory '" + dir + "': " + ec.message());
+  return lock;
 }
 
 namespace {
@@ -48,7 +54,8 @@ std::string read_file(const fs::path& path) {
 // the members, so a checkpoint holds it and a resumed run continues exactly where it stopped.
 class Run {
  public:
-  Run(const TrainConfig& cfg, const std::string& out, const TrainHooks& hooks)
+  Run(const TrainConfig& cfg, const std::string& out, const TrainHooks& hooks,
+      std::optional<teach::Demonstrations> demos)
       : cfg_(cfg),
         out_(out),
         hooks_(hooks),
@@ -58,14 +65,11 @@ class Run {
         eval_obs_(*eval_env_, cfg.pixels(), static_cast<int>(cfg.net.frames)),
         action_dim_(env_->spec().action_dim),
         rng_(static_cast<std::uint64_t>(cfg.run.seed) ^ 0xa5a5a5a5ULL),
-        explorer_(cfg.exploration, static_cast<std::size_t>(action_dim_)) {
+        explorer_(cfg.exploration, static_cast<std::size_t>(action_dim_)),
+        demos_(std::move(demos)) {
     env_->rng().reseed(static_cast<std::uint64_t>(cfg.run.seed));
     begin_episode();
-    if (!cfg.run.demonstrations.empty()) {
-      demos_ = teach::read_demonstrations(cfg.run.demonstrations);
-      teach::check_compatible(*demos_, env_->spec());
-      demo_fingerprint_ = file_fingerprint(cfg.run.demonstrations);
-    }
+    if (demos_) demo_fingerprint_ = file_fingerprint(cfg.run.demonstrations);
     learner_ = std::make_unique<agent::Learner>(cfg.net_config(obs_.obs_dim(), action_dim_),
                                                 cfg.learner_config());
   }
@@ -74,8 +78,13 @@ class Run {
     const TrainOutcome outcome =
         cfg_.pixels() ? algorithm2<std::uint8_t>(resume) : algorithm2<float>(resume);
     if (!outcome.finished) return outcome;
-    write_file_atomically(fs::path(out_) / "model.pt",
-                          [&](std::ostream& os) { torch::save(learner_->online(), os); });
+    // The checksum first: a model.pt present always has its sidecar (core/hash.hpp).
+    std::ostringstream model;
+    torch::save(learner_->online(), model);
+    const fs::path model_file = fs::path(out_) / "model.pt";
+    write_file_atomically(checksum_sidecar(model_file),
+                          sidecar_line(sha256_hex(model.view()), model_file));
+    write_file_atomically(model_file, model.view());
     remove_checkpoints(out_);
     return outcome;
   }
@@ -204,13 +213,18 @@ class Run {
     p.learner_updates = learner_->updates();
     p.wall_seconds = seconds();
     p.demonstrations_fingerprint = demo_fingerprint_;
-    p.log_sizes = log_->sizes();
-    write_checkpoint(out_, [&](const fs::path& dir) {
-      save_learner_state(*learner_, dir / "state.pt");
-      write_file_atomically(dir / "replay.bin",
-                            [&](std::ostream& os) { memory.replay().save(os); });
-      write_file_atomically(dir / "progress.json", progress_to_json(p) + "\n");
-    });
+    try {
+      p.log_sizes = log_->sizes();
+      write_checkpoint(out_, [&](const fs::path& dir) {
+        save_learner_state(*learner_, dir / "state.pt");
+        write_file_atomically(dir / "replay.bin",
+                              [&](std::ostream& os) { memory.replay().save(os); });
+        write_file_atomically(dir / "progress.json", progress_to_json(p) + "\n");
+      });
+    } catch (const Error& e) {
+      throw Error("no checkpoint at iteration " + std::to_string(next) + " (" + e.what() +
+                  "); the previous checkpoint, if any, is kept");
+    }
   }
 
   // Restores everything save_checkpoint() wrote; Error (and nothing changed on disk) if the
@@ -219,6 +233,8 @@ class Run {
   void restore(Experience<T>& memory, const fs::path& dir) {
     const fs::path progress_file = dir / "progress.json";
     const Progress p = progress_from_json(read_file(progress_file), progress_file.string());
+    check_progress(p, {cfg_.run.iterations, cfg_.run.eval_every, action_dim_,
+                       env_->spec().max_episode_steps}, progress_file.string());
     // Compared as resolved configs, not as text: a checkpoint written before a key existed
     // holds that key's default (or its legacy value) and still belongs to this run.
     bool same = false;
@@ -230,6 +246,11 @@ class Run {
     if (!same)
       throw Error("checkpoint in " + dir.string() + " was written for another configuration "
                   "(environment, network or settings differ from " + out_ + "/config.toml)");
+    try {
+      RunLog::check_rows(out_, p.log_sizes, p.loop.evaluations, p.loop.episodes);
+    } catch (const Error& e) {
+      throw Error("cannot resume from " + dir.string() + ": " + e.what());
+    }
     load_learner_state(*learner_, dir / "state.pt");
     std::ifstream replay_file(dir / "replay.bin", std::ios::binary);
     memory.replay().load(replay_file);
@@ -283,14 +304,27 @@ void configure_compute(const TrainConfig& config) {
   torch::set_num_threads(config.resolved_threads());
 }
 
+namespace {
+// The run's teacher file, read and checked against the environment (Error otherwise).
+std::optional<teach::Demonstrations> demonstrations_of(const TrainConfig& config) {
+  if (config.run.demonstrations.empty()) return std::nullopt;
+  teach::Demonstrations d = teach::read_demonstrations(config.run.demonstrations);
+  teach::check_compatible(d, env::env_spec(config.run.env, config.env_settings));
+  return d;
+}
+}  // namespace
+
 TrainOutcome train(const TrainConfig& config, const std::string& out_dir,
                    const TrainHooks& hooks) {
+  // Everything that can be checked is checked before the output directory is made.
   config.validate();
-  prepare_output_dir(out_dir);
+  auto demos = demonstrations_of(config);
+  const RunLock lock = claim_output_dir(out_dir);
+  if (hooks.on_start) hooks.on_start();
   configure_compute(config);
   torch::manual_seed(static_cast<std::uint64_t>(config.run.seed));
   write_file_atomically(fs::path(out_dir) / "config.toml", config.to_toml());
-  Run run(config, out_dir, hooks);
+  Run run(config, out_dir, hooks, std::move(demos));
   return run.run(false);
 }
 
@@ -299,13 +333,16 @@ TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks) {
   if (!fs::is_directory(run_dir)) throw Error("run directory '" + run_dir + "' does not exist");
   if (!fs::exists(cfg_path))
     throw Error("'" + run_dir + "' is not a run directory (no config.toml)");
+  const RunLock lock(run_dir);
   const TrainConfig config = load_recorded_config(cfg_path.string());
   config.validate();
   if (fs::exists(fs::path(run_dir) / "model.pt")) return {true, config.run.iterations, true};
   find_checkpoint(run_dir);  // a corrupt checkpoint is an error before anything is touched
+  auto demos = demonstrations_of(config);
+  if (hooks.on_start) hooks.on_start();
   configure_compute(config);
   torch::manual_seed(static_cast<std::uint64_t>(config.run.seed));
-  Run run(config, run_dir, hooks);
+  Run run(config, run_dir, hooks, std::move(demos));
   return run.run(true);
 }
 
@@ -314,6 +351,7 @@ LoadedRun load_run(const std::string& run_dir) {
   const fs::path model = fs::path(run_dir) / "model.pt";
   if (!fs::exists(cfg_path)) throw Error("no config.toml in run directory '" + run_dir + "'");
   if (!fs::exists(model)) throw Error("no model.pt in run directory '" + run_dir + "'");
+  verify_sidecar(model);  // before LibTorch reads a byte of it
   LoadedRun r;
   r.config = load_recorded_config(cfg_path.string());
   r.config.validate();
@@ -326,7 +364,9 @@ LoadedRun load_run(const std::string& run_dir) {
     torch::load(r.learner->online(), model.string());
   } catch (const c10::Error& e) {
     std::string what = e.what_without_backtrace();
-    throw Error("cannot load " + model.string() + ": " + what.substr(0, what.find('\n')));
+    throw Error("cannot load " + model.string() + " into the networks its config.toml describes (" +
+                r.config.run.env + ", " + r.config.variant().to_string() + "): " +
+                what.substr(0, what.find('\n')));
   }
   return r;
 }

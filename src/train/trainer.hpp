@@ -12,6 +12,7 @@
 #include <string>
 
 #include "agent/learner.hpp"
+#include "core/run_lock.hpp"
 #include "train/evaluation.hpp"
 #include "train/observer.hpp"
 #include "train/run_log.hpp"
@@ -20,6 +21,8 @@
 namespace cdacn::train {
 
 struct TrainHooks {
+  // Called once the run directory is claimed and every input checked, before any training.
+  std::function<void()> on_start;
   std::function<void(const MetricsRow&)> on_eval;
   // Called every few hundred iterations with (iteration, seconds since start).
   std::function<void(std::int64_t, double, double epsilon, const MetricsRow* last)> on_progress;
@@ -43,10 +46,11 @@ struct TrainOutcome {
   bool already_finished = false;  // resume() found model.pt and did nothing
 };
 
-// Trains per `config`, writing into `out_dir` (must not exist or be empty: Error otherwise):
+// Trains per `config`, writing into `out_dir` (must not exist or be empty: Error otherwise;
+// locked for the run, core/run_lock.hpp):
 // config.toml (resolved), metrics.csv (one row per evaluation; deterministic given the config),
 // timing.csv (wall-clock seconds at each evaluation), episodes.csv (one row per training
-// episode) and model.pt (the online networks) at the end.
+// episode) and model.pt (the online networks) with model.pt.sha256 at the end.
 // A checkpoint (checkpoint.hpp) is written every run.checkpoint_every iterations and when
 // stop_requested says so; it is removed when the run finishes.
 TrainOutcome train(const TrainConfig& config, const std::string& out_dir,
@@ -59,18 +63,20 @@ void configure_compute(const TrainConfig& config);
 // Continues the run in `run_dir` from its latest checkpoint (or from the start if it has none)
 // with its own config.toml. The finished run's metrics.csv and episodes.csv are byte for byte
 // those of a run straight through. Error for a missing or non-run directory or a corrupt or
-// mismatched checkpoint, before any file is changed.
+// mismatched checkpoint, or a directory another process is writing (its lock is held),
+// before any file is changed.
 TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks = {});
 
-// Loads a finished run's config.toml and model.pt into a learner (for `cdacn eval`).
+// Loads a finished run's config.toml and model.pt into a learner (for `cdacn eval`), after
+// checking model.pt against model.pt.sha256.
 struct LoadedRun {
   TrainConfig config;
   std::unique_ptr<agent::Learner> learner;
 };
 LoadedRun load_run(const std::string& run_dir);
 
-// Creates `dir` (and parents); Error if it exists and is not empty, so no earlier result is
-// ever overwritten.
-void prepare_output_dir(const std::string& dir);
+// Creates `dir` (and parents) and takes its lock; Error if it holds anything but the lock
+// file, so no earlier result is ever overwritten, or if another process holds the lock.
+RunLock claim_output_dir(const std::string& dir);
 
 }  // namespace cdacn::train
