@@ -232,14 +232,17 @@ TEST(GridCli, AKilledGridTakesItsRunsWithItAndNoSecondGridWritesBesideThem) {
   ASSERT_TRUE(child.has_value());
   EXPECT_NE(*child, grid);
 
+  // A second grid on the directory while the first runs: refused, naming the first grid.
   const std::string second_log = root + "/second.log";
-  const int rc = std::system((std::string(CDACN_BINARY) + " " + one_run + root + "/killed >" +
-                              second_log + " 2>&1").c_str());
-  EXPECT_EQ(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, 2);
-  const std::string said = read(second_log);
-  EXPECT_NE(said.find("cdacn: error: grid: " + run + " is in use by another cdacn process (pid " +
-                      std::to_string(*child) + ")"), std::string::npos) << said;
-  EXPECT_EQ(said.find("start"), std::string::npos) << said;  // nothing was launched
+  const auto second = [&] {
+    const int rc = std::system((std::string(CDACN_BINARY) + " " + one_run + root + "/killed >" +
+                                second_log + " 2>&1").c_str());
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  };
+  EXPECT_EQ(second(), 2);
+  EXPECT_NE(read(second_log).find("cdacn: error: grid directory '" + root + "/killed' is in use by "
+                                  "another cdacn process (pid " + std::to_string(grid) + ")"),
+            std::string::npos) << read(second_log);
 
   kill(grid, SIGKILL);
   waitpid(grid, nullptr, 0);
@@ -249,6 +252,16 @@ TEST(GridCli, AKilledGridTakesItsRunsWithItAndNoSecondGridWritesBesideThem) {
   ASSERT_FALSE(RunLock::holder(run).has_value()) << "the killed grid's run is still running";
   EXPECT_EQ(nlohmann::json::parse(read(fs::path(run) / "checkpoint" / "progress.json"))["iteration"],
             700);
+  {
+    // A run still held by another process (as a killed grid's child writing its checkpoint):
+    // the grid names it and starts nothing.
+    const RunLock orphan(run);
+    EXPECT_EQ(second(), 2);
+    const std::string said = read(second_log);
+    EXPECT_NE(said.find("cdacn: error: grid: " + run + " is in use by another cdacn process (pid " +
+                        std::to_string(getpid()) + ")"), std::string::npos) << said;
+    EXPECT_EQ(said.find("start"), std::string::npos) << said;
+  }
   ASSERT_EQ(run_cli(one_run + root + "/killed"), 0);
   const fs::path rel = "pendulum-state/C-DACN-G/seed0";
   EXPECT_EQ(read(fs::path(root) / "straight" / rel / "metrics.csv"), read(fs::path(run) / "metrics.csv"));

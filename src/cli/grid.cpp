@@ -165,6 +165,11 @@ int run_grid(const GridOptions& o) {
     return kExitOk;
   }
 
+  // One grid per directory, for its whole life; and no run another process still holds.
+  std::error_code ec;
+  fs::create_directories(o.out, ec);
+  if (ec) throw Error("cannot create grid directory '" + o.out + "': " + ec.message());
+  const RunLock grid_lock(o.out, "grid directory");
   for (const auto& r : runs)
     if (r.status != train::RunStatus::Finished) require_unlocked(r);
   const std::string exe = self_path();

@@ -32,27 +32,28 @@ pid_t read_pid(int fd) {
   return v > 0 ? static_cast<pid_t>(v) : 0;
 }
 
-std::string in_use(const fs::path& dir, pid_t pid) {
-  return "run directory '" + dir.string() + "' is in use by another cdacn process" +
+std::string in_use(const char* what, const fs::path& dir, pid_t pid) {
+  return std::string(what) + " '" + dir.string() + "' is in use by another cdacn process" +
          (pid > 0 ? " (pid " + std::to_string(pid) + ")" : std::string()) +
          "; wait for it to finish or stop it (it writes a checkpoint on SIGTERM)";
 }
 }  // namespace
 
-RunLock::RunLock(const fs::path& run_dir) {
+RunLock::RunLock(const fs::path& run_dir, const char* what) {
   const fs::path file = run_dir / kFileName;
   fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd_ < 0)
-    throw Error("cannot lock run directory '" + run_dir.string() + "': " + file.string() + ": " +
-                system_reason(errno));
+    throw Error("cannot lock " + std::string(what) + " '" + run_dir.string() + "': " +
+                file.string() + ": " + system_reason(errno));
   struct flock l = whole_file(F_WRLCK);
   if (::fcntl(fd_, F_OFD_SETLK, &l) != 0) {
     const int e = errno;
     const pid_t pid = read_pid(fd_);
     ::close(fd_);
     fd_ = -1;
-    if (e == EAGAIN || e == EACCES) throw Error(in_use(run_dir, pid));
-    throw Error("cannot lock run directory '" + run_dir.string() + "': " + system_reason(e));
+    if (e == EAGAIN || e == EACCES) throw Error(in_use(what, run_dir, pid));
+    throw Error("cannot lock " + std::string(what) + " '" + run_dir.string() + "': " +
+                system_reason(e));
   }
   const std::string pid = std::to_string(::getpid()) + "\n";
   // The pid is information for the refused, not the lock itself: a failure to record it

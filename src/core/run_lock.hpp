@@ -19,8 +19,9 @@ class RunLock {
   static constexpr const char* kFileName = ".lock";
 
   // Takes the lock of `run_dir` (which must exist) and writes this process's pid into the
-  // file. Error "run directory 'D' is in use by another cdacn process (pid N)" if it is held.
-  explicit RunLock(const std::filesystem::path& run_dir);
+  // file. Error "run directory 'D' is in use by another cdacn process (pid N)" if it is held
+  // (`what` names the directory's kind in messages: a grid locks its root too).
+  explicit RunLock(const std::filesystem::path& run_dir, const char* what = "run directory");
   ~RunLock();
   RunLock(RunLock&& other) noexcept;
   RunLock& operator=(RunLock&&) = delete;
