@@ -26,6 +26,17 @@ struct Demo {
   }
 };
 
+// The message of the Error f throws ("" if none).
+template <class F>
+std::string testing_error(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
 TEST(ParamSet, SetsEachKind) {
   Demo d;
   auto p = d.params();
@@ -69,6 +80,31 @@ TEST(ParamSet, RejectsBadInputWithTheKeyInTheMessage) {
   EXPECT_DOUBLE_EQ(d.dt, 0.05);
   EXPECT_EQ(d.steps, 100);
   EXPECT_EQ(d.mode, "book");
+}
+
+// A number too large for its type is out of range, not "not a number" / "not an integer".
+TEST(ParamSet, ANumberBeyondItsTypeIsOutOfRange) {
+  Demo d;
+  auto p = d.params();
+  EXPECT_EQ(testing_error([&] { p.set("steps", "9223372036854775808"); }),
+            "demo setting 'steps': 9223372036854775808 is out of range (outside [1, 1000])");
+  EXPECT_EQ(testing_error([&] { p.set("steps", "-99999999999999999999"); }),
+            "demo setting 'steps': -99999999999999999999 is out of range (outside [1, 1000])");
+  EXPECT_EQ(testing_error([&] { p.set("dt", "1e400"); }),
+            "demo setting 'dt': 1e400 is out of the range of a double (outside [1e-05, 1])");
+  EXPECT_EQ(testing_error([&] { p.set("steps", "99x"); }), "demo setting 'steps': '99x' is not an integer");
+  EXPECT_EQ(d.steps, 100);
+}
+
+TEST(ParamSet, TellsEachKeysKind) {
+  Demo d;
+  const auto p = d.params();
+  EXPECT_EQ(p.kind("dt"), ParamSet::Kind::Real);
+  EXPECT_EQ(p.kind("steps"), ParamSet::Kind::Integer);
+  EXPECT_EQ(p.kind("flag"), ParamSet::Kind::Boolean);
+  EXPECT_EQ(p.kind("mode"), ParamSet::Kind::Choice);
+  EXPECT_THROW(p.kind("nope"), Error);
+  EXPECT_EQ(kind_text(ParamSet::Kind::Integer), "an integer");
 }
 
 TEST(ParamSet, ApplyOverridesInOrderAndExportJson) {

@@ -52,6 +52,28 @@ const ParamSet::Param& ParamSet::find(std::string_view key) const {
   throw Error("unknown " + owner_ + " setting '" + std::string(key) + "' (known: " + known + ")");
 }
 
+ParamSet::Kind ParamSet::kind(std::string_view key) const {
+  return std::visit(
+      [](const auto& field) {
+        using T = std::remove_pointer_t<std::decay_t<decltype(field)>>;
+        if constexpr (std::is_same_v<T, double>) return Kind::Real;
+        else if constexpr (std::is_same_v<T, std::int64_t>) return Kind::Integer;
+        else if constexpr (std::is_same_v<T, bool>) return Kind::Boolean;
+        else return Kind::Choice;
+      },
+      find(key).target);
+}
+
+std::string kind_text(ParamSet::Kind kind) {
+  switch (kind) {
+    case ParamSet::Kind::Real: return "a number";
+    case ParamSet::Kind::Integer: return "an integer";
+    case ParamSet::Kind::Boolean: return "a boolean (true or false)";
+    case ParamSet::Kind::Choice: return "a string";
+  }
+  return "?";
+}
+
 std::string format_real(double v) {
   char buf[32];
   const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
@@ -92,7 +114,11 @@ void ParamSet::set(std::string_view key, std::string_view value) {
         if constexpr (std::is_same_v<T, double>) {
           double v = 0;
           const auto [end, ec] = std::from_chars(val.data(), val.data() + val.size(), v);
-          if (val.empty() || ec != std::errc() || end != val.data() + val.size())
+          const bool whole = !val.empty() && end == val.data() + val.size();
+          if (whole && ec == std::errc::result_out_of_range)
+            throw Error(where + ": " + val + " is out of the range of a double (outside " +
+                        range_text(p) + ")");
+          if (!whole || ec != std::errc())
             throw Error(where + ": '" + val + "' is not a number");
           if (!std::isfinite(v)) throw Error(where + ": value must be finite, got " + val);
           if (v < p.min || v > p.max)
@@ -101,7 +127,10 @@ void ParamSet::set(std::string_view key, std::string_view value) {
         } else if constexpr (std::is_same_v<T, std::int64_t>) {
           std::int64_t v = 0;
           const auto [end, ec] = std::from_chars(val.data(), val.data() + val.size(), v);
-          if (val.empty() || ec != std::errc() || end != val.data() + val.size())
+          const bool whole = !val.empty() && end == val.data() + val.size();
+          if (whole && ec == std::errc::result_out_of_range)
+            throw Error(where + ": " + val + " is out of range (outside " + range_text(p) + ")");
+          if (!whole || ec != std::errc())
             throw Error(where + ": '" + val + "' is not an integer");
           if (v < p.min || v > p.max)
             throw Error(where + ": " + val + " is outside " + range_text(p));

@@ -28,6 +28,10 @@ std::pair<std::string, std::string> parse_override(std::string_view text);
 
 class ParamSet {
  public:
+  // What a key holds, for readers of typed input (TOML) that must refuse a value of another
+  // type: a real (an integer or a float is fine), an integer, a boolean, or one of a list of
+  // names (a string).
+  enum class Kind { Real, Integer, Boolean, Choice };
   // An enumerated field, read and written through its Names table (the value is checked
   // against `Param::choices` before `set` is called).
   struct Enum {
@@ -68,6 +72,8 @@ class ParamSet {
   void apply(const Overrides& overrides);
 
   bool has(std::string_view key) const;
+  // The key's kind; Error naming the key (and listing the known ones) for an unknown key.
+  Kind kind(std::string_view key) const;
   std::string get(std::string_view key) const;  // value as text
   nlohmann::json to_json() const;               // {"key": value, ...}
   const std::vector<Param>& params() const { return params_; }
@@ -81,5 +87,8 @@ class ParamSet {
   std::string owner_;
   std::vector<Param> params_;
 };
+
+// "a real number", "an integer", "a boolean (true or false)", "a string" (what TOML calls them).
+std::string kind_text(ParamSet::Kind kind);
 
 }  // namespace cdacn
