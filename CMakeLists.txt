@@ -59,7 +59,7 @@ if(CDACN_BUILD_TESTS)
   # Tests of the learning system link LibTorch; the others only the core library.
   set(CDACN_TORCH_TESTS actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
     teacher_training_test
-    train_test)
+    train_test config_strict_test)
   # Tests that run the real `cdacn` binary.
   set(CDACN_CLI_TESTS bench_test checkpoint_test cli_test grid_test report_test teach_cli_test train_test)
   foreach(src ${CDACN_TEST_SOURCES})

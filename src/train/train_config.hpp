@@ -83,17 +83,25 @@ void apply_baseline(TrainConfig& config, const std::string& name);
 TrainConfig preset(const std::string& name);  // Error for an unknown name
 
 // The value a key had before it existed, for configs that cdacn recorded (a run's config.toml,
-// a checkpoint's copy) without it: agent.torso_update is "summed", the only update there was.
-// A recorded config lists every key, so a missing key means it was written before the key.
-// Keys without an entry take their default.
+// a checkpoint's copy) without it: every key added after the first recorded format, mostly at
+// its default; agent.torso_update is "summed", the only update there was. A recorded config
+// lists every key, so a missing key means it was written before the key; a key without an
+// entry is required. (A key added to TrainConfig::params() needs an entry here, or recorded
+// configs from before it are refused.)
 const Overrides& legacy_values();
 
-// Reads a TOML file on top of `base`; Error naming the file (and line) on any problem:
-// unreadable, malformed, unknown table or key, wrong type, out-of-range value.
+// Reads a TOML file on top of `base`; Error naming the file (and line) on any problem: missing,
+// a directory or anything but a regular file, unreadable, malformed, unknown table or key, a
+// value whose TOML type is not its key's (an integer key needs an integer, a real key an
+// integer or a float, a boolean key a boolean, the others a string; [env] keys by the type of
+// the environment's setting), an out-of-range value. The file may hold any subset of the keys.
 void load_toml(TrainConfig& base, const std::string& path);
 // The same for TOML text (a checkpoint's copy of its config); `name` stands for the path.
 void load_toml_text(TrainConfig& base, const std::string& text, const std::string& name);
-// A config that cdacn recorded (file or text): load_toml with legacy_values() for missing keys.
+// A config that cdacn recorded (file or text): load_toml over the defaults, with
+// legacy_values() for the keys it lacks. It must hold every other key to_toml() writes, [env]
+// settings included: Error "config NAME is empty (not a recorded run configuration)", or one
+// naming the first missing key.
 TrainConfig load_recorded_config(const std::string& path);
 TrainConfig load_recorded_config_text(const std::string& text, const std::string& name);
 

@@ -1,0 +1,189 @@
+// What the training configuration refuses, in-process: TOML values of the wrong type (for
+// [run], [agent] and [env] keys), recorded run configurations that are empty or incomplete,
+// config paths that are not regular files.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "core/error.hpp"
+#include "test_util.hpp"
+#include "train/train_config.hpp"
+
+namespace fs = std::filesystem;
+using cdacn::Error;
+using cdacn::testing::error_of;
+using cdacn::testing::TempDir;
+using namespace cdacn::train;
+
+namespace {
+
+// The error of loading `text` as a user config over the quick preset ("" if accepted).
+std::string toml_error(const TempDir& dir, const std::string& text) {
+  const std::string path = dir.write("c.toml", text);
+  TrainConfig c = preset("quick");
+  return error_of([&] { load_toml(c, path); });
+}
+
+void expect_parts(const std::string& message, const std::vector<std::string>& parts,
+                  const std::string& context) {
+  EXPECT_FALSE(message.empty()) << context << ": accepted";
+  for (const auto& part : parts)
+    EXPECT_NE(message.find(part), std::string::npos)
+        << context << ": wanted '" << part << "' in: " << message;
+}
+
+}  // namespace
+
+TEST(TomlTypes, EveryKeyNeedsAValueOfItsType) {
+  TempDir dir("cdacn-strict");
+  struct Case {
+    std::string text;
+    std::vector<std::string> says;
+  };
+  const std::string file = "config " + dir.file("c.toml");
+  const std::vector<Case> cases = {
+      {"[run]\niterations = \"3000\"\n",
+       {file + " line 2 (run.iterations): \"3000\" is a string, not an integer"}},
+      {"\n[run]\niterations = 3000.0\n",
+       {file + " line 3 (run.iterations): 3000.0 is a float, not an integer"}},
+      {"[agent]\nconsolidated = 1\n",
+       {"line 2 (agent.consolidated): 1 is an integer, not a boolean (true or false)"}},
+      {"[agent]\nconsolidated = \"true\"\n",
+       {"(agent.consolidated): \"true\" is a string, not a boolean", "drop the quotes"}},
+      {"[agent]\ngamma = \"0.9\"\n", {"(agent.gamma): \"0.9\" is a string, not a number"}},
+      {"[agent]\nrule = 1\n", {"(agent.rule): 1 is an integer, not a string (one of S|TD|G|H)"}},
+      {"[agent]\nexploration = true\n", {"(agent.exploration): true is a boolean, not a string"}},
+      {"[run]\nenv = 2.5\n", {"(run.env): 2.5 is a float, not a string"}},
+      {"[run]\ndemonstrations = 3\n", {"(run.demonstrations): 3 is an integer, not a string"}},
+      {"[run]\nseed = 2020-01-01\n", {"(run.seed): expected a number, string or boolean, got a date"}},
+      // [env] settings are typed by the environment [run] chose (the quick preset: pendulum).
+      {"[env]\nmax_episode_steps = 100.0\n",
+       {"line 2 (env.max_episode_steps): 100.0 is a float, not an integer"}},
+      {"[env]\ndt = \"0.05\"\n", {"(env.dt): \"0.05\" is a string, not a number"}},
+      {"[run]\nenv = \"acrobot\"\n[env]\ndynamics = 1\n",
+       {"line 4 (env.dynamics): 1 is an integer, not a string"}},
+      {"[run]\nenv = \"bounce\"\n[env]\nblock_rows = 4.0\n",
+       {"(env.block_rows): 4.0 is a float, not an integer"}},
+  };
+  for (const auto& c : cases) expect_parts(toml_error(dir, c.text), c.says, c.text);
+
+  // The right types: an integer is a fine real, and each value lands where it should.
+  const std::string ok = dir.write(
+      "ok.toml",
+      "[run]\nenv = \"acrobot\"\niterations = 3000\n[agent]\ngamma = 1\nactor_lr = 1e-4\n"
+      "consolidated = false\nrule = \"TD\"\n[env]\ndt = 1\nmax_episode_steps = 100\n"
+      "dynamics = \"nips\"\n");
+  TrainConfig c = preset("quick");
+  load_toml(c, ok);
+  EXPECT_EQ(c.run.iterations, 3000);
+  EXPECT_EQ(c.learner.gamma, 1.0);
+  EXPECT_EQ(c.learner.actor_lr, 1e-4);
+  EXPECT_FALSE(c.net.consolidated);
+  EXPECT_EQ(c.learner.rule, cdacn::agent::ActorRule::TemporalDifference);
+  c.validate();
+  const std::string toml = c.to_toml();
+  EXPECT_NE(toml.find("\ndt = 1.0\n"), std::string::npos) << toml;
+  EXPECT_NE(toml.find("\nmax_episode_steps = 100\n"), std::string::npos) << toml;
+  EXPECT_NE(toml.find("\ndynamics = \"nips\"\n"), std::string::npos) << toml;
+
+  // --set stays text: "3000" and "1" are what a command line gives.
+  TrainConfig s = preset("quick");
+  s.set("run.iterations", "3000");
+  s.set("agent.consolidated", "1");
+  EXPECT_EQ(s.run.iterations, 3000);
+  EXPECT_TRUE(s.net.consolidated);
+}
+
+TEST(RecordedConfig, AnEmptyOrIncompleteRunConfigurationIsRefused) {
+  TempDir dir("cdacn-strict");
+  TrainConfig full = preset("quick");
+  const std::string text = full.to_toml();
+  EXPECT_EQ(load_recorded_config_text(text, "rec").to_toml(), text);  // complete: accepted
+
+  EXPECT_EQ(error_of([&] { load_recorded_config(dir.write("config.toml", "")); }),
+            "config " + dir.file("config.toml") +
+                " is empty (not a recorded run configuration)");
+  EXPECT_EQ(error_of([&] { load_recorded_config_text("# only a comment\n\n", "p.json"); }),
+            "config p.json is empty (not a recorded run configuration)");
+  // The first missing key in the order config.toml lists them.
+  expect_parts(error_of([&] { load_recorded_config_text("[run]\nenv = \"pendulum\"\n", "rec"); }),
+               {"config rec: run.observation is missing", "incomplete"}, "[run] env only");
+  const auto without = [&](const std::string& line) {  // `text` without this whole line
+    std::string t = text;
+    const auto at = t.find("\n" + line);
+    EXPECT_NE(at, std::string::npos) << line;
+    return at == std::string::npos ? t : t.erase(at + 1, line.size());
+  };
+  expect_parts(error_of([&] { load_recorded_config_text(without("gamma = 0.98\n"), "rec"); }),
+               {"config rec: agent.gamma is missing"}, "no gamma");
+  // The environment's settings are recorded too (every one of them).
+  expect_parts(error_of([&] { load_recorded_config_text(without("g = 10.0\n"), "rec"); }),
+               {"config rec: env.g is missing"}, "no env.g");
+  std::string no_env = text.substr(0, text.find("\n[env]"));
+  expect_parts(error_of([&] { load_recorded_config_text(no_env, "rec"); }),
+               {"is missing", "env."}, "no [env]");
+  // Wrong types are refused in recorded configs as well.
+  std::string wrong = text;
+  wrong.replace(wrong.find("iterations = 15000"), 18, "iterations = \"15000\"");
+  expect_parts(error_of([&] { load_recorded_config_text(wrong, "rec"); }),
+               {"(run.iterations): \"15000\" is a string, not an integer"}, "string iterations");
+
+  // A config written before a key existed lacks it, and reads as what ran then.
+  const TrainConfig old = load_recorded_config_text(
+      without("torso_update = \"two-adam\"\n"), "rec");
+  EXPECT_EQ(old.learner.torso_update, cdacn::agent::TorsoUpdate::Summed);
+  std::string oldest = text;
+  for (const auto& [key, value] : legacy_values()) {
+    const std::string name = key.substr(key.find('.') + 1) + " = ";
+    const auto at = oldest.find("\n" + name);
+    ASSERT_NE(at, std::string::npos) << key;
+    oldest.erase(at + 1, oldest.find('\n', at + 1) - at);
+  }
+  const TrainConfig first = load_recorded_config_text(oldest, "rec");
+  EXPECT_EQ(first.learner.torso_update, cdacn::agent::TorsoUpdate::Summed);
+  EXPECT_EQ(first.exploration.kind, cdacn::agent::Exploration::Epsilon);
+  EXPECT_EQ(first.learner.tau, 0.0);
+
+  // Every legacy value but torso_update's is today's default: reading an older config as the
+  // default changes nothing for the runs that still resume.
+  TrainConfig defaults;
+  const cdacn::ParamSet ps = defaults.params();
+  for (const auto& [key, value] : legacy_values()) {
+    if (key == "agent.torso_update") continue;
+    TrainConfig probe;
+    probe.set(key, value);
+    EXPECT_EQ(probe.params().get(key), ps.get(key)) << key;
+  }
+
+  // A user --config may be partial (it layers over a preset), and empty.
+  TrainConfig user = preset("quick");
+  load_toml(user, dir.write("partial.toml", "[agent]\ngamma = 0.9\n"));
+  EXPECT_EQ(user.learner.gamma, 0.9);
+  load_toml(user, dir.write("empty.toml", ""));
+  EXPECT_EQ(user.learner.gamma, 0.9);
+}
+
+TEST(ConfigPath, MustBeAReadableRegularFile) {
+  TempDir dir("cdacn-strict");
+  fs::create_directories(dir.file("adir"));
+  TrainConfig c = preset("quick");
+  EXPECT_EQ(error_of([&] { load_toml(c, dir.file("adir")); }),
+            "config file '" + dir.file("adir") + "' is a directory, not a TOML file");
+  EXPECT_EQ(error_of([&] { load_recorded_config(dir.file("adir")); }),
+            "config file '" + dir.file("adir") + "' is a directory, not a TOML file");
+  EXPECT_EQ(error_of([&] { load_toml(c, dir.file("missing.toml")); }),
+            "config file '" + dir.file("missing.toml") + "' does not exist");
+  EXPECT_EQ(error_of([&] { load_toml(c, "/dev/null"); }),
+            "config file '/dev/null' is not a regular file");
+  if (HasFailure()) return;  // a reader that opens FIFOs would block below
+  // A FIFO would block a reader forever: refused without opening it.
+  const std::string fifo = dir.file("fifo.toml");
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_EQ(error_of([&] { load_toml(c, fifo); }),
+            "config file '" + fifo + "' is not a regular file");
+}
