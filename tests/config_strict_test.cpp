@@ -1,6 +1,8 @@
 // What the training configuration refuses, in-process: TOML values of the wrong type (for
 // [run], [agent] and [env] keys), recorded run configurations that are empty or incomplete,
-// config paths that are not regular files.
+// config paths that are not regular files, settings that validate key by key but would stop a
+// run (unstable OU noise, a warm-up replay cannot hold), and the thread count capped at the
+// cores.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -8,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/error.hpp"
@@ -186,4 +189,52 @@ TEST(ConfigPath, MustBeAReadableRegularFile) {
   ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
   EXPECT_EQ(error_of([&] { load_toml(c, fifo); }),
             "config file '" + fifo + "' is not a regular file");
+}
+
+TEST(Validation, UnstableOuNoiseIsRefusedBeforeTheRun) {
+  TrainConfig c = preset("pendulum-state");
+  c.set("agent.exploration", "ou");
+  c.set("agent.noise_sigma", "10");
+  c.set("agent.ou_theta", "10");
+  c.set("agent.ou_dt", "10");
+  expect_parts(error_of([&] { c.validate(); }),
+               {"agent.ou_theta * agent.ou_dt must be <= 2", "10 * 10 = 100"}, "theta dt 100");
+  c.set("agent.ou_theta", "0.25");
+  c.set("agent.ou_dt", "8.5");
+  EXPECT_NE(error_of([&] { c.validate(); }), "") << "theta dt 2.125";
+  c.set("agent.ou_dt", "8");  // theta dt = 2: x alternates sign, a random walk in size
+  EXPECT_EQ(error_of([&] { c.validate(); }), "");
+  c.set("agent.ou_theta", "0");  // no mean reversion: a random walk, allowed
+  c.set("agent.ou_dt", "10");
+  EXPECT_EQ(error_of([&] { c.validate(); }), "");
+  // Without OU exploration the OU keys do nothing, so they are not checked.
+  TrainConfig e = preset("pendulum-state");
+  e.set("agent.ou_theta", "10");
+  e.set("agent.ou_dt", "10");
+  EXPECT_EQ(error_of([&] { e.validate(); }), "");
+}
+
+TEST(Validation, AWarmUpLargerThanReplayIsRefused) {
+  TrainConfig c = preset("quick");
+  c.set("agent.replay_capacity", "999");  // the warm-up is 1000
+  expect_parts(error_of([&] { c.validate(); }),
+               {"agent.warmup (1000) must be <= agent.replay_capacity (999)"}, "warmup");
+  c.set("agent.replay_capacity", "1000");
+  EXPECT_EQ(error_of([&] { c.validate(); }), "");
+}
+
+TEST(Threads, MoreThanTheCoresAreCappedAndTheConfigKeepsWhatWasAsked) {
+  const unsigned cores = std::thread::hardware_concurrency();
+  TrainConfig c = preset("quick");
+  c.set("run.threads", "256");
+  const int expected = cores == 0 ? 256 : static_cast<int>(std::min(256u, cores));
+  EXPECT_EQ(c.threads_used(), expected);
+  EXPECT_EQ(c.resolved_threads(), 256);  // what the config asks
+  EXPECT_NE(c.to_toml().find("\nthreads = 256\n"), std::string::npos);
+  c.set("run.threads", "1");
+  EXPECT_EQ(c.threads_used(), 1);
+  c.set("run.threads", "0");  // auto
+  EXPECT_EQ(c.threads_used(), 1);
+  c.set("run.observation", "pixels");
+  EXPECT_EQ(c.threads_used(), cores == 1 ? 1 : 2);
 }

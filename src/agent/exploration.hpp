@@ -27,6 +27,8 @@ inline std::string to_string(Exploration e) { return exploration_names().name(e)
 //   x <- x + theta * (0 - x) * dt + sigma * sqrt(dt) * N(0, 1)
 // Lillicrap et al. (2015) use theta 0.15, sigma 0.2 with dt 1 (the default here);
 // Stable-Baselines3's class defaults to dt 0.01.
+// The step multiplies x by (1 - theta dt), so it is stable only for theta dt <= 2; beyond that
+// x grows geometrically and overflows (TrainConfig::validate refuses such a run).
 class OrnsteinUhlenbeck {
  public:
   OrnsteinUhlenbeck(std::size_t dim, double theta, double sigma, double dt);

@@ -1,15 +1,18 @@
 #include "train/train_config.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 #include <toml++/toml.h>
 
@@ -117,6 +120,23 @@ void TrainConfig::validate() const {
   if (learner.target_period == 0 && learner.tau == 0)
     throw Error("agent.target_period = 0 and agent.tau = 0: the target networks would never "
                 "update (set one of them)");
+  // Replay holds at most replay_capacity transitions, so a larger warm-up is never reached
+  // and the agent would never update.
+  if (replay.warmup > replay.capacity)
+    throw Error("agent.warmup (" + std::to_string(replay.warmup) +
+                ") must be <= agent.replay_capacity (" + std::to_string(replay.capacity) +
+                "): replay would never hold the warm-up, so nothing would be learned");
+  // The OU step x <- (1 - theta dt) x + sigma sqrt(dt) N(0, 1) (agent/exploration.hpp) is
+  // stable for |1 - theta dt| <= 1, i.e. 0 <= theta dt <= 2 (theta dt = 0 or 2: a random walk,
+  // whose spread grows like sqrt(t)). Beyond 2 the noise grows geometrically, by |1 - theta dt|
+  // per step, overflows within a few hundred steps and stops the run with a non-finite action.
+  if (exploration.kind == agent::Exploration::OrnsteinUhlenbeck &&
+      exploration.ou_theta * exploration.ou_dt > 2)
+    throw Error("agent.ou_theta * agent.ou_dt must be <= 2 for agent.exploration = \"ou\", got " +
+                format_real(exploration.ou_theta) + " * " + format_real(exploration.ou_dt) + " = " +
+                format_real(exploration.ou_theta * exploration.ou_dt) +
+                ": the OU noise x <- (1 - theta dt) x + sigma sqrt(dt) N(0, 1) would grow without "
+                "bound");
   const env::EnvSpec spec = env::env_spec(run.env, env_settings);  // Error for bad env.* settings
   if (!run.demonstrations.empty()) {
     teach::check_compatible(teach::read_demonstrations(run.demonstrations), spec);
@@ -142,6 +162,20 @@ nn::NetConfig TrainConfig::net_config(std::int64_t obs_dim, std::int64_t action_
 int TrainConfig::resolved_threads() const {
   if (run.threads > 0) return static_cast<int>(run.threads);
   return pixels() ? 2 : 1;
+}
+
+int TrainConfig::threads_used() const {
+  // More threads than cores only makes every parallel region wait for the ones not running
+  // (256 threads on 2 cores crawl): at most one per core. The recorded config keeps
+  // run.threads as given, so a resumed run resolves it the same way on the same machine.
+  const int wanted = resolved_threads();
+  const unsigned cores = std::thread::hardware_concurrency();  // 0: unknown
+  if (cores == 0 || wanted <= static_cast<int>(cores)) return wanted;
+  static std::atomic<bool> noted{false};
+  if (!noted.exchange(true))
+    std::cerr << "cdacn: note: run.threads = " << wanted << " is more than the " << cores
+              << " cores of this machine; using " << cores << " threads\n";
+  return static_cast<int>(cores);
 }
 
 agent::Variant TrainConfig::variant() const {

@@ -49,7 +49,8 @@ struct TrainConfig {
 
   // Applies one dotted key ("agent.rule", "run.seed", "env.dt").
   void set(const std::string& key, const std::string& value);
-  // Checks the rules that join several keys and builds the environment once to validate the
+  // Checks the rules that join several keys (warm-up, batch and replay size; target updates;
+  // a stable OU noise, theta * dt <= 2) and builds the environment's spec once to validate the
   // env.* settings (each key's own range is checked when it is set).
   void validate() const;
 
@@ -57,6 +58,10 @@ struct TrainConfig {
   // run.threads, or for 0 the best measured on this 2-core machine (docs/benchmarks.md): 1 for
   // state networks, 2 for the conv torso.
   int resolved_threads() const;
+  // The torch intra-op threads to set: resolved_threads(), at most the machine's cores (with a
+  // "cdacn: note:" line on stderr, once per process, when it is more). run.threads itself is
+  // kept as given, so a config resolves the same way again on the same machine.
+  int threads_used() const;
   // The module configs completed with what the run derives: the network's input and output
   // sizes (from the environment), the learner's noise seed (from run.seed).
   nn::NetConfig net_config(std::int64_t obs_dim, std::int64_t action_dim) const;
