@@ -1,18 +1,24 @@
 // What the training configuration refuses, in-process: TOML values of the wrong type (for
 // [run], [agent] and [env] keys), recorded run configurations that are empty or incomplete,
 // config paths that are not regular files, settings that validate key by key but would stop a
-// run (unstable OU noise, a warm-up replay cannot hold), and the thread count capped at the
-// cores.
+// run (unstable OU noise, a warm-up replay cannot hold), the thread count capped at the cores,
+// and the one-line message main() prints for LibTorch errors and allocation failures.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <new>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include <c10/util/Exception.h>
+#include <c10/util/Logging.h>
+
+#include "cli/failure.hpp"
 #include "core/error.hpp"
 #include "test_util.hpp"
 #include "train/train_config.hpp"
@@ -237,4 +243,31 @@ TEST(Threads, MoreThanTheCoresAreCappedAndTheConfigKeepsWhatWasAsked) {
   EXPECT_EQ(c.threads_used(), 1);
   c.set("run.observation", "pixels");
   EXPECT_EQ(c.threads_used(), cores == 1 ? 1 : 2);
+}
+
+TEST(FailureMessage, LibTorchErrorsLoseTheirBacktraceAndAllocationFailuresSayOutOfMemory) {
+  try {
+    TORCH_CHECK(false, "mat1 and mat2 shapes cannot be multiplied (1x6 and 3x256)");
+    FAIL() << "no throw";
+  } catch (const c10::Error& e) {
+    ASSERT_NE(std::string(e.what()).find('\n'), std::string::npos) << "what() has a backtrace";
+    EXPECT_EQ(cdacn::cli::failure_message(e),
+              "LibTorch: mat1 and mat2 shapes cannot be multiplied (1x6 and 3x256)");
+  }
+  const std::string oom = cdacn::cli::failure_message(std::bad_alloc());
+  EXPECT_EQ(oom.rfind("out of memory (std::bad_alloc)", 0), 0u) << oom;
+  EXPECT_EQ(oom.find('\n'), std::string::npos);
+  try {
+    // As LibTorch's CPU allocator reports it: "[enforce fail at alloc_cpu.cpp:75] err == 0. ..."
+    const int err = 12;
+    CAFFE_ENFORCE(err == 0, "DefaultCPUAllocator: can't allocate memory: you tried to allocate 8 bytes.");
+    FAIL() << "no throw";
+  } catch (const c10::Error& e) {
+    const std::string m = cdacn::cli::failure_message(e);
+    EXPECT_EQ(m.rfind("out of memory (DefaultCPUAllocator: can't allocate memory", 0), 0u) << m;
+    EXPECT_EQ(m.find("enforce fail"), std::string::npos) << m;
+    EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+  }
+  EXPECT_EQ(cdacn::cli::failure_message(std::runtime_error("two\nlines")),
+            "unexpected failure: two");
 }

@@ -1,5 +1,6 @@
 // cdacn command-line tool. Every failure is one line "cdacn: error: <message>" on stderr and
-// a non-zero exit status (2 for bad input); nothing escapes as a crash or a stack trace.
+// a non-zero exit status (2 for bad input); nothing escapes as a crash or a stack trace
+// (LibTorch's errors lose their backtrace, allocation failures say "out of memory": failure.hpp).
 #include <exception>
 #include <functional>
 #include <iostream>
@@ -8,6 +9,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
+#include "cli/failure.hpp"
 #include "core/error.hpp"
 
 int main(int argc, char** argv) {
@@ -54,8 +56,9 @@ int main(int argc, char** argv) {
   } catch (const cdacn::Error& e) {
     print_error(e.what());
     return kExitError;
-  } catch (const std::exception& e) {
-    print_error(std::string("unexpected failure: ") + e.what());
+  } catch (const std::exception& e) {  // c10::Error, std::bad_alloc, ...: one short line
+    std::cout.flush();
+    print_error(failure_message(e));
     return kExitError;
   }
   std::cout.flush();
