@@ -1,8 +1,12 @@
 // cdacn demo: every registered environment driven by its scripted controller, as a GIF and a
 // PNG per environment, with one summary line each.
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -71,6 +75,11 @@ int run(const DemoOptions& o) {
   if (ec || !std::filesystem::is_directory(dir))
     throw Error("cannot create the output directory '" + o.out + "': " +
                 (ec ? ec.message() : std::string("not a directory")));
+  // A folder it cannot write to (read-only file system, immutable, no permission) is one error
+  // before any environment runs, not one per environment. access() reports EROFS and an
+  // immutable inode (EPERM) even to root.
+  if (access(dir.c_str(), W_OK | X_OK) != 0)
+    throw Error("cannot write to the output directory '" + o.out + "': " + std::strerror(errno));
 
   int failures = 0;
   for (const env::EnvInfo* info : chosen) {
