@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -246,6 +247,9 @@ TEST(ReadMetrics, EveryMalformedFileIsAnErrorNamingFileAndLine) {
       {head + "2000,0.1,inf,1\n", {f, "line 2", "column 'avg_q'", "not finite"}},
       {head + "2000,0.1,-inf,1\n", {f, "line 2", "column 'avg_q'", "not finite"}},
       {head + "2000,0.1,1e999,1\n", {f, "line 2", "column 'avg_q'", "not a number"}},
+      {head + "2000,0.1,1e999,1\n", {"'1e999' is out of the range of a double"}},
+      {head + "9223372036854775808,0.1,0.2,1\n",
+       {f, "line 2", "column 'iteration': 9223372036854775808 is out of range"}},
       {head + "2000.5,0.1,0.2,1\n", {f, "line 2", "column 'iteration'", "not an integer"}},
       {head + "x,0.1,0.2,1\n", {f, "line 2", "column 'iteration'", "not an integer"}},
       {head + "4000,0.1,0.2,1\n2000,0.1,0.2,1\n", {f, "line 3", "iteration 2000 does not follow 4000"}},
@@ -257,6 +261,19 @@ TEST(ReadMetrics, EveryMalformedFileIsAnErrorNamingFileAndLine) {
     expect_error([&] { read_metrics(csv); }, c.parts);
   }
   expect_error([&] { read_metrics(dir.path() / "missing.csv"); }, {"cannot open", "missing.csv"});
+}
+
+// A metrics.csv that is a directory is said to be one (not "empty"); a FIFO is not read.
+TEST(ReadMetrics, ADirectoryOrFifoIsNotAMetricsFile) {
+  TempDir dir;
+  const fs::path csv = dir.path() / "g/C-DACN-G/seed0/metrics.csv";
+  fs::create_directories(csv);
+  expect_error([&] { read_metrics(csv); }, {"'" + csv.string() + "' is a directory, not a metrics file"});
+  expect_error([&] { scan_grid(dir.path()); }, {csv.string(), "is a directory"});
+  if (HasFailure()) return;  // a reader that opens FIFOs would block below
+  const fs::path fifo = dir.path() / "fifo.csv";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  expect_error([&] { read_metrics(fifo); }, {fifo.string(), "is not a regular file"});
 }
 
 // ---- grid scanning
@@ -590,6 +607,30 @@ TEST(MakeReport, MissingOrFailingGnuplotIsAnErrorAndWritesNothingBrokenUnderItsN
   EXPECT_NE(r.notes[0].find("g-consolidated.gp': warning: skipped"), std::string::npos) << r.notes[0];
 }
 
+// A gnuplot that hangs is killed after the time limit, and the error names the figure.
+TEST(MakeReport, AHungGnuplotIsKilledAfterTheTimeLimit) {
+  TempDir dir;
+  const fs::path grid = dir.path() / "grid";
+  tiny_grid(grid);
+  const fs::path fake = dir.path() / "sleepy-gnuplot";
+  write(fake, "#!/bin/sh\nexec sleep 30\n");
+  chmod(fake.c_str(), 0755);
+  ReportOptions o;
+  o.grid = grid;
+  o.out = dir.path() / "out";
+  o.gnuplot = fake.string();
+  o.gnuplot_timeout = 0.5;
+  const auto start = std::chrono::steady_clock::now();
+  expect_error([&] { make_report(o); },
+               {"gnuplot did not finish figure 'g-consolidated'", "within 0.5 s", "killed",
+                "CDACN_GNUPLOT_TIMEOUT"});
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10));
+  EXPECT_FALSE(fs::exists(o.out / "g-consolidated.png"));
+  EXPECT_FALSE(fs::exists(o.out / "results.md"));
+  o.gnuplot_timeout = 0;
+  expect_error([&] { make_report(o); }, {"time limit must be > 0"});
+}
+
 // ---- cdacn report, the process
 
 namespace {
@@ -599,7 +640,14 @@ struct Result {
   std::string out, err;
 };
 
-Result run_cdacn(const std::vector<std::string>& args, const fs::path& scratch) {
+// `extra_env` ("NAME=value") is put before the inherited environment (so it wins).
+Result run_cdacn(const std::vector<std::string>& args, const fs::path& scratch,
+                 const std::vector<std::string>& extra_env = {}) {
+  std::vector<std::string> env_s = extra_env;
+  for (char** e = environ; *e; ++e) env_s.push_back(*e);
+  std::vector<char*> envp;
+  for (auto& e : env_s) envp.push_back(e.data());
+  envp.push_back(nullptr);
   std::vector<std::string> argv_s = {CDACN_BINARY};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -612,7 +660,7 @@ Result run_cdacn(const std::vector<std::string>& args, const fs::path& scratch) 
   posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   pid_t pid = 0;
-  const int rc = posix_spawn(&pid, CDACN_BINARY, &fa, nullptr, argv.data(), environ);
+  const int rc = posix_spawn(&pid, CDACN_BINARY, &fa, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw std::runtime_error("posix_spawn failed for " CDACN_BINARY);
   int ws = 0;
@@ -657,4 +705,36 @@ TEST(ReportCli, BadGridExitsTwoGoodGridWritesFilesAndOverwriteIsRefused) {
   r = run_cdacn({"report", grid.string(), "--out", out.string(), "--force"}, dir.path());
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(r.out, slurp(out / "results.md"));
+}
+
+// The gnuplot the report finds first in PATH hangs: `cdacn report` ends with one error line
+// naming the figure once CDACN_GNUPLOT_TIMEOUT has passed; a malformed limit is an error
+// before anything is written.
+TEST(ReportCli, AHungGnuplotOnPathIsKilledAfterCdacnGnuplotTimeout) {
+  TempDir dir;
+  const fs::path grid = dir.path() / "grid";
+  tiny_grid(grid);
+  const fs::path bin = dir.path() / "bin";
+  write(bin / "gnuplot", "#!/bin/sh\nexec sleep 30\n");
+  chmod((bin / "gnuplot").c_str(), 0755);
+  const char* path = std::getenv("PATH");
+  const std::string env_path = "PATH=" + bin.string() + ":" + (path ? path : "/usr/bin:/bin");
+  const fs::path out = dir.path() / "rep";
+  const auto start = std::chrono::steady_clock::now();
+  Result r = run_cdacn({"report", grid.string(), "--out", out.string()}, dir.path(),
+                       {env_path, "CDACN_GNUPLOT_TIMEOUT=1"});
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(20));
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.err.rfind("cdacn: error: gnuplot did not finish figure 'g-consolidated'", 0), 0u)
+      << r.err;
+  EXPECT_NE(r.err.find("within 1 s"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out / "results.md"));
+
+  r = run_cdacn({"report", grid.string(), "--out", (dir.path() / "rep2").string()}, dir.path(),
+                {env_path, "CDACN_GNUPLOT_TIMEOUT=soon"});
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err, "cdacn: error: CDACN_GNUPLOT_TIMEOUT: 'soon' is not a number\n");
+  EXPECT_FALSE(fs::exists(dir.path() / "rep2"));
 }

@@ -1,11 +1,14 @@
 // cdacn report: a grid directory of training runs -> figures (PNG, via gnuplot) and a
 // markdown results table (docs/report.md).
+#include <cstdlib>
 #include <iostream>
 #include <memory>
 #include <string>
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
+#include "core/error.hpp"
+#include "report/plot.hpp"
 #include "report/report.hpp"
 
 namespace cdacn::cli {
@@ -18,11 +21,24 @@ struct ReportCliOptions {
   bool force = false;
 };
 
+// CDACN_GNUPLOT_TIMEOUT: seconds one figure may take (default 120), for a slow machine or a
+// test's fake gnuplot.
+double gnuplot_timeout() {
+  const char* v = std::getenv(report::kGnuplotTimeoutVariable);
+  if (!v || !*v) return report::kGnuplotTimeoutSeconds;
+  const std::string where = std::string(report::kGnuplotTimeoutVariable);
+  const double seconds = parse_real(v, where);
+  if (!(seconds > 0) || seconds > 1e6)
+    throw Error(where + ": " + std::string(v) + " is outside (0, 1000000] seconds");
+  return seconds;
+}
+
 int run(const ReportCliOptions& o) {
   report::ReportOptions options;
   options.grid = o.grid;
   options.out = o.out;
   options.force = o.force;
+  options.gnuplot_timeout = gnuplot_timeout();
   const report::ReportResult r = report::make_report(options);
   for (const std::string& note : r.notes) std::cerr << "cdacn: note: " << note << "\n";
   std::cout << r.markdown;

@@ -40,6 +40,16 @@ std::optional<T> parse_whole(std::string_view token) {
   return v;
 }
 
+// Whether the token is a number of T's syntax whose value T cannot hold (1e999, 2^63).
+template <typename T>
+bool beyond_range(std::string_view token) {
+  T v{};
+  std::string_view t = token;
+  if (t.size() > 1 && t[0] == '+' && t[1] != '-' && t[1] != '+') t.remove_prefix(1);
+  const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+  return !t.empty() && ec == std::errc::result_out_of_range && end == t.data() + t.size();
+}
+
 bool is_hidden(const fs::path& p) {
   const std::string name = p.filename().string();
   return !name.empty() && name[0] == '.';
@@ -86,6 +96,10 @@ int rule_rank(agent::ActorRule rule) {
 
 Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
   const std::string name = "'" + csv.string() + "'";
+  std::error_code ec;
+  if (fs::is_directory(csv, ec)) throw Error(name + " is a directory, not a metrics file");
+  if (fs::exists(csv, ec) && !fs::is_regular_file(csv, ec))
+    throw Error(name + " is not a regular file");
   std::ifstream in(csv, std::ios::binary);
   if (!in) throw Error("cannot open " + name);
   std::string line;
@@ -114,6 +128,9 @@ Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
     const auto real = [&](std::size_t c) {
       const std::string field = "column '" + header[c] + "'";
       const auto v = parse_whole<double>(fields[c]);
+      if (!v && beyond_range<double>(fields[c]))
+        throw Error(where + " " + field + ": '" + std::string(fields[c]) +
+                    "' is out of the range of a double (not a number a double can hold)");
       if (!v) throw Error(where + " " + field + ": '" + std::string(fields[c]) + "' is not a number");
       if (!std::isfinite(*v))
         throw Error(where + " " + field + ": '" + std::string(fields[c]) +
@@ -121,6 +138,9 @@ Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
       return *v;
     };
     const auto iteration = parse_whole<std::int64_t>(fields[c_iter]);
+    if (!iteration && beyond_range<std::int64_t>(fields[c_iter]))
+      throw Error(where + " column 'iteration': " + std::string(fields[c_iter]) +
+                  " is out of range (more than a 64-bit integer holds)");
     if (!iteration)
       throw Error(where + " column 'iteration': '" + std::string(fields[c_iter]) +
                   "' is not an integer");

@@ -1,14 +1,19 @@
 #include "report/plot.hpp"
 
 #include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <thread>
 
 #include "core/error.hpp"
 
@@ -199,7 +204,7 @@ fs::path find_gnuplot(const std::string& program) {
 }
 
 void run_gnuplot(const fs::path& gnuplot, const fs::path& dir, const std::string& script,
-                 std::vector<std::string>& notes) {
+                 std::vector<std::string>& notes, double timeout_seconds) {
   int pipe_fd[2];
   if (pipe(pipe_fd) != 0) throw Error(std::string("cannot run gnuplot: ") + std::strerror(errno));
   posix_spawn_file_actions_t fa;
@@ -220,16 +225,57 @@ void run_gnuplot(const fs::path& gnuplot, const fs::path& dir, const std::string
     close(pipe_fd[0]);
     throw Error("cannot run '" + program + "': " + std::strerror(rc));
   }
+  // Reads what gnuplot says until it closes stderr (it exits), or the time limit passes.
+  // (Something gnuplot started and left running with our pipe as its stderr is not waited
+  // for past the limit either.)
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                            std::chrono::duration<double>(timeout_seconds));
   std::string err;
   char buf[4096];
-  for (ssize_t n; (n = read(pipe_fd[0], buf, sizeof buf)) != 0;) {
+  bool timed_out = false;
+  while (true) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      timed_out = true;
+      break;
+    }
+    pollfd p{pipe_fd[0], POLLIN, 0};
+    const int ready = poll(&p, 1, static_cast<int>(std::min<long long>(left.count() + 1, 60'000)));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready < 0) break;
+    if (ready == 0) continue;  // the deadline is checked at the top
+    const ssize_t n = read(pipe_fd[0], buf, sizeof buf);
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) break;
+    if (n <= 0) break;  // EOF: gnuplot (and all that shared its stderr) ended
     err.append(buf, static_cast<std::size_t>(n));
   }
   close(pipe_fd[0]);
+  // Then waits for it to exit, within the same limit (it may close stderr and go on).
   int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  bool reaped = false;
+  while (!timed_out) {
+    const pid_t r = waitpid(pid, &status, WNOHANG);
+    if (r == pid) {
+      reaped = true;
+      break;
+    }
+    if (r < 0 && errno != EINTR) break;
+    if (std::chrono::steady_clock::now() >= deadline) timed_out = true;
+    else std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  // gnuplot stays in our process group, so Ctrl-C reaches it too.
+  if (timed_out) kill(pid, SIGKILL);
+  while (!reaped && waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (timed_out) {
+    const std::string figure = fs::path(script).stem().string();
+    char seconds[32];
+    std::snprintf(seconds, sizeof seconds, "%g", timeout_seconds);
+    throw Error("gnuplot did not finish figure '" + figure + "' (" + (dir / script).string() +
+                ") within " + seconds + " s and was killed (" + std::string(kGnuplotTimeoutVariable) +
+                " sets the limit in seconds)");
   }
   // gnuplot's messages span lines (the offending command, a caret, the message): keep the
   // non-blank ones, joined.

@@ -38,9 +38,17 @@ std::string gnuplot_script(const Figure& f);
 // telling how to install gnuplot.
 std::filesystem::path find_gnuplot(const std::string& program);
 
+// How long one figure may take before gnuplot is killed (a hung gnuplot would hang the report),
+// and the environment variable `cdacn report` reads to change it (seconds, > 0).
+inline constexpr double kGnuplotTimeoutSeconds = 120;
+inline constexpr const char* kGnuplotTimeoutVariable = "CDACN_GNUPLOT_TIMEOUT";
+
 // Runs `gnuplot script` in `dir`. Error with gnuplot's first error line if it fails or does
-// not exit normally; what it says on success (warnings) goes to `notes`.
+// not exit normally, and Error naming the figure if it has not finished after
+// `timeout_seconds` (it is killed, with anything it started); what it says on success
+// (warnings) goes to `notes`.
 void run_gnuplot(const std::filesystem::path& gnuplot, const std::filesystem::path& dir,
-                 const std::string& script, std::vector<std::string>& notes);
+                 const std::string& script, std::vector<std::string>& notes,
+                 double timeout_seconds = kGnuplotTimeoutSeconds);
 
 }  // namespace cdacn::report

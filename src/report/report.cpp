@@ -32,6 +32,7 @@ ReportResult make_report(const ReportOptions& o) {
   const std::vector<VariantSummary> summaries = summarize_grid(grid, r.notes);
   const std::vector<Figure> figures = plan_figures(summaries);
   const fs::path gnuplot = find_gnuplot(o.gnuplot);
+  if (!(o.gnuplot_timeout > 0)) throw Error("report: the gnuplot time limit must be > 0 seconds");
 
   // Every file it would write, the most telling first (the error names the first that exists).
   std::vector<fs::path> planned = {r.out / "results.md"};
@@ -56,7 +57,7 @@ ReportResult make_report(const ReportOptions& o) {
     r.files.push_back(script);
     fs::remove(png, ec);  // so a stale PNG cannot pass for a new one
     try {
-      run_gnuplot(gnuplot, r.out, script.filename().string(), r.notes);
+      run_gnuplot(gnuplot, r.out, script.filename().string(), r.notes, o.gnuplot_timeout);
     } catch (const Error&) {
       fs::remove(png, ec);
       throw;

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "report/plot.hpp"
+
 namespace cdacn::report {
 
 struct ReportOptions {
@@ -12,6 +14,7 @@ struct ReportOptions {
   std::filesystem::path out;      // empty: GRID/report
   bool force = false;             // overwrite existing report files
   std::string gnuplot = "gnuplot";  // program name (looked up in PATH) or path
+  double gnuplot_timeout = kGnuplotTimeoutSeconds;  // seconds one figure may take
 };
 
 struct ReportResult {
