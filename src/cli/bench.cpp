@@ -6,7 +6,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +17,7 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
+#include <torch/utils.h>
 
 #include "bench/bench.hpp"
 #include "cli/commands.hpp"
@@ -26,6 +29,9 @@
 namespace cdacn::cli {
 
 namespace {
+
+// Transitions in the learner section's synthetic replay memory.
+constexpr std::int64_t kLearnerMemory = 5'000;
 
 const std::vector<std::string> kSections = {"learner", "reference", "train", "act", "env",
                                             "replay"};
@@ -86,6 +92,22 @@ void row(const std::string& what, const std::string& value) {
   std::fflush(stdout);
 }
 
+// --json must name a new file in an existing, writable folder: checked before the bench runs,
+// not when its figures are written minutes later.
+void check_json_path(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw Error("--json: '" + path + "' is a directory, not a file");
+  if (fs::exists(path, ec))
+    throw Error("--json: '" + path + "' already exists (refusing to overwrite)");
+  const fs::path parent = fs::path(path).parent_path().empty() ? fs::path(".")
+                                                               : fs::path(path).parent_path();
+  if (!fs::is_directory(parent, ec))
+    throw Error("--json: folder '" + parent.string() + "' of '" + path + "' does not exist");
+  if (access(parent.c_str(), W_OK | X_OK) != 0)
+    throw Error("--json: cannot write in '" + parent.string() + "': " + std::strerror(errno));
+}
+
 int run_bench(const BenchOptions& o) {
   for (const auto& s : o.only)
     if (std::find(kSections.begin(), kSections.end(), s) == kSections.end())
@@ -94,8 +116,7 @@ int run_bench(const BenchOptions& o) {
   const auto want = [&](const std::string& s) {
     return o.only.empty() || std::find(o.only.begin(), o.only.end(), s) != o.only.end();
   };
-  if (!o.json.empty() && std::filesystem::exists(o.json))
-    throw Error("--json: '" + o.json + "' already exists (refusing to overwrite)");
+  if (!o.json.empty()) check_json_path(o.json);
   train::TrainConfig c = bench::variant_config(o.env, o.observation, o.variant);
   for (const auto& s : o.set) {
     const auto [k, v] = parse_override(s);
@@ -103,7 +124,14 @@ int run_bench(const BenchOptions& o) {
   }
   if (o.threads > 0) c.run.threads = o.threads;
   c.validate();
+  // What would otherwise fail after the header and the first sections were printed.
+  if (want("learner") && c.replay.batch_size > kLearnerMemory)
+    throw Error("agent.batch_size = " + std::to_string(c.replay.batch_size) +
+                " is more than the learner bench's synthetic replay memory holds (" +
+                std::to_string(kLearnerMemory) + " transitions)");
   train::configure_compute(c);  // allocator and threads, before any tensor work
+  // At most one thread per core (run.threads = 256 on 2 cores crawls): TrainConfig::threads_used.
+  torch::set_num_threads(c.threads_used());
   const bool pixels = c.pixels();
   const std::int64_t iterations = o.iterations > 0 ? o.iterations : pixels ? 100 : 2000;
   const std::int64_t train_its =
@@ -118,16 +146,16 @@ int run_bench(const BenchOptions& o) {
                         {"observation", train::to_string(c.run.observation)},
                         {"variant", c.variant().to_string()},
                         {"precision", agent::to_string(c.learner.precision)},
-                        {"threads", c.resolved_threads()},
+                        {"threads", c.threads_used()},
                         {"repeats", o.repeats}};
   std::printf("cdacn bench: %s %s %s %s, %d thread(s); %s; %s\n", c.run.env.c_str(),
               train::to_string(c.run.observation).c_str(), c.variant().to_string().c_str(),
               agent::to_string(c.learner.precision).c_str(),
-              c.resolved_threads(),
+              c.threads_used(),
               bench::machine_description().c_str(), utc_now().c_str());
   double learner_median = 0;
   if (want("learner")) {
-    const auto rates = bench::learner_rates(c, iterations, o.repeats);
+    const auto rates = bench::learner_rates(c, iterations, o.repeats, kLearnerMemory);
     learner_median = bench::median(rates);
     const double flops = bench::iteration_flops(c, obs_dim, action_dim);
     row("learner iteration (synthetic, batch " + std::to_string(c.replay.batch_size) + ")",
