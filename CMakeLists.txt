@@ -61,7 +61,8 @@ if(CDACN_BUILD_TESTS)
     teacher_training_test
     train_test config_strict_test)
   # Tests that run the real `cdacn` binary.
-  set(CDACN_CLI_TESTS bench_test checkpoint_test cli_test grid_test report_test teach_cli_test train_test)
+  set(CDACN_CLI_TESTS bench_test checkpoint_test cli_test grid_test report_test teach_cli_test train_test
+    cli_errors_test)
   foreach(src ${CDACN_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
