@@ -186,6 +186,7 @@ int run_bench(const BenchOptions& o) {
   }
   if (want("train")) {
     const auto rates = bench::training_rates(c, train_its, o.repeats);
+    torch::set_num_threads(c.threads_used());  // train() set run.threads as resolved
     row("training iteration (" + c.run.env + ", " + std::to_string(train_its) + " iterations)",
         summary(rates, "it/s"));
     out["training_iterations_per_second"] = rates;
