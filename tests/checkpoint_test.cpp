@@ -530,7 +530,9 @@ TEST_F(FullDisk, WhileWritingAMetricsRow) {
   TrainConfig c = on_disk();
   c.run.eval_every = 10;
   const std::string straight = straight_root_ + "/every10";
-  if (!fs::exists(straight)) ASSERT_TRUE(train(c, straight).finished);
+  if (!fs::exists(straight)) {
+    ASSERT_TRUE(train(c, straight).finished);
+  }
   const std::string metrics = read(fs::path(straight) / "metrics.csv");
   ASSERT_GT(metrics.size(), 4096u);
   const auto line_start = metrics.rfind('\n', 4095) + 1;  // the row that crosses the page

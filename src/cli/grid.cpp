@@ -149,6 +149,8 @@ struct Running {
 
 int run_grid(const GridOptions& o) {
   if (o.out.empty()) throw Error("--out is required");
+  if (fs::exists(o.out) && !fs::is_directory(o.out))
+    throw Error("grid directory '" + o.out + "' exists and is not a directory");
   const auto runs = train::plan_grid(make_spec(o), o.out);
   const int cpus = o.cpus.empty() ? static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))
                                   : static_cast<int>(parse_integer(o.cpus, "--cpus", 1, 4096));
@@ -160,7 +162,7 @@ int run_grid(const GridOptions& o) {
             << count[train::RunStatus::New] << " new), up to " << cpus << " CPUs\n";
   if (o.dry_run) {
     for (const auto& r : runs)
-      std::cout << r.dir << '\t' << to_string(r.status) << '\t' << r.config.resolved_threads()
+      std::cout << r.dir << '\t' << to_string(r.status) << '\t' << r.config.threads_used()
                 << " thread(s)\n";
     return kExitOk;
   }
@@ -190,7 +192,7 @@ int run_grid(const GridOptions& o) {
     while (!g_grid_stop && next < runs.size()) {
       const auto& r = runs[next];
       if (r.status == train::RunStatus::Finished) { ++next; continue; }
-      const int threads = r.config.resolved_threads();
+      const int threads = r.config.threads_used();
       if (!running.empty() && used + threads > cpus) break;
       running[launch(exe, r)] = {&r, threads, std::chrono::steady_clock::now()};
       used += threads;

@@ -301,7 +301,7 @@ class Run {
 
 void configure_compute(const TrainConfig& config) {
   keep_freed_memory();
-  torch::set_num_threads(config.resolved_threads());
+  torch::set_num_threads(config.threads_used());
 }
 
 namespace {
@@ -351,10 +351,10 @@ LoadedRun load_run(const std::string& run_dir) {
   const fs::path model = fs::path(run_dir) / "model.pt";
   if (!fs::exists(cfg_path)) throw Error("no config.toml in run directory '" + run_dir + "'");
   if (!fs::exists(model)) throw Error("no model.pt in run directory '" + run_dir + "'");
-  verify_sidecar(model);  // before LibTorch reads a byte of it
   LoadedRun r;
   r.config = load_recorded_config(cfg_path.string());
   r.config.validate();
+  verify_sidecar(model);  // before LibTorch reads a byte of it
   configure_compute(r.config);
   const env::EnvSpec spec = env::env_spec(r.config.run.env, r.config.env_settings);
   const std::int64_t obs_dim = static_cast<std::int64_t>(spec.observation.size());

@@ -57,7 +57,8 @@ TrainOutcome train(const TrainConfig& config, const std::string& out_dir,
                    const TrainHooks& hooks = {});
 
 // What every entry point does before any tensor work: glibc keeps freed memory for reuse
-// (core/allocator.hpp) and torch gets the run's intra-op thread count (run.threads).
+// (core/allocator.hpp) and torch gets the run's intra-op thread count (run.threads, at most
+// one per core: TrainConfig::threads_used).
 void configure_compute(const TrainConfig& config);
 
 // Continues the run in `run_dir` from its latest checkpoint (or from the start if it has none)
