@@ -7,6 +7,7 @@
 #include "core/error.hpp"
 #include "core/params.hpp"
 #include "core/rng.hpp"
+#include "test_util.hpp"
 
 namespace cdacn {
 namespace {
@@ -25,17 +26,6 @@ struct Demo {
     return p;
   }
 };
-
-// The message of the Error f throws ("" if none).
-template <class F>
-std::string testing_error(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 TEST(ParamSet, SetsEachKind) {
   Demo d;
@@ -86,13 +76,13 @@ TEST(ParamSet, RejectsBadInputWithTheKeyInTheMessage) {
 TEST(ParamSet, ANumberBeyondItsTypeIsOutOfRange) {
   Demo d;
   auto p = d.params();
-  EXPECT_EQ(testing_error([&] { p.set("steps", "9223372036854775808"); }),
+  EXPECT_EQ(testing::error_of([&] { p.set("steps", "9223372036854775808"); }),
             "demo setting 'steps': 9223372036854775808 is out of range (outside [1, 1000])");
-  EXPECT_EQ(testing_error([&] { p.set("steps", "-99999999999999999999"); }),
+  EXPECT_EQ(testing::error_of([&] { p.set("steps", "-99999999999999999999"); }),
             "demo setting 'steps': -99999999999999999999 is out of range (outside [1, 1000])");
-  EXPECT_EQ(testing_error([&] { p.set("dt", "1e400"); }),
+  EXPECT_EQ(testing::error_of([&] { p.set("dt", "1e400"); }),
             "demo setting 'dt': 1e400 is out of the range of a double (outside [1e-05, 1])");
-  EXPECT_EQ(testing_error([&] { p.set("steps", "99x"); }), "demo setting 'steps': '99x' is not an integer");
+  EXPECT_EQ(testing::error_of([&] { p.set("steps", "99x"); }), "demo setting 'steps': '99x' is not an integer");
   EXPECT_EQ(d.steps, 100);
 }
 
