@@ -25,8 +25,6 @@
 
 #include "test_util.hpp"
 
-extern char** environ;
-
 namespace fs = std::filesystem;
 using cdacn::testing::lines_of;
 using cdacn::testing::read_file;
@@ -34,49 +32,17 @@ using cdacn::testing::TempDir;
 
 namespace {
 
-struct Result {
-  int status = -1;  // exit status; -signal if killed
-  std::string out, err;
-  bool timed_out = false;
-};
+using Result = cdacn::testing::Process;
 
 std::string describe(const Result& r) {
   return "exit " + std::to_string(r.status) + (r.timed_out ? " (killed: too slow)" : "") +
          "\n--- stdout:\n" + r.out.substr(0, 2000) + "--- stderr:\n" + r.err.substr(0, 2000);
 }
 
-// Runs `argv` (argv[0] a path) with stdin from /dev/null, killed after `limit`.
-Result run_argv(std::vector<std::string> argv_s, const TempDir& scratch,
+// Runs `argv` (argv[0] a path), killed after `limit`.
+Result run_argv(std::vector<std::string> argv, const TempDir& scratch,
                 std::chrono::seconds limit = std::chrono::seconds(120)) {
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const std::string out = scratch.file(".stdout"), err = scratch.file(".stderr");
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv_s[0].c_str(), &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw std::runtime_error("posix_spawn failed for " + argv_s[0]);
-  Result r;
-  const auto deadline = std::chrono::steady_clock::now() + limit;
-  int ws = 0;
-  while (waitpid(pid, &ws, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      kill(pid, SIGKILL);  // the process this test started
-      waitpid(pid, &ws, 0);
-      r.timed_out = true;
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  r.status = WIFEXITED(ws) ? WEXITSTATUS(ws) : -WTERMSIG(ws);
-  r.out = read_file(out);
-  r.err = read_file(err);
-  return r;
+  return cdacn::testing::run_process(std::move(argv), scratch.path(), {}, limit);
 }
 
 Result run(std::vector<std::string> args, const TempDir& scratch,

@@ -28,8 +28,8 @@
 #include "report/stats.hpp"
 #include "report/summary.hpp"
 #include "report/table.hpp"
+#include "test_util.hpp"
 
-extern char** environ;
 
 namespace fs = std::filesystem;
 using namespace cdacn::report;
@@ -635,37 +635,14 @@ TEST(MakeReport, AHungGnuplotIsKilledAfterTheTimeLimit) {
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string out, err;
-};
+using Result = cdacn::testing::Process;
 
 // `extra_env` ("NAME=value") is put before the inherited environment (so it wins).
 Result run_cdacn(const std::vector<std::string>& args, const fs::path& scratch,
                  const std::vector<std::string>& extra_env = {}) {
-  std::vector<std::string> env_s = extra_env;
-  for (char** e = environ; *e; ++e) env_s.push_back(*e);
-  std::vector<char*> envp;
-  for (auto& e : env_s) envp.push_back(e.data());
-  envp.push_back(nullptr);
-  std::vector<std::string> argv_s = {CDACN_BINARY};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const std::string out = (scratch / "stdout").string(), err = (scratch / "stderr").string();
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, CDACN_BINARY, &fa, nullptr, argv.data(), envp.data());
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw std::runtime_error("posix_spawn failed for " CDACN_BINARY);
-  int ws = 0;
-  waitpid(pid, &ws, 0);
-  return {WIFEXITED(ws) ? WEXITSTATUS(ws) : -WTERMSIG(ws), slurp(out), slurp(err)};
+  std::vector<std::string> argv = {CDACN_BINARY};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return cdacn::testing::run_process(std::move(argv), scratch, extra_env);
 }
 
 }  // namespace

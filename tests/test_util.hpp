@@ -1,8 +1,13 @@
 #pragma once
 // Helpers shared by the tests: a fresh temporary directory, whole-file reads, error messages.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/mount.h>
+#include <sys/wait.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -12,9 +17,12 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/error.hpp"
+
+extern char** environ;
 
 namespace cdacn::testing {
 
@@ -91,6 +99,54 @@ class SmallDisk {
   bool mounted_ = false;
   std::string reason_;
 };
+
+// What a process started by run_process did.
+struct Process {
+  int status = -1;  // exit status; -signal if killed
+  std::string out, err;
+  bool timed_out = false;
+};
+
+// Runs `argv` (argv[0] a path) with stdin from /dev/null and stdout / stderr into
+// `dir`/.stdout and .stderr; `extra_env` ("NAME=value") comes before the inherited environment
+// (so it wins). Killed with SIGKILL after `limit` (timed_out set).
+inline Process run_process(std::vector<std::string> argv_s, const std::filesystem::path& dir,
+                           const std::vector<std::string>& extra_env = {},
+                           std::chrono::seconds limit = std::chrono::seconds(600)) {
+  std::vector<std::string> env_s = extra_env;
+  for (char** e = environ; *e; ++e) env_s.push_back(*e);
+  std::vector<char*> argv, envp;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  for (auto& e : env_s) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  const std::string out = (dir / ".stdout").string(), err = (dir / ".stderr").string();
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 1, out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv_s[0].c_str(), &fa, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw std::runtime_error("posix_spawn failed for " + argv_s[0]);
+  Process r;
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  int ws = 0;
+  while (waitpid(pid, &ws, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      kill(pid, SIGKILL);  // the process this test started
+      waitpid(pid, &ws, 0);
+      r.timed_out = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  r.status = WIFEXITED(ws) ? WEXITSTATUS(ws) : -WTERMSIG(ws);
+  r.out = read_file(out);
+  r.err = read_file(err);
+  return r;
+}
 
 // The lines of a text, without their newlines.
 inline std::vector<std::string> lines_of(const std::string& text) {
