@@ -11,6 +11,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(CDACN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CDACN_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
+option(CDACN_BUILD_PYTHON "Build the Python module (import cdacn; docs/python.md)" ON)
+# The libraries also go into the Python extension modules, which are shared objects.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 # All dependencies are Debian packages installed by scripts/setup.sh.
 find_package(Torch REQUIRED)            # libtorch-dev
@@ -50,6 +53,10 @@ add_executable(cdacn ${CDACN_CLI_SOURCES})
 target_link_libraries(cdacn PRIVATE cdacn_engine CLI11::CLI11)
 # `cdacn bench` finds bench/reference.py in the source tree it was built from.
 target_compile_definitions(cdacn PRIVATE CDACN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+if(CDACN_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(CDACN_BUILD_TESTS)
   enable_testing()

@@ -17,6 +17,8 @@ PACKAGES=(
   libbenchmark-dev      # micro-benchmarks
   gnuplot-nox           # cdacn report: figures (PNG)
   python3-torch         # cdacn bench: the PyTorch-Python reference (bench/reference.py)
+  pybind11-dev python3-dev  # the Python module (import cdacn; docs/python.md)
+  python3-numpy python3-pytest  # its arrays and its tests (python/tests)
 )
 
 missing=()

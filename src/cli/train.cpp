@@ -52,15 +52,10 @@ std::string timestamp() {
 }
 
 train::TrainConfig resolve(const TrainOptions& o) {
-  train::TrainConfig cfg = train::preset(o.preset);
-  if (!o.config.empty()) train::load_toml(cfg, o.config);
-  for (const auto& s : o.set) {
-    const auto [k, v] = parse_override(s);
-    cfg.set(k, v);
-  }
-  if (!o.demonstrations.empty()) cfg.set("run.demonstrations", o.demonstrations);
-  cfg.validate();
-  return cfg;
+  Overrides overrides;
+  for (const auto& s : o.set) overrides.push_back(parse_override(s));
+  if (!o.demonstrations.empty()) overrides.emplace_back("run.demonstrations", o.demonstrations);
+  return train::resolve_config(o.preset, o.config, overrides);
 }
 
 // A testing aid that makes a signal's moment deterministic (docs/training.md):

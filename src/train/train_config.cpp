@@ -568,6 +568,15 @@ const Overrides& legacy_values() {
   return values;
 }
 
+TrainConfig resolve_config(const std::string& preset_name, const std::string& config_path,
+                           const Overrides& overrides) {
+  TrainConfig cfg = preset(preset_name);
+  if (!config_path.empty()) load_toml(cfg, config_path);
+  for (const auto& [key, value] : overrides) cfg.set(key, value);
+  cfg.validate();
+  return cfg;
+}
+
 void load_toml(TrainConfig& base, const std::string& path) {
   apply_toml(base, parse_config_file(path), path);
 }

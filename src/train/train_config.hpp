@@ -86,6 +86,10 @@ std::vector<std::string> preset_names();
 // environment, step sizes and protocol; Error for another name.
 void apply_baseline(TrainConfig& config, const std::string& name);
 TrainConfig preset(const std::string& name);  // Error for an unknown name
+// What `cdacn train` and Python's cdacn.train build a run from: the preset, then the TOML file
+// (if any), then each override in order (`section.key`, value), validated.
+TrainConfig resolve_config(const std::string& preset_name, const std::string& config_path,
+                           const Overrides& overrides);
 
 // The value a key had before it existed, for configs that cdacn recorded (a run's config.toml,
 // a checkpoint's copy) without it: every key added after the first recorded format, mostly at
