@@ -28,18 +28,22 @@ def rate(fn, seconds):
             return steps / elapsed
 
 
-def single_env(cdacn, name, observation, seconds):
-    env = cdacn.make(name, observation=observation)
-    env.reset(seed=0)
-    actions = np.random.default_rng(0).uniform(-1, 1, size=(1000, 1))
-
+def stepping(env, actions):
+    """A function that steps `env` through `actions` (resetting at episode ends)."""
     def run():
         for a in actions:
             _, _, term, trunc, _ = env.step(a)
             if term or trunc:
                 env.reset()
         return len(actions)
-    return rate(run, seconds)
+    return run
+
+
+def single_env(cdacn, name, observation, seconds):
+    env = cdacn.make(name, observation=observation)
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(1000, 1))
+    return rate(stepping(env, actions), seconds)
 
 
 def vector_env(cdacn, n, threads, seconds):
@@ -60,14 +64,7 @@ def numpy_acrobot(seconds):
     env = NumpyAcrobot(0)
     env.reset()
     actions = np.random.default_rng(0).uniform(-1, 1, size=(200, 1))
-
-    def run():
-        for a in actions:
-            _, _, term, trunc, _ = env.step(a)
-            if term or trunc:
-                env.reset()
-        return len(actions)
-    return rate(run, seconds)
+    return rate(stepping(env, actions), seconds)
 
 
 def native(cdacn, name, observation, steps):

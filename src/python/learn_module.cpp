@@ -112,7 +112,7 @@ class NativePolicy {
     std::vector<std::int64_t> sizes(want.begin(), want.end());
     if (!batched) sizes.insert(sizes.begin(), 1);
     if (pixels()) {
-      if (!py::isinstance<py::array_t<std::uint8_t>>(a) || kind != 'u')
+      if (kind != 'u' || a.dtype().itemsize() != 1)
         throw Error("pixel observations are uint8 frames (got dtype " +
                     std::string(py::str(a.dtype())) + ")");
       keep = py::array_t<std::uint8_t, py::array::c_style>::ensure(a);

@@ -62,6 +62,7 @@ void NativeEnv::observe(std::span<float> out) const {
 
 void NativeEnv::observe(std::span<std::uint8_t> out) const {
   require_started("observe()");
+  if (!stack_) throw Error("observe(): this environment observes its state, not pixels");
   stack_->observe(out);
 }
 
