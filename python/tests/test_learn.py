@@ -189,7 +189,11 @@ def test_callback_error_checkpoints_and_resume_finishes_identically(tiny_run, tm
 def test_ctrl_c_writes_a_checkpoint(tiny_run, tmp_path):
     out = tmp_path / "run"
     script = textwrap.dedent(f"""
+        import signal
         import sys
+        # Python's own Ctrl-C handler, as an interactive interpreter has it (a job started in
+        # the background inherits SIGINT ignored, and Python then leaves it ignored).
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         sys.path.insert(0, {str(pathlib.Path(cdacn.__file__).parents[1])!r})
         import cdacn
         def announce(row):
