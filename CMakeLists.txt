@@ -65,11 +65,11 @@ if(CDACN_BUILD_TESTS)
   # One executable per tests/<name>_test.cpp, so a broken area does not hide the others.
   file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
   # Tests of the learning system link LibTorch; the others only the core library.
-  set(CDACN_TORCH_TESTS actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
+  set(CDACN_TORCH_TESTS slurm_test actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
     teacher_training_test
     train_test config_strict_test)
   # Tests that run the real `cdacn` binary.
-  set(CDACN_CLI_TESTS bench_test checkpoint_test cli_test grid_test output_safety_test report_test
+  set(CDACN_CLI_TESTS slurm_test bench_test checkpoint_test cli_test grid_test output_safety_test report_test
     teach_cli_test train_test cli_errors_test)
   foreach(src ${CDACN_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
@@ -85,7 +85,12 @@ if(CDACN_BUILD_TESTS)
     if(name IN_LIST CDACN_CLI_TESTS)
       add_dependencies(${name} cdacn)  # runs the real binary
     endif()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    if(name STREQUAL "slurm_test")
+      # One cluster for all its tests: one at a time, so each sees the node's CPUs free.
+      gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 RESOURCE_LOCK slurm_cluster)
+    else()
+      gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    endif()
   endforeach()
 endif()
 

@@ -19,6 +19,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
+#include "cli/grid_backends.hpp"
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/file_io.hpp"
@@ -43,6 +44,9 @@ struct GridOptions {
   std::vector<std::string> set;
   std::string cpus;
   bool dry_run = false;
+  std::string backend = "local";
+  train::SlurmOptions slurm;
+  std::string status_dir, cancel_dir;  // `grid status GRID`, `grid cancel GRID`
 };
 
 std::vector<std::string> split_list(const std::string& text, const std::string& flag) {
@@ -149,9 +153,38 @@ struct Running {
 
 int run_grid(const GridOptions& o) {
   if (o.out.empty()) throw Error("--out is required");
+  if (o.backend != "local" && o.backend != "slurm")
+    throw Error("--backend: unknown backend '" + o.backend + "' (known: local, slurm)");
+  const bool slurm_options = !o.slurm.partition.empty() || !o.slurm.time.empty() ||
+                             !o.slurm.account.empty() || !o.slurm.qos.empty() ||
+                             !o.slurm.sbatch_args.empty();
+  if (o.backend == "local" && slurm_options)
+    throw Error("--partition, --time, --account, --qos and --sbatch-arg need --backend slurm");
+  if (o.backend == "slurm" && !o.cpus.empty())
+    throw Error("--cpus is the local backend's budget; under Slurm each run asks for its threads");
   if (fs::exists(o.out) && !fs::is_directory(o.out))
     throw Error("grid directory '" + o.out + "' exists and is not a directory");
+  train::SlurmOptions slurm = o.slurm;
+  if (!slurm.time.empty())
+    slurm.signal_seconds = train::signal_lead_seconds(train::slurm_time_seconds(slurm.time));
   const auto runs = train::plan_grid(make_spec(o), o.out);
+  if (o.backend == "slurm" && !o.dry_run) {
+    require_sbatch();  // before anything is written
+    const bool existed = fs::exists(o.out);
+    std::error_code ec;
+    fs::create_directories(o.out, ec);
+    if (ec) throw Error("cannot create grid directory '" + o.out + "': " + ec.message());
+    int status = kExitOk;
+    try {
+      const RunLock grid_lock(o.out, "grid directory");  // no local grid beside the submission
+      status = submit_to_slurm(runs, o.out, slurm, self_path());
+      record_grid_runs(o.out, runs);
+    } catch (const Error&) {
+      if (!existed) fs::remove_all(o.out, ec);  // a refused first submission leaves nothing
+      throw;
+    }
+    return status;
+  }
   const int cpus = o.cpus.empty() ? static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))
                                   : static_cast<int>(parse_integer(o.cpus, "--cpus", 1, 4096));
   std::map<train::RunStatus, int> count;
@@ -174,6 +207,7 @@ int run_grid(const GridOptions& o) {
   const RunLock grid_lock(o.out, "grid directory");
   for (const auto& r : runs)
     if (r.status != train::RunStatus::Finished) require_unlocked(r);
+  record_grid_runs(o.out, runs);
   const std::string exe = self_path();
   g_grid_stop = 0;
   // Without SA_RESTART, so a signal interrupts waitpid() below and is passed on at once.
@@ -247,8 +281,7 @@ void add_grid_command(CLI::App& app, int& status) {
   auto o = std::make_shared<GridOptions>();
   auto* cmd = app.add_subcommand(
       "grid", "run a grid of training runs (default: the thesis's 16 variants from pixels)");
-  cmd->add_option("--out", o->out, "grid directory (runs go to OUT/<env>-<obs>/<variant>/seed<k>)")
-      ->required();
+  cmd->add_option("--out", o->out, "grid directory (runs go to OUT/<env>-<obs>/<variant>/seed<k>)");
   cmd->add_option("--envs", o->envs, "comma-separated environments (default acrobot,bounce)");
   cmd->add_option("--observation", o->observation, "pixels (default) or state");
   cmd->add_option("--rules", o->rules,
@@ -262,7 +295,26 @@ void add_grid_command(CLI::App& app, int& status) {
       ->allow_extra_args(false);
   cmd->add_option("--cpus", o->cpus, "CPU budget: sum of the runs' threads (default: all cores)");
   cmd->add_flag("--dry-run", o->dry_run, "list the runs and their status, run nothing");
-  cmd->callback([o, &status] { status = run_grid(*o); });
+  cmd->add_option("--backend", o->backend,
+                  "local (default: child processes here) or slurm (one job array, docs/cluster.md)");
+  cmd->add_option("--partition", o->slurm.partition, "Slurm partition");
+  cmd->add_option("--time", o->slurm.time,
+                  "Slurm time limit per job (a longer run continues in the next job)");
+  cmd->add_option("--account", o->slurm.account, "Slurm account");
+  cmd->add_option("--qos", o->slurm.qos, "Slurm quality of service");
+  cmd->add_option("--sbatch-arg", o->slurm.sbatch_args, "passed on to sbatch (repeatable)")
+      ->allow_extra_args(false);
+  auto* status_cmd = cmd->add_subcommand("status", "one line per run of GRID, then totals");
+  status_cmd->add_option("grid", o->status_dir, "grid directory")->required();
+  auto* cancel_cmd = cmd->add_subcommand(
+      "cancel", "stop GRID's jobs (Slurm) or its local grid; checkpoints stay resumable");
+  cancel_cmd->add_option("grid", o->cancel_dir, "grid directory")->required();
+  cmd->require_subcommand(0, 1);
+  status_cmd->callback([o, &status] { status = grid_status(o->status_dir); });
+  cancel_cmd->callback([o, &status] { status = grid_cancel(o->cancel_dir); });
+  cmd->callback([o, &status, cmd] {
+    if (cmd->get_subcommands().empty()) status = run_grid(*o);
+  });
 }
 
 }  // namespace cdacn::cli

@@ -1,0 +1,148 @@
+#include "train/slurm.hpp"
+
+#include <fstream>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "env/env.hpp"
+#include "env/registry.hpp"
+
+namespace cdacn::train {
+
+std::int64_t run_memory_mb(const TrainConfig& config) {
+  const std::int64_t frame_bytes =
+      config.pixels() ? env::kPixelCount
+                      : 4 * static_cast<std::int64_t>(
+                                env::env_spec(config.run.env, config.env_settings).observation.size());
+  const std::int64_t replay = config.replay.capacity * frame_bytes;
+  return (replay + replay / 4) / (1024 * 1024) + 1024;
+}
+
+std::int64_t slurm_time_seconds(const std::string& text) {
+  const std::string bad = "--time: '" + text +
+                          "' is not a Slurm time limit (MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM or "
+                          "D-HH:MM:SS, above zero)";
+  auto number = [&](const std::string& t) {
+    if (t.empty() || t.size() > 6 || t.find_first_not_of("0123456789") != std::string::npos)
+      throw Error(bad);
+    return std::stoll(t);
+  };
+  auto fields = [&](const std::string& t) {
+    std::vector<std::int64_t> out;
+    std::size_t start = 0;
+    for (;;) {
+      const auto colon = t.find(':', start);
+      out.push_back(number(t.substr(start, colon == std::string::npos ? colon : colon - start)));
+      if (colon == std::string::npos) break;
+      start = colon + 1;
+    }
+    if (out.size() > 3) throw Error(bad);
+    return out;
+  };
+  std::int64_t seconds = 0;
+  const auto dash = text.find('-');
+  if (dash != std::string::npos) {
+    const auto f = fields(text.substr(dash + 1));  // HH[:MM[:SS]]
+    seconds = number(text.substr(0, dash)) * 86400 + f[0] * 3600 +
+              (f.size() > 1 ? f[1] * 60 : 0) + (f.size() > 2 ? f[2] : 0);
+  } else {
+    const auto f = fields(text);
+    if (f.size() == 1) seconds = f[0] * 60;
+    else if (f.size() == 2) seconds = f[0] * 60 + f[1];
+    else seconds = f[0] * 3600 + f[1] * 60 + f[2];
+  }
+  if (seconds <= 0) throw Error(bad);
+  return seconds;
+}
+
+std::int64_t signal_lead_seconds(std::int64_t limit_seconds) {
+  return limit_seconds >= 240 ? 120 : limit_seconds / 2;
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::string& exe,
+                               const std::string& script, const std::string& output_dir,
+                               int threads, std::int64_t memory_mb, const SlurmOptions& o) {
+  if (dirs.empty()) throw Error("slurm: no run to submit");
+  std::ostringstream s;
+  s << "#!/bin/bash\n"
+    << "# Written by cdacn grid --backend slurm (docs/cluster.md): task i trains runs[i].\n"
+    << "#SBATCH --job-name=cdacn-grid\n"
+    << "#SBATCH --array=0-" << dirs.size() - 1 << "\n"
+    << "#SBATCH --cpus-per-task=" << threads << "\n"
+    << "#SBATCH --mem=" << memory_mb << "M\n"
+    << "#SBATCH --requeue\n"
+    << "#SBATCH --open-mode=append\n"
+    << "#SBATCH --signal=B:USR1@" << o.signal_seconds << "\n"
+    << "#SBATCH --output=" << output_dir << "/%A_%a.out\n";
+  if (!o.partition.empty()) s << "#SBATCH --partition=" << o.partition << "\n";
+  if (!o.time.empty()) s << "#SBATCH --time=" << o.time << "\n";
+  if (!o.account.empty()) s << "#SBATCH --account=" << o.account << "\n";
+  if (!o.qos.empty()) s << "#SBATCH --qos=" << o.qos << "\n";
+  for (const auto& a : o.sbatch_args) s << "#SBATCH " << a << "\n";
+  s << "set -u\n"
+    << "exe=" << shell_quote(exe) << "\n"
+    << "script=" << shell_quote(script) << "\n"
+    << "record=" << shell_quote(output_dir + "/jobs") << "\n"
+    << "runs=(\n";
+  for (const auto& d : dirs) s << "  " << shell_quote(d) << "\n";
+  s << ")\n"
+    << R"(dir=${runs[$SLURM_ARRAY_TASK_ID]}
+[ -f "$dir/model.pt" ] && exit 0
+if [ -f "$dir/config.toml" ]; then args=(train --resume "$dir"); else args=(train --config "$dir.toml" --out "$dir"); fi
+"$exe" "${args[@]}" >> "$dir.log" 2>&1 &
+child=$!
+limit=0
+trap 'limit=1; kill -TERM $child 2>/dev/null' USR1
+trap 'kill -TERM $child 2>/dev/null' TERM
+while :; do
+  wait $child
+  rc=$?
+  kill -0 $child 2>/dev/null || break
+done
+[ -f "$dir/model.pt" ] && exit 0
+if [ $limit = 1 ] && [ -d "$dir/checkpoint" ]; then
+  # The time limit is near and the checkpoint is written: the same task again, in a new job.
+  next=$(sbatch --parsable --array="$SLURM_ARRAY_TASK_ID" "$script") || exit 1
+  printf '%s_%s\t%s\n' "${next%%;*}" "$SLURM_ARRAY_TASK_ID" "$dir" >> "$record"
+  exit 0
+fi
+exit $rc
+)";
+  return s.str();
+}
+
+std::string job_record_line(const std::string& job_id, const std::string& dir) {
+  return job_id + "\t" + dir + "\n";
+}
+
+std::map<std::string, std::string> read_job_record(const std::string& path) {
+  std::map<std::string, std::string> jobs;
+  std::ifstream in(path);
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    const auto tab = line.find('\t');
+    if (tab == std::string::npos || tab == 0 || tab + 1 == line.size())
+      throw Error(path + ":" + std::to_string(n) + ": not 'JOBID<TAB>RUN_DIR'");
+    jobs[line.substr(tab + 1)] = line.substr(0, tab);
+  }
+  return jobs;
+}
+
+std::map<std::string, std::string> parse_squeue(const std::string& text) {
+  std::map<std::string, std::string> states;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    const auto bar = line.find('|');
+    if (bar == std::string::npos) continue;
+    states[line.substr(0, bar)] = line.substr(bar + 1);
+  }
+  return states;
+}
+
+}  // namespace cdacn::train

@@ -1,0 +1,336 @@
+// `cdacn grid --backend slurm`, `grid status` and `grid cancel` (docs/cluster.md): the batch
+// script and its parts by hand, the errors that need no cluster, and, on a real one-node
+// cluster that scripts/slurm-local.sh starts (root only; the tests say why they skip
+// otherwise), grids whose results equal the local backend's byte for byte: straight through,
+// across jobs cut by a time limit, after a requeue (what preemption does), and after cancel.
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <future>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "core/error.hpp"
+#include "core/subprocess.hpp"
+#include "test_util.hpp"
+#include "train/slurm.hpp"
+#include "train/train_config.hpp"
+
+namespace cdacn {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::read_file;
+using testing::run_process;
+using testing::TempDir;
+
+TEST(Subprocess, CollectsOutputErrorAndExitCode) {
+  const auto r = run_program({"sh", "-c", "echo out; echo err >&2; exit 3"});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_EQ(r.out, "out\n");
+  EXPECT_EQ(r.err, "err\n");
+  EXPECT_FALSE(r.timed_out);
+  const auto slow = run_program({"sleep", "5"}, 0.2);
+  EXPECT_TRUE(slow.timed_out);
+  EXPECT_EQ(slow.exit_code, 128 + 9);
+  EXPECT_TRUE(find_on_path("sh").has_value());
+  EXPECT_FALSE(find_on_path("no-such-program-cdacn").has_value());
+  EXPECT_NE(testing::error_of([] { run_program({"no-such-program-cdacn"}); }).find("not found on PATH"),
+            std::string::npos);
+}
+
+TEST(SlurmTime, EveryFormatSlurmTakes) {
+  EXPECT_EQ(train::slurm_time_seconds("1"), 60);
+  EXPECT_EQ(train::slurm_time_seconds("90"), 5400);
+  EXPECT_EQ(train::slurm_time_seconds("1:30"), 90);
+  EXPECT_EQ(train::slurm_time_seconds("01:00:00"), 3600);
+  EXPECT_EQ(train::slurm_time_seconds("2-0"), 2 * 86400);
+  EXPECT_EQ(train::slurm_time_seconds("1-2:3"), 86400 + 2 * 3600 + 3 * 60);
+  EXPECT_EQ(train::slurm_time_seconds("1-2:3:4"), 86400 + 2 * 3600 + 3 * 60 + 4);
+  for (const char* bad : {"", "x", "0", "0:0", "1:2:3:4", "-1", "1-", "infinite", "1.5", "1:x"})
+    EXPECT_THROW(train::slurm_time_seconds(bad), Error) << bad;
+  EXPECT_NE(testing::error_of([] { train::slurm_time_seconds("soon"); }).find("'soon'"),
+            std::string::npos);
+}
+
+TEST(SlurmTime, TheSignalComesTwoMinutesOrHalfTheLimitBefore) {
+  EXPECT_EQ(train::signal_lead_seconds(3600), 120);
+  EXPECT_EQ(train::signal_lead_seconds(240), 120);
+  EXPECT_EQ(train::signal_lead_seconds(239), 119);
+  EXPECT_EQ(train::signal_lead_seconds(60), 30);
+}
+
+TEST(SlurmScript, OneTaskPerRunWithTheRunsResourcesAndOptions) {
+  train::SlurmOptions o;
+  o.partition = "gpu";
+  o.time = "4:00:00";
+  o.account = "lab";
+  o.qos = "long";
+  o.sbatch_args = {"--exclusive"};
+  const std::string s = train::slurm_batch_script({"/g/a/seed0", "/g/it's/seed1"}, "/bin/cdacn",
+                                                  "/g/.slurm/array-0.sh", "/g/.slurm", 2, 1865, o);
+  for (const char* line :
+       {"#SBATCH --array=0-1\n", "#SBATCH --cpus-per-task=2\n", "#SBATCH --mem=1865M\n",
+        "#SBATCH --requeue\n", "#SBATCH --signal=B:USR1@120\n", "#SBATCH --partition=gpu\n",
+        "#SBATCH --time=4:00:00\n", "#SBATCH --account=lab\n", "#SBATCH --qos=long\n",
+        "#SBATCH --exclusive\n", "#SBATCH --output=/g/.slurm/%A_%a.out\n",
+        "  '/g/it'\\''s/seed1'\n", "exe='/bin/cdacn'\n"})
+    EXPECT_NE(s.find(line), std::string::npos) << line;
+  EXPECT_EQ(s.find("--partition", s.find("--qos")), std::string::npos);  // each once
+  EXPECT_THROW(train::slurm_batch_script({}, "/bin/cdacn", "/s", "/o", 1, 1, o), Error);
+}
+
+TEST(SlurmScript, MemoryIsTheReplayAndAQuarterPlusOneGigabyte) {
+  // 100,000 frames of 84 x 84 bytes = 705.6 MB, + 1/4 = 882,000,000 B = 841 MB, + 1024.
+  EXPECT_EQ(train::run_memory_mb(train::preset("acrobot-pixels")), 841 + 1024);
+  // From state: 100,000 x 6 floats = 2.4 MB, + 1/4 = 3,000,000 B = 2 MB, + 1024.
+  EXPECT_EQ(train::run_memory_mb(train::preset("acrobot-state")), 2 + 1024);
+}
+
+TEST(SlurmRecord, TheLastJobOfARunIsItsJob) {
+  TempDir t;
+  const std::string path = t.write("jobs", train::job_record_line("5_0", "/g/a") +
+                                               train::job_record_line("5_1", "/g/b") +
+                                               train::job_record_line("9_0", "/g/a"));
+  const auto jobs = train::read_job_record(path);
+  EXPECT_EQ(jobs.at("/g/a"), "9_0");
+  EXPECT_EQ(jobs.at("/g/b"), "5_1");
+  EXPECT_TRUE(train::read_job_record(t.file("none")).empty());
+  t.write("bad", "5_0 /g/a\n");
+  EXPECT_NE(testing::error_of([&] { train::read_job_record(t.file("bad")); }).find("bad:1"),
+            std::string::npos);
+  const auto q = train::parse_squeue("5_0|RUNNING\n5_1|PENDING\n\n");
+  EXPECT_EQ(q.at("5_0"), "RUNNING");
+  EXPECT_EQ(q.at("5_1"), "PENDING");
+  EXPECT_EQ(q.size(), 2u);
+}
+
+// The grid's state-run options shared by the tests: S and G on acrobot from state, one thread.
+std::vector<std::string> grid_args(const std::string& out, const std::string& iterations,
+                                   const std::string& rules = "S,G", const std::string& seeds = "2") {
+  return {CDACN_BINARY, "grid", "--out", out, "--envs", "acrobot", "--observation", "state",
+          "--rules", rules, "--arch", "consolidated", "--seeds", seeds,
+          "--set", "run.iterations=" + iterations, "--set", "run.eval_every=2000",
+          "--set", "run.eval_steps=200", "--set", "run.threads=1"};
+}
+
+std::vector<std::string> with(std::vector<std::string> args, std::vector<std::string> more) {
+  args.insert(args.end(), more.begin(), more.end());
+  return args;
+}
+
+TEST(SlurmCli, BadInputIsOneLineAndWritesNothing) {
+  TempDir t;
+  const std::string g = t.file("grid");
+  struct Case {
+    std::vector<std::string> extra;
+    std::vector<std::string> env;
+    const char* message;
+  };
+  const std::vector<Case> cases = {
+      {{"--backend", "pbs"}, {}, "unknown backend 'pbs'"},
+      {{"--partition", "x"}, {}, "need --backend slurm"},
+      {{"--backend", "slurm", "--cpus", "2"}, {}, "--cpus is the local backend's"},
+      {{"--backend", "slurm", "--time", "soon"}, {}, "not a Slurm time limit"},
+      {{"--backend", "slurm"}, {"PATH=/nonexistent"}, "no sbatch on PATH"},
+  };
+  for (const auto& c : cases) {
+    const auto r = run_process(with(grid_args(g, "3000"), c.extra), t.path(), c.env);
+    EXPECT_EQ(r.status, 2) << c.message;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+    EXPECT_EQ(testing::lines_of(r.err).size(), 1u) << r.err;
+    EXPECT_FALSE(fs::exists(g)) << c.message;
+  }
+  const auto s = run_process({CDACN_BINARY, "grid", "status", t.file("none")}, t.path());
+  EXPECT_EQ(s.status, 2);
+  EXPECT_NE(s.err.find("does not exist"), std::string::npos) << s.err;
+  fs::create_directories(t.file("plain"));
+  const auto c = run_process({CDACN_BINARY, "grid", "cancel", t.file("plain")}, t.path());
+  EXPECT_EQ(c.status, 2);
+  EXPECT_NE(c.err.find("not a grid directory"), std::string::npos) << c.err;
+}
+
+// --- On a real cluster ---------------------------------------------------------------------
+
+class SlurmCluster : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (geteuid() != 0) {
+      skip_reason_ = "a local Slurm cluster needs root (scripts/slurm-local.sh starts daemons)";
+      return;
+    }
+    TempDir t;
+    const auto r = run_process({"/bin/bash", std::string(CDACN_SOURCE_DIR) + "/scripts/slurm-local.sh"},
+                               t.path(), {}, std::chrono::seconds(300));
+    ready_ = r.status == 0 && r.out.find("ready") != std::string::npos;
+    if (!ready_) start_error_ = r.out + r.err;
+  }
+  void SetUp() override {
+    if (!skip_reason_.empty()) GTEST_SKIP() << skip_reason_;
+    ASSERT_TRUE(ready_) << "scripts/slurm-local.sh did not start the cluster: " << start_error_;
+  }
+
+  static std::string status_of(const std::string& grid) {
+    return run_process({CDACN_BINARY, "grid", "status", grid}, fs::path(grid).parent_path()).out;
+  }
+  // Waits until `grid status` says `want` (a substring of its totals line), up to `limit`.
+  static bool wait_for(const std::string& grid, const std::string& want,
+                       std::chrono::seconds limit = std::chrono::seconds(600)) {
+    const auto until = std::chrono::steady_clock::now() + limit;
+    while (std::chrono::steady_clock::now() < until) {
+      const auto lines = testing::lines_of(status_of(grid));
+      if (!lines.empty() && lines.back().find(want) != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+    return false;
+  }
+  static std::string squeue() {
+    TempDir t;
+    return run_process({"/usr/bin/squeue", "-h", "-r", "-o", "%i|%T"}, t.path()).out;
+  }
+  // The same logs, byte for byte, for every run of both grids.
+  static void expect_same_runs(const std::string& a, const std::string& b, int runs) {
+    int compared = 0;
+    for (const auto& e : fs::recursive_directory_iterator(a)) {
+      const std::string name = e.path().filename().string();
+      if (name != "metrics.csv" && name != "episodes.csv") continue;
+      const fs::path other = fs::path(b) / fs::relative(e.path(), a);
+      EXPECT_EQ(read_file(e.path()), read_file(other)) << other;
+      ++compared;
+    }
+    EXPECT_EQ(compared, 2 * runs);
+  }
+
+  // The local backend's grid into `dir`, on a thread of its own (it runs beside the cluster's).
+  static std::future<int> local_grid(std::vector<std::string> args, const fs::path& cwd) {
+    return std::async(std::launch::async,
+                      [args = std::move(args), cwd] { return run_process(args, cwd).status; });
+  }
+
+  static inline bool ready_ = false;
+  static inline std::string skip_reason_, start_error_;
+};
+
+TEST_F(SlurmCluster, ASubmittedGridEqualsTheLocalOne) {
+  TempDir t;
+  const std::string g = t.file("slurm"), local = t.file("local");
+  const auto sub = run_process(with(grid_args(g, "3000"), {"--backend", "slurm"}), t.path());
+  ASSERT_EQ(sub.status, 0) << sub.err;
+  EXPECT_NE(sub.err.find("submitted 4 run(s) as Slurm job"), std::string::npos) << sub.err;
+  EXPECT_NE(sub.err.find("under /tmp"), std::string::npos);  // the shared-filesystem warning
+  auto reference = local_grid(grid_args(local, "3000"), t.path());
+  ASSERT_TRUE(wait_for(g, "4 finished")) << status_of(g);
+  ASSERT_EQ(reference.get(), 0);
+  expect_same_runs(local, g, 4);
+  // The task's output went to the run's own log, as under the local backend.
+  EXPECT_NE(read_file(g + "/acrobot-state/C-DACN-S/seed0.log").find("cdacn train: done"),
+            std::string::npos);
+  const auto again = run_process(with(grid_args(g, "3000"), {"--backend", "slurm"}), t.path());
+  EXPECT_NE(again.err.find("0 submitted, 0 already queued or running, 4 finished"),
+            std::string::npos) << again.err;
+}
+
+TEST_F(SlurmCluster, OptionsSlurmRefusesAreOneLineAndLeaveNothing) {
+  TempDir t;
+  const std::string g = t.file("slurm");
+  const auto r = run_process(with(grid_args(g, "3000"), {"--backend", "slurm", "--sbatch-arg",
+                                                         "--no-such-sbatch-option"}), t.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("sbatch refused the job: "), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(g));
+  const auto p = run_process(with(grid_args(g, "3000"), {"--backend", "slurm", "--partition",
+                                                         "no-such-partition"}), t.path());
+  EXPECT_EQ(p.status, 2);
+  EXPECT_NE(p.err.find("sbatch refused the job: "), std::string::npos) << p.err;
+  EXPECT_NE(p.err.find("artition"), std::string::npos) << p.err;
+  EXPECT_FALSE(fs::exists(g));
+}
+
+TEST_F(SlurmCluster, ARunLongerThanTheTimeLimitGoesOnInNewJobsWithTheSameResult) {
+  TempDir t;
+  const std::string g = t.file("slurm"), local = t.file("local");
+  // 60k iterations take over a minute at one thread; the limit is one minute, and the signal
+  // comes 30 s before it, so the run is cut at least once.
+  const auto args = grid_args(g, "60000", "S", "1");
+  ASSERT_EQ(run_process(with(args, {"--backend", "slurm", "--time", "1"}), t.path()).status, 0);
+  auto reference = local_grid(grid_args(local, "60000", "S", "1"), t.path());
+  ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(900))) << status_of(g);
+  ASSERT_EQ(reference.get(), 0);
+  expect_same_runs(local, g, 1);
+  const auto jobs = testing::lines_of(read_file(g + "/.slurm/jobs"));
+  EXPECT_GE(jobs.size(), 2u) << "the run should have needed more than one job";
+  EXPECT_NE(read_file(g + "/acrobot-state/C-DACN-S/seed0.log").find("checkpoint written"),
+            std::string::npos);
+}
+
+TEST_F(SlurmCluster, ARequeuedTaskGivesTheSameResult) {
+  TempDir t;
+  const std::string g = t.file("slurm"), local = t.file("local");
+  // The run waits at iteration 4000 (CDACN_PAUSE_AT, docs/training.md; sbatch passes the
+  // environment on) until a signal comes: the requeue below.
+  const std::string marker = t.file("paused");
+  ASSERT_EQ(run_process(with(grid_args(g, "20000", "G", "1"), {"--backend", "slurm"}), t.path(),
+                        {"CDACN_PAUSE_AT=4000:" + marker}).status, 0);
+  for (int i = 0; i < 1200 && !fs::exists(marker); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(fs::exists(marker)) << status_of(g);
+  EXPECT_NE(status_of(g).find("running (Slurm job"), std::string::npos) << status_of(g);
+  const std::string log = g + "/acrobot-state/C-DACN-G/seed0.log";
+  const std::string last = testing::lines_of(read_file(g + "/.slurm/jobs")).back();
+  const std::string job = last.substr(0, last.find('\t'));
+  ASSERT_EQ(run_process({"/usr/bin/scontrol", "requeue", job}, t.path()).status, 0);
+  // Slurm holds a requeued job about two minutes (EligibleTime = requeue + 121 s), then the
+  // task starts again and resumes from the checkpoint the SIGTERM made.
+  auto reference = local_grid(grid_args(local, "20000", "G", "1"), t.path());
+  ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(600))) << status_of(g);
+  ASSERT_EQ(reference.get(), 0);
+  expect_same_runs(local, g, 1);
+  EXPECT_NE(read_file(log).find("stopped at iteration 4000; checkpoint written"),
+            std::string::npos) << read_file(log);
+}
+
+TEST_F(SlurmCluster, StatusShowsQueuedAndRunningResubmittingAddsNoJobAndCancelLeavesCheckpoints) {
+  TempDir t;
+  const std::string g = t.file("slurm"), local = t.file("local");
+  // Three one-CPU runs on a node of nproc CPUs: with 2 CPUs, two run and one waits. The
+  // running ones wait at iteration 2000 (CDACN_PAUSE_AT) until the cancel's SIGTERM.
+  const auto args = grid_args(g, "12000", "S,G,H", "1");
+  const std::string marker = t.file("paused");
+  ASSERT_EQ(run_process(with(args, {"--backend", "slurm"}), t.path(),
+                        {"CDACN_PAUSE_AT=2000:" + marker}).status, 0);
+  for (int i = 0; i < 1200 && !fs::exists(marker); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(fs::exists(marker)) << status_of(g);
+  ASSERT_TRUE(wait_for(g, sysconf(_SC_NPROCESSORS_ONLN) == 2 ? "2 running" : "running",
+                       std::chrono::seconds(120))) << status_of(g);
+  const std::string status = status_of(g);
+  if (sysconf(_SC_NPROCESSORS_ONLN) == 2) {
+    EXPECT_NE(status.find("queued (Slurm job"), std::string::npos) << status;
+  }
+  EXPECT_NE(status.find("running (Slurm job"), std::string::npos) << status;
+  const auto before = testing::lines_of(read_file(g + "/.slurm/jobs")).size();
+  const auto again = run_process(with(args, {"--backend", "slurm"}), t.path());
+  EXPECT_EQ(again.status, 0) << again.err;
+  EXPECT_NE(again.err.find("0 submitted, 3 already queued or running"), std::string::npos) << again.err;
+  EXPECT_EQ(testing::lines_of(read_file(g + "/.slurm/jobs")).size(), before);
+  const auto cancel = run_process({CDACN_BINARY, "grid", "cancel", g}, t.path());
+  EXPECT_EQ(cancel.status, 0) << cancel.err;
+  EXPECT_NE(cancel.err.find("cancelled 3 Slurm job(s)"), std::string::npos) << cancel.err;
+  for (int i = 0; i < 600 && !squeue().empty(); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(squeue(), "");
+  const std::string stopped = status_of(g);
+  EXPECT_EQ(stopped.find("finished,"), std::string::npos) << stopped;
+  EXPECT_NE(stopped.find("stopped at iteration"), std::string::npos) << stopped;
+  // The local backend finishes what the cluster left, with the results of a straight run.
+  auto reference = local_grid(grid_args(local, "12000", "S,G,H", "1"), t.path());
+  const auto finish = run_process(args, t.path());
+  ASSERT_EQ(finish.status, 0) << finish.err;
+  ASSERT_EQ(reference.get(), 0);
+  expect_same_runs(local, g, 3);
+}
+
+}  // namespace
+}  // namespace cdacn
