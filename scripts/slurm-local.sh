@@ -59,6 +59,9 @@ NodeName=$host CPUs=$cpus RealMemory=$mem_mb State=UNKNOWN
 PartitionName=main Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
 )
+# A daemon counts as running when a live (not zombie) process of that name exists.
+running() { pgrep -x -r R,S,D "$1" >/dev/null; }
+
 restart=0
 if [ ! -f "$conf" ] || [ "$(cat "$conf")" != "$new_conf" ]; then
   printf '%s\n' "$new_conf" > "$conf"
@@ -66,7 +69,7 @@ if [ ! -f "$conf" ] || [ "$(cat "$conf")" != "$new_conf" ]; then
 fi
 
 chown munge:munge /run/munge
-if ! pgrep -x munged >/dev/null; then
+if ! running munged; then
   [ -f /etc/munge/munge.key ] || { mungekey --create --keyfile /etc/munge/munge.key; chown munge:munge /etc/munge/munge.key; }
   runuser -u munge -- /usr/sbin/munged
 fi
@@ -76,8 +79,8 @@ if ((restart)); then
   sleep 1
 fi
 # -c: a cold start, without the jobs of an earlier session (their processes are gone).
-pgrep -x slurmctld >/dev/null || /usr/sbin/slurmctld -c
-pgrep -x slurmd >/dev/null || /usr/sbin/slurmd
+running slurmctld || /usr/sbin/slurmctld -c
+running slurmd || /usr/sbin/slurmd
 
 for _ in $(seq 1 60); do
   st=$(sinfo -h -n "$host" -o %T 2>/dev/null || true)

@@ -105,7 +105,7 @@ class NativePolicy {
     if (batched) want.insert(want.begin(), shape[0]);
     if (shape != want || (batched && shape[0] < 1))
       throw Error("observation has shape " + shape_text(shape) + ", expected " +
-                  shape_text(one) + " or a batch (B, " + shape_text(one).substr(1));
+                  shape_text(one) + " or a batch of them, (B, ...)");
     const char kind = a.dtype().kind();
     torch::Tensor input;
     py::array keep;  // holds the buffer the tensor views
