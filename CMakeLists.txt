@@ -23,6 +23,7 @@ find_package(nlohmann_json REQUIRED)    # nlohmann-json3-dev
 find_package(PNG REQUIRED)              # libpng-dev
 find_package(GIF REQUIRED)              # libgif-dev
 find_package(OpenSSL REQUIRED)          # libssl-dev: SHA-256 of checkpoints and models
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)  # libeigen3-dev: the fused state learner's matrices
 
 # -Wno-restrict: GCC 12 false positive in std::string concatenation (GCC bug 105329).
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
@@ -47,6 +48,11 @@ file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp sr
 list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CDACN_CORE_AGENT_SOURCES})
 add_library(cdacn_engine ${CDACN_ENGINE_SOURCES})
 target_link_libraries(cdacn_engine PUBLIC cdacn_core ${TORCH_LIBRARIES})
+target_link_libraries(cdacn_engine PRIVATE Eigen3::Eigen)
+# The fused state learner's kernels, for AVX-512; nn::dense::available() (compiled without
+# these flags) decides at run time whether they may run (src/nn/dense.hpp).
+set_source_files_properties(src/nn/dense.cpp PROPERTIES
+  COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-mavx512bw;-mfma;-Wno-maybe-uninitialized")
 
 file(GLOB CDACN_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(cdacn ${CDACN_CLI_SOURCES})
@@ -65,7 +71,7 @@ if(CDACN_BUILD_TESTS)
   # One executable per tests/<name>_test.cpp, so a broken area does not hide the others.
   file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
   # Tests of the learning system link LibTorch; the others only the core library.
-  set(CDACN_TORCH_TESTS slurm_test actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
+  set(CDACN_TORCH_TESTS slurm_test fused_learner_test actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
     teacher_training_test
     train_test config_strict_test)
   # Tests that run the real `cdacn` binary.

@@ -13,6 +13,7 @@ PACKAGES=(
   nlohmann-json3-dev    # JSON
   libpng-dev libgif-dev # images: PNG frames, GIF videos
   libssl-dev            # SHA-256 checksums of checkpoints and models (OpenSSL)
+  libeigen3-dev         # the fused state learner's matrix products (src/nn/dense.cpp)
   libgtest-dev          # tests
   libbenchmark-dev      # micro-benchmarks
   gnuplot-nox           # cdacn report: figures (PNG)

@@ -157,13 +157,16 @@ TEST(RecordedConfig, AnEmptyOrIncompleteRunConfigurationIsRefused) {
   EXPECT_EQ(first.learner.torso_update, cdacn::agent::TorsoUpdate::Summed);
   EXPECT_EQ(first.exploration.kind, cdacn::agent::Exploration::Epsilon);
   EXPECT_EQ(first.learner.tau, 0.0);
+  EXPECT_EQ(first.learner.implementation, cdacn::agent::Implementation::LibTorch);
 
-  // Every legacy value but torso_update's is today's default: reading an older config as the
-  // default changes nothing for the runs that still resume.
+  // Every legacy value but torso_update's and learner's is today's default: reading an older
+  // config as the default changes nothing for the runs that still resume. (Those two were
+  // something else then: one Adam on the sum, and LibTorch's update, which the fused learner
+  // matches only to rounding.)
   TrainConfig defaults;
   const cdacn::ParamSet ps = defaults.params();
   for (const auto& [key, value] : legacy_values()) {
-    if (key == "agent.torso_update") continue;
+    if (key == "agent.torso_update" || key == "run.learner") continue;
     TrainConfig probe;
     probe.set(key, value);
     EXPECT_EQ(probe.params().get(key), ps.get(key)) << key;

@@ -8,6 +8,7 @@
 
 #include "agent/learner.hpp"
 #include "core/error.hpp"
+#include "nn/dense.hpp"
 #include "nn/networks.hpp"
 
 namespace cdacn::agent {
@@ -387,9 +388,13 @@ struct TorsoGradients {
 
 // One update of a consolidated network (routing both) in `mode`, with every gradient taken
 // one loss at a time beforehand, at the same parameters.
-TorsoGradients one_update(TorsoUpdate mode, double actor_lr = 1e-4, double critic_lr = 1e-3) {
+// LibTorch's path by default: these tests read its .grad; the fused learner (which sets none)
+// has its own test below and tests/fused_learner_test.cpp.
+TorsoGradients one_update(TorsoUpdate mode, double actor_lr = 1e-4, double critic_lr = 1e-3,
+                          Implementation impl = Implementation::LibTorch) {
   torch::manual_seed(13);
   LearnerConfig lc;
+  lc.implementation = impl;
   lc.torso_update = mode;
   lc.actor_lr = actor_lr;
   lc.critic_lr = critic_lr;
@@ -441,6 +446,32 @@ TEST(Learner, TwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
     // Adam's first step moves a coordinate by lr * g / |g| (bias-corrected, eps 1e-8), so the
     // torso moves by -(beta sign(dL_A) + alpha sign(dL_C)) wherever both gradients are clear
     // of eps; one Adam on the sum would give -alpha sign(dL_A + dL_C).
+    const auto clear = (ga.abs() > 1e-5) & (gc.abs() > 1e-5);
+    const auto expected = -(beta * ga.sign() + alpha * gc.sign());
+    const auto moved = g.torso[i].detach() - g.before[i];
+    EXPECT_TRUE(torch::allclose(moved.index({clear}), expected.index({clear}), 1e-3, 1e-9)) << i;
+    checked += clear.sum().item<std::int64_t>();
+  }
+  EXPECT_GT(checked, 100);
+}
+
+// The same two Adam updates in the fused learner, which keeps no .grad: each Adam's first
+// moment is 0.1 times its own loss's gradient (to rounding: the fused sums run in another
+// order), and the first step moves each clear coordinate by -(beta sign(dL_A) + alpha sign(dL_C)).
+TEST(Learner, FusedTwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
+  if (!nn::dense::available()) GTEST_SKIP() << "this CPU has no AVX-512: no fused learner";
+  const double beta = 1e-4, alpha = 1e-3;
+  const auto g = one_update(TorsoUpdate::TwoAdam, beta, alpha, Implementation::Fused);
+  Learner* learner = g.learner.get();
+  ASSERT_TRUE(learner->fused());
+  std::int64_t checked = 0;
+  for (std::size_t i = 0; i < g.torso.size(); ++i) {
+    const auto ga = g.actor_loss_on_torso[i], gc = g.critic_loss_on_torso[i];
+    const auto close = [](const torch::Tensor& m, const torch::Tensor& grad) {
+      return torch::allclose(m, 0.1 * grad, 1e-4, 1e-5 * grad.abs().max().item<double>());
+    };
+    EXPECT_TRUE(close(adam_first_moment(learner->actor_optimizer(), g.torso[i]), ga)) << i;
+    EXPECT_TRUE(close(adam_first_moment(learner->critic_optimizer(), g.torso[i]), gc)) << i;
     const auto clear = (ga.abs() > 1e-5) & (gc.abs() > 1e-5);
     const auto expected = -(beta * ga.sign() + alpha * gc.sign());
     const auto moved = g.torso[i].detach() - g.before[i];

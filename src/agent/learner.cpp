@@ -2,6 +2,7 @@
 
 #include <ATen/autocast_mode.h>
 
+#include "agent/fused_learner.hpp"
 #include "core/error.hpp"
 
 namespace cdacn::agent {
@@ -9,6 +10,14 @@ namespace cdacn::agent {
 const Names<TorsoUpdate>& torso_update_names() {
   static const Names<TorsoUpdate> names(
       "torso update", {{"two-adam", TorsoUpdate::TwoAdam}, {"summed", TorsoUpdate::Summed}});
+  return names;
+}
+
+const Names<Implementation>& implementation_names() {
+  static const Names<Implementation> names("learner implementation",
+                                           {{"auto", Implementation::Auto},
+                                            {"libtorch", Implementation::LibTorch},
+                                            {"fused", Implementation::Fused}});
   return names;
 }
 
@@ -121,7 +130,16 @@ Learner::Learner(const nn::NetConfig& net, const LearnerConfig& cfg)
     throw Error("target noise and its clip must be >= 0");
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
   sync_target();
+  if (cfg.implementation == Implementation::LibTorch) return;
+  const std::string why = FusedLearner::unsupported_reason(net, cfg);
+  if (why.empty())
+    fused_ = std::make_unique<FusedLearner>(*online_, *target_, actor_opt_, critic_opt_, net, cfg,
+                                            torso_in_both_);
+  else if (cfg.implementation == Implementation::Fused)
+    throw Error("learner implementation 'fused' cannot run " + why + " (use auto or libtorch)");
 }
+
+Learner::~Learner() = default;
 
 void Learner::sync_target() { target_->copy_from(*online_); }
 
@@ -205,7 +223,14 @@ bool Learner::actor_update_due() const {
   return policy_update_due(updates_ + 1, cfg_.policy_delay);
 }
 
-UpdateStats Learner::update(const TrainBatch& b) { return apply(compute_terms(b, actor_update_due())); }
+UpdateStats Learner::update(const TrainBatch& b) {
+  if (!fused_) return apply(compute_terms(b, actor_update_due()));
+  const bool with_actor = actor_update_due();
+  UpdateStats s = fused_->update(b, with_actor);
+  ++updates_;
+  if (with_actor && cfg_.tau > 0) soft_update_target(cfg_.tau);
+  return s;
+}
 
 UpdateStats Learner::apply(const Terms& t) {
   const bool with_actor = t.actor_loss.defined();

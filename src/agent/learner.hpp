@@ -9,6 +9,7 @@
 //                                  target-policy smoothing noise + delayed policy updates.
 // With every switch off this is exactly the thesis's learner.
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -46,6 +47,13 @@ enum class Precision { FP32, BF16 };
 const Names<Precision>& precision_names();  // "fp32", "bf16"
 inline std::string to_string(Precision p) { return precision_names().name(p); }
 
+// Which code runs Learner::update: LibTorch's autograd (every configuration), or the fused
+// state learner (agent/fused_learner.hpp: state networks, fp32, one critic, AVX-512; the same
+// maths to rounding, several times faster). Auto: the fused one wherever it applies.
+enum class Implementation { Auto, LibTorch, Fused };
+const Names<Implementation>& implementation_names();  // "auto", "libtorch", "fused"
+inline std::string to_string(Implementation i) { return implementation_names().name(i); }
+
 struct LearnerConfig {
   double gamma = 0.95;
   double actor_lr = 2.5e-5;   // beta
@@ -63,6 +71,7 @@ struct LearnerConfig {
   double critic_weight_decay = 0;  // L2 penalty on the critic's parameters (Adam weight_decay)
   std::uint64_t seed = 0;          // of the smoothing noise
   Precision precision = Precision::FP32;
+  Implementation implementation = Implementation::Auto;
 };
 
 // A minibatch as tensors: obs/next_obs [B, ...] (uint8 frames or float state), action [B, N],
@@ -97,9 +106,16 @@ bool policy_update_due(std::int64_t n, std::int64_t delay);
 // with respect to pi is -deltaA / B: descending it moves pi along deltaA.
 torch::Tensor target_shift_loss(const torch::Tensor& pi, const torch::Tensor& delta_a);
 
+class FusedLearner;
+
 class Learner {
  public:
+  // Error for a bad setting, or for Implementation::Fused where the fused learner cannot run.
   Learner(const nn::NetConfig& net, const LearnerConfig& cfg);
+  ~Learner();
+  // The fused learner holds references to this learner's networks and optimisers.
+  Learner(const Learner&) = delete;
+  Learner& operator=(const Learner&) = delete;
 
   // Every quantity of one update, with the autograd graph of both losses (Algorithm 2 steps 4-6).
   // q2_a and delta_c2 only with twin critics; pi, q_pi, delta_a and actor_loss only
@@ -117,8 +133,11 @@ class Learner {
   // critic's Adam steps theta on 1/2 deltaC^2 (step 7). A shared torso gets one step from each
   // under TorsoUpdate::TwoAdam. A soft target update (tau > 0) follows an actor step.
   UpdateStats apply(const Terms& terms);
-  // Steps 4-7 on one minibatch: apply(compute_terms(batch, actor_update_due())).
+  // Steps 4-7 on one minibatch: apply(compute_terms(batch, actor_update_due())), or the fused
+  // learner's update of the same maths where it runs.
   UpdateStats update(const TrainBatch& batch);
+  // Whether update() runs the fused state learner.
+  bool fused() const { return fused_ != nullptr; }
 
   // Whether the shared torso is in both optimisers (consolidated, routing both, TwoAdam).
   bool torso_in_both_optimizers() const { return torso_in_both_; }
@@ -159,6 +178,7 @@ class Learner {
   torch::optim::Adam critic_opt_;
   std::int64_t updates_ = 0;
   Rng noise_rng_;
+  std::unique_ptr<FusedLearner> fused_;  // null: LibTorch's path
 };
 
 }  // namespace cdacn::agent

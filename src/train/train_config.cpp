@@ -52,6 +52,8 @@ ParamSet TrainConfig::params() {
                "torch intra-op threads (0: 1 for state, 2 for pixels)")
       .choice("run.precision", l.precision, agent::precision_names(),
               "fp32 (the thesis), or bf16 autocast of conv/linear layers (faster, lower precision)")
+      .choice("run.learner", l.implementation, agent::implementation_names(),
+              "update code: auto (the fused state learner where it applies), libtorch, fused")
       .boolean("run.channels_last", net.channels_last,
                "conv torso in channels-last layout (faster; rounds differently from NCHW)")
       .integer("run.checkpoint_every", run.checkpoint_every, 0, big,
@@ -552,12 +554,14 @@ void apply_legacy_values(TrainConfig& base, const toml::table& root) {
 const Overrides& legacy_values() {
   // Every key added after the first recorded format (cdacn's first TOML config), with the value
   // that reads an older config as what it ran: the defaults, which reproduce what ran before
-  // the key existed, except agent.torso_update, which was "summed" then. (run.channels_last is
+  // the key existed, except agent.torso_update, which was "summed" then, and run.learner, which
+  // was LibTorch's (the fused learner rounds differently). (run.channels_last is
   // the exception the other way: runs from before it were NCHW, but a config without it has
   // always read as the default, true, which differs from NCHW only in the last bits; kept so.)
   static const Overrides values{
       {"run.checkpoint_every", "10000"},  {"run.channels_last", "true"},
       {"run.precision", "fp32"},          {"agent.torso_update", "summed"},
+      {"run.learner", "libtorch"},
       {"agent.features", "256"},          {"agent.head_hidden", "128"},
       {"agent.exploration", "epsilon"},   {"agent.noise_sigma", "0.1"},
       {"agent.ou_theta", "0.15"},         {"agent.ou_dt", "1"},

@@ -128,11 +128,11 @@ class Run {
         // Step 3, sample a minibatch of b transitions.
         batch = memory.sample(rng_);
         // Steps 4-6, deltaC = y - Q(s, a) with y = r + gamma Q-(s', pi-(s')) from the target
-        // networks (eq. 1), and deltaA from the actor rule (eq. 2-5).
-        const auto terms = learner_->compute_terms(*batch, learner_->actor_update_due());
-        // Steps 6-7, the actor's Adam steps kappa along deltaA, the critic's Adam steps theta
-        // on 1/2 deltaC^2 (a shared torso gets both steps; docs/design.md).
-        s_.since_last_row.add(learner_->apply(terms));
+        // networks (eq. 1), and deltaA from the actor rule (eq. 2-5); steps 6-7, the actor's
+        // Adam steps kappa along deltaA, the critic's Adam steps theta on 1/2 deltaC^2 (a
+        // shared torso gets both steps; docs/design.md). Learner::update is
+        // apply(compute_terms(...)) with LibTorch, or FusedLearner::update for state networks.
+        s_.since_last_row.add(learner_->update(*batch));
       }
       // Step 8, every C iterations the target networks become copies of the online ones.
       const std::int64_t C = cfg_.learner.target_period;
