@@ -375,6 +375,9 @@ TEST(BenchMeasurements, EveryMeasurementGivesOnePositiveSamplePerRepeat) {
   EXPECT_THROW(learner_rates(c, 0, 1), Error);
   EXPECT_THROW(learner_rates(c, 10, 0), Error);
   EXPECT_THROW(SyntheticLearner(c, 8), Error);  // fewer transitions than a batch
+  // Training is timed over the iterations that update: a run that never leaves the warm-up
+  // (one batch, 32) has none.
+  EXPECT_THROW(training_rates(c, 32, 1), Error);
   EXPECT_THROW(env_rates("nope", false, 10, 1), Error);
 }
 

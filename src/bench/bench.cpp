@@ -186,14 +186,25 @@ std::vector<double> training_rates(const train::TrainConfig& base, std::int64_t 
   c.exploration.random_steps = 0;
   c.replay.warmup = c.replay.batch_size;
   c.run.checkpoint_every = 0;
+  if (iterations <= c.replay.warmup)
+    throw Error("bench: training iterations (" + std::to_string(iterations) +
+                ") must be more than the warm-up of one batch (" +
+                std::to_string(c.replay.warmup) + ")");
   std::vector<double> rates;
   for (int r = 0; r < repeats; ++r) {
     const fs::path dir = fs::temp_directory_path() /
                          ("cdacn-bench-" + std::to_string(::getpid()) + "-" + std::to_string(r));
     fs::remove_all(dir);
-    double wall = 0;
+    // Timed from the end of the warm-up (the first update) to the final evaluation: the
+    // warm-up's iterations update nothing, and counting them made short runs look faster than
+    // the learner (docs/benchmarks.md, "Training against the synthetic learner").
+    const std::int64_t warmup = c.replay.warmup;
+    Clock::time_point first_update{}, end{};
     train::TrainHooks hooks;
-    hooks.on_eval = [&](const train::MetricsRow& row) { wall = row.wall_seconds; };
+    hooks.on_iteration = [&](std::int64_t done, agent::Learner&, const agent::TrainBatch*) {
+      if (done == warmup) first_update = Clock::now();
+    };
+    hooks.on_eval = [&](const train::MetricsRow&) { end = Clock::now(); };
     try {
       train::train(c, dir.string(), hooks);
     } catch (...) {
@@ -201,7 +212,8 @@ std::vector<double> training_rates(const train::TrainConfig& base, std::int64_t 
       throw;
     }
     fs::remove_all(dir);
-    rates.push_back(static_cast<double>(iterations) / wall);
+    rates.push_back(static_cast<double>(iterations - warmup) /
+                    std::chrono::duration<double>(end - first_update).count());
   }
   return rates;
 }

@@ -43,7 +43,8 @@ std::vector<double> learner_rates(const train::TrainConfig& c, std::int64_t iter
 
 // Full training iterations/s with the real environment: `cdacn train` for `iterations`
 // iterations with epsilon 0 (every iteration acts with the network), updates from the 32nd
-// transition on, one 1-step evaluation at the end, in a temporary directory.
+// transition on, one 1-step evaluation at the end, in a temporary directory. Timed over the
+// iterations that update (after the warm-up of one batch); Error unless iterations > that.
 std::vector<double> training_rates(const train::TrainConfig& c, std::int64_t iterations,
                                    int repeats);
 
