@@ -353,6 +353,41 @@ TEST(BenchReference, TheRealReferenceRunsWithDebiansTorch) {
   for (double x : r.rates) EXPECT_GT(x, 0);
 }
 
+// The per-layer accounting counts exactly what iteration_flops counts, less the act at batch 1:
+// every layer's three passes, each with how often one iteration runs it.
+TEST(BenchLayers, EveryPassOfEveryLayerAsOftenAsTheIterationRunsIt) {
+  for (const std::string variant : {"C-DACN-G", "DACN-TD"}) {
+    for (const std::string observation : {"state", "pixels"}) {
+      auto c = variant_config("acrobot", observation, variant);
+      train::configure_compute(c);
+      const std::int64_t obs_dim = 6, actions = 1;
+      const auto rows = layer_timings(c, obs_dim, actions, 1, 1);
+      const std::size_t torso_layers = observation == "pixels" ? 4 : 1;
+      ASSERT_EQ(rows.size(), 3 * (torso_layers + 2 + 2)) << variant << " " << observation;
+      double flops = 0;
+      for (const auto& r : rows) {
+        EXPECT_GT(r.seconds, 0) << r.layer << " " << r.pass;
+        EXPECT_GT(r.flops, 0);
+        flops += r.flops * r.per_iteration;
+      }
+      const auto parts = nn::layer_shapes(c.net_config(obs_dim, actions));
+      const double act = 2.0 * static_cast<double>(nn::find_part(parts, "torso").macs() +
+                                                   nn::find_part(parts, "actor").macs());
+      EXPECT_DOUBLE_EQ(flops, iteration_flops(c, obs_dim, actions) - act)
+          << variant << " " << observation;
+      // The first torso layer's input gradient is never taken (its input is the observation);
+      // a two-Adam shared torso is backpropagated twice, separate torsos once each.
+      EXPECT_EQ(rows[1].pass, "input gradient");
+      EXPECT_EQ(rows[1].per_iteration, 0);
+      EXPECT_EQ(rows[2].per_iteration, 2);
+      EXPECT_EQ(rows[0].per_iteration, variant == "C-DACN-G" ? 2 : 4);  // target + online
+    }
+  }
+  auto c = variant_config("acrobot", "state", "C-DACN-G");
+  EXPECT_THROW(layer_timings(c, 6, 1, 0, 1), Error);
+  EXPECT_THROW(layer_timings(c, 6, 1, 1, 0), Error);
+}
+
 TEST(BenchMeasurements, EveryMeasurementGivesOnePositiveSamplePerRepeat) {
   auto c = variant_config("acrobot", "state", "C-DACN-G");
   train::configure_compute(c);

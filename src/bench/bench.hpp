@@ -87,6 +87,25 @@ bool reference_supports(const train::TrainConfig& c);
 double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
                        std::int64_t action_dim);
 
+// One pass of one layer of the networks, run alone on random data at the minibatch size, in
+// the run's layout (channels-last convolutions when run.channels_last), with the kernels
+// LibTorch's learner calls: at::convolution / at::convolution_backward, at::linear and mm.
+// per_iteration is how often one learner iteration runs that pass, counted as
+// iteration_flops() counts (the act at batch 1 is left out), so sum(seconds * per_iteration)
+// is the time the iteration would take if it were nothing but its layers, each as fast as
+// alone (docs/benchmarks.md, "Per layer").
+struct LayerTiming {
+  std::string layer;  // "torso.0" (the first torso layer), "actor.1", "critic.0", ...
+  std::string kind;   // "conv 8x8/4 4->64", "linear 3136->256"
+  std::string pass;   // "forward", "input gradient", "weight gradient"
+  double seconds = 0; // per call: the median over repeats of the mean over `calls`
+  double flops = 0;   // per call
+  int per_iteration = 0;
+};
+// Error for calls or repeats < 1. A twin critic (TD3) is not counted, as in iteration_flops.
+std::vector<LayerTiming> layer_timings(const train::TrainConfig& c, std::int64_t obs_dim,
+                                       std::int64_t action_dim, int calls, int repeats);
+
 // "AMD EPYC, 2 cores" from /proc/cpuinfo and the cores this process may use.
 std::string machine_description();
 

@@ -33,7 +33,7 @@ namespace {
 // Transitions in the learner section's synthetic replay memory.
 constexpr std::int64_t kLearnerMemory = 5'000;
 
-const std::vector<std::string> kSections = {"learner", "reference", "train", "act", "env",
+const std::vector<std::string> kSections = {"learner", "layers", "reference", "train", "act", "env",
                                             "replay"};
 
 struct BenchOptions {
@@ -111,8 +111,8 @@ void check_json_path(const std::string& path) {
 int run_bench(const BenchOptions& o) {
   for (const auto& s : o.only)
     if (std::find(kSections.begin(), kSections.end(), s) == kSections.end())
-      throw Error("--only: unknown section '" + s + "' (known: learner, reference, train, act, "
-                  "env, replay)");
+      throw Error("--only: unknown section '" + s + "' (known: learner, layers, reference, "
+                  "train, act, env, replay)");
   const auto want = [&](const std::string& s) {
     return o.only.empty() || std::find(o.only.begin(), o.only.end(), s) != o.only.end();
   };
@@ -166,6 +166,35 @@ int run_bench(const BenchOptions& o) {
     row("  arithmetic (layer shapes)", line);
     out["learner_iterations_per_second"] = rates;
     out["gflop_per_iteration"] = flops / 1e9;
+  }
+  if (want("layers")) {
+    // Each layer's passes alone, and what the iteration would take if it were only its layers,
+    // each as fast as alone: the gap to the learner iteration is everything else (elementwise
+    // ops, Adam, autograd, the threads' waiting) plus whatever the layers lose inside it.
+    const auto layers = bench::layer_timings(c, obs_dim, action_dim, pixels ? 20 : 200, o.repeats);
+    row("per layer, alone (batch " + std::to_string(c.replay.batch_size) + ")",
+        "median per call, GFLOP/s, calls per iteration");
+    double floor = 0;
+    nlohmann::json rows = nlohmann::json::array();
+    for (const auto& l : layers) {
+      char line[96];
+      std::snprintf(line, sizeof line, "%8.3f ms %7.1f GFLOP/s  x%d", 1e3 * l.seconds,
+                    l.flops / l.seconds / 1e9, l.per_iteration);
+      row("  " + l.layer + " " + l.kind + " " + l.pass, line);
+      floor += l.seconds * l.per_iteration;
+      rows.push_back({{"layer", l.layer}, {"kind", l.kind}, {"pass", l.pass},
+                      {"seconds", l.seconds}, {"flops", l.flops},
+                      {"per_iteration", l.per_iteration}});
+    }
+    char line[96];
+    if (learner_median > 0)
+      std::snprintf(line, sizeof line, "%.2f ms = %.0f%% of the learner iteration's %.2f ms",
+                    1e3 * floor, 100 * floor * learner_median, 1e3 / learner_median);
+    else
+      std::snprintf(line, sizeof line, "%.2f ms", 1e3 * floor);
+    row("  all layers alone, as one iteration runs them", line);
+    out["layers"] = rows;
+    out["layers_seconds_per_iteration"] = floor;
   }
   if (want("reference")) {
     const auto ref = bench::run_reference(o.python, o.reference.empty() ? default_reference()
@@ -246,7 +275,7 @@ void add_bench_command(CLI::App& app, int& status) {
   cmd->add_option("--repeats", o->repeats, "repeats of every measurement (default 5)")
       ->check(CLI::Range(1, 1000));
   cmd->add_option("--only", o->only,
-                  "sections to run: learner, reference, train, act, env, replay (default all)")
+                  "sections to run: learner, layers, reference, train, act, env, replay (default all)")
       ->delimiter(',');
   cmd->add_option("--python", o->python, "interpreter with torch (default /usr/bin/python3)");
   cmd->add_option("--reference", o->reference, "reference script (default bench/reference.py)");
