@@ -450,6 +450,7 @@ TEST(BenchCommand, BadInputIsOneLineAndNothingIsOverwritten) {
       {"bench --threads -1", "--threads"},
       {"bench --set agent.gamma=2", "agent.gamma"},
       {"bench --only replay --json " + existing, "already exists"},
+      {"bench --only train --train-iterations 32", "must be more than agent.batch_size (32)"},
   };
   for (const auto& c : cases) {
     const auto o = run_cdacn(c.args);

@@ -152,7 +152,19 @@ torch::optim::AdamParamState& adam_state(torch::optim::Adam& opt, const torch::T
     s->exp_avg_sq(torch::zeros_like(p, torch::MemoryFormat::Preserve));
     it = states.emplace(key, std::move(s)).first;
   }
-  return static_cast<torch::optim::AdamParamState&>(*it->second);
+  auto& s = static_cast<torch::optim::AdamParamState&>(*it->second);
+  // A state read from a checkpoint is used through raw pointers: it must be dense fp32 of the
+  // parameter's size (made so if only the layout differs).
+  for (const bool first : {true, false}) {
+    const torch::Tensor& t = first ? s.exp_avg() : s.exp_avg_sq();
+    if (!t.defined() || t.scalar_type() != torch::kFloat32 || t.sizes() != p.sizes())
+      throw Error("fused learner: an Adam state does not match its parameter's shape");
+    if (!t.is_contiguous()) {
+      if (first) s.exp_avg(t.contiguous());
+      else s.exp_avg_sq(t.contiguous());
+    }
+  }
+  return s;
 }
 
 }  // namespace

@@ -129,6 +129,10 @@ int run_bench(const BenchOptions& o) {
     throw Error("agent.batch_size = " + std::to_string(c.replay.batch_size) +
                 " is more than the learner bench's synthetic replay memory holds (" +
                 std::to_string(kLearnerMemory) + " transitions)");
+  if (want("train") && o.train_iterations > 0 && o.train_iterations <= c.replay.batch_size)
+    throw Error("--train-iterations " + std::to_string(o.train_iterations) +
+                " must be more than agent.batch_size (" + std::to_string(c.replay.batch_size) +
+                "): training is timed over the iterations after the warm-up of one batch");
   train::configure_compute(c);  // allocator and threads, before any tensor work
   // At most one thread per core (run.threads = 256 on 2 cores crawls): TrainConfig::threads_used.
   torch::set_num_threads(c.threads_used());
