@@ -430,46 +430,27 @@ TEST(Learner, SummedTorsoUpdateTakesTheSumOfBothGradientsInTheCriticsAdam) {
   }
 }
 
-TEST(Learner, TwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
-  const double beta = 1e-4, alpha = 1e-3;  // distinct step sizes: each step is identifiable
-  const auto g = one_update(TorsoUpdate::TwoAdam, beta, alpha);
+// One two-Adam update with distinct step sizes (so each step is identifiable): each Adam's
+// first moment is 0.1 times its own loss's gradient, to rtol and atol_abs + atol_rel * the
+// gradient's largest entry. Adam's first step moves a coordinate by lr * g / |g|
+// (bias-corrected, eps 1e-8), so the torso moves by -(beta sign(dL_A) + alpha sign(dL_C))
+// wherever both gradients are clear of eps; one Adam on the sum would give
+// -alpha sign(dL_A + dL_C).
+void expect_each_adam_took_its_own_loss(Implementation impl, double rtol, double atol_abs,
+                                        double atol_rel) {
+  const double beta = 1e-4, alpha = 1e-3;
+  const auto g = one_update(TorsoUpdate::TwoAdam, beta, alpha, impl);
   Learner* learner = g.learner.get();
   EXPECT_TRUE(learner->torso_in_both_optimizers());
+  EXPECT_EQ(learner->fused(), impl == Implementation::Fused);
+  const auto close = [&](const torch::Tensor& m, const torch::Tensor& grad) {
+    return torch::allclose(m, 0.1 * grad, rtol,
+                           atol_abs + atol_rel * grad.abs().max().item<double>());
+  };
   std::int64_t checked = 0;
   for (std::size_t i = 0; i < g.torso.size(); ++i) {
     const auto ga = g.actor_loss_on_torso[i], gc = g.critic_loss_on_torso[i];
     ASSERT_GT(ga.abs().sum().item<double>(), 0.0);
-    EXPECT_TRUE(torch::allclose(adam_first_moment(learner->actor_optimizer(), g.torso[i]),
-                                0.1 * ga, 1e-5, 1e-10)) << i;
-    EXPECT_TRUE(torch::allclose(adam_first_moment(learner->critic_optimizer(), g.torso[i]),
-                                0.1 * gc, 1e-5, 1e-10)) << i;
-    // Adam's first step moves a coordinate by lr * g / |g| (bias-corrected, eps 1e-8), so the
-    // torso moves by -(beta sign(dL_A) + alpha sign(dL_C)) wherever both gradients are clear
-    // of eps; one Adam on the sum would give -alpha sign(dL_A + dL_C).
-    const auto clear = (ga.abs() > 1e-5) & (gc.abs() > 1e-5);
-    const auto expected = -(beta * ga.sign() + alpha * gc.sign());
-    const auto moved = g.torso[i].detach() - g.before[i];
-    EXPECT_TRUE(torch::allclose(moved.index({clear}), expected.index({clear}), 1e-3, 1e-9)) << i;
-    checked += clear.sum().item<std::int64_t>();
-  }
-  EXPECT_GT(checked, 100);
-}
-
-// The same two Adam updates in the fused learner, which keeps no .grad: each Adam's first
-// moment is 0.1 times its own loss's gradient (to rounding: the fused sums run in another
-// order), and the first step moves each clear coordinate by -(beta sign(dL_A) + alpha sign(dL_C)).
-TEST(Learner, FusedTwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
-  if (!nn::dense::available()) GTEST_SKIP() << "this CPU has no AVX-512: no fused learner";
-  const double beta = 1e-4, alpha = 1e-3;
-  const auto g = one_update(TorsoUpdate::TwoAdam, beta, alpha, Implementation::Fused);
-  Learner* learner = g.learner.get();
-  ASSERT_TRUE(learner->fused());
-  std::int64_t checked = 0;
-  for (std::size_t i = 0; i < g.torso.size(); ++i) {
-    const auto ga = g.actor_loss_on_torso[i], gc = g.critic_loss_on_torso[i];
-    const auto close = [](const torch::Tensor& m, const torch::Tensor& grad) {
-      return torch::allclose(m, 0.1 * grad, 1e-4, 1e-5 * grad.abs().max().item<double>());
-    };
     EXPECT_TRUE(close(adam_first_moment(learner->actor_optimizer(), g.torso[i]), ga)) << i;
     EXPECT_TRUE(close(adam_first_moment(learner->critic_optimizer(), g.torso[i]), gc)) << i;
     const auto clear = (ga.abs() > 1e-5) & (gc.abs() > 1e-5);
@@ -479,6 +460,17 @@ TEST(Learner, FusedTwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
     checked += clear.sum().item<std::int64_t>();
   }
   EXPECT_GT(checked, 100);
+}
+
+TEST(Learner, TwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
+  expect_each_adam_took_its_own_loss(Implementation::LibTorch, 1e-5, 1e-10, 0);
+}
+
+// The same in the fused learner, which keeps no .grad; its sums run in another order, so the
+// moments agree to rounding.
+TEST(Learner, FusedTwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
+  if (!nn::dense::available()) GTEST_SKIP() << "this CPU has no AVX-512: no fused learner";
+  expect_each_adam_took_its_own_loss(Implementation::Fused, 1e-4, 0, 1e-5);
 }
 
 TEST(Learner, TheCriticHeadNeverReceivesAnActorGradient) {
