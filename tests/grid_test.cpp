@@ -19,6 +19,7 @@
 
 #include "core/error.hpp"
 #include "core/run_lock.hpp"
+#include "nn/dense.hpp"
 #include "test_util.hpp"
 #include "train/grid.hpp"
 
@@ -128,6 +129,40 @@ TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {
   EXPECT_EQ(runs[1].status, RunStatus::Finished);
   spec.overrides = {{"agent.gamma", "0.9"}};
   EXPECT_THROW(plan_grid(spec, root), Error);  // would mix two configurations
+  fs::remove_all(root);
+}
+
+// A config recorded before run.learner existed, as it was written then (without the key).
+void write_without_learner_key(const GridRun& r) {
+  std::string text = r.config.to_toml();
+  const auto at = text.find("learner = \"auto\"\n");
+  ASSERT_NE(at, std::string::npos);
+  text.erase(at, std::string("learner = \"auto\"\n").size());
+  fs::create_directories(r.dir);
+  std::ofstream(r.dir + "/config.toml") << text;
+}
+
+TEST(GridPlan, ARunFromBeforeTheLearnerKeyResumesWhereAutoMeansLibTorch) {
+  // Such a run reads as run.learner = libtorch (what ran then). From pixels the grid's `auto`
+  // is LibTorch as well, so the grid resumes it; from state `auto` is the fused learner, which
+  // rounds differently, so mixing the two is refused.
+  const std::string root = temp_dir();
+  GridSpec spec;
+  spec.envs = {"bounce"};
+  spec.observation = "pixels";
+  spec.rules = {"G"};
+  spec.consolidated = {true};
+  spec.seeds = {0};
+  write_without_learner_key(plan_grid(spec, root)[0]);
+  EXPECT_EQ(plan_grid(spec, root)[0].status, RunStatus::Interrupted);
+  spec.observation = "state";
+  write_without_learner_key(plan_grid(spec, root)[0]);
+  if (nn::dense::available())
+    EXPECT_THROW(plan_grid(spec, root), Error);
+  else
+    EXPECT_EQ(plan_grid(spec, root)[0].status, RunStatus::Interrupted);
+  spec.overrides = {{"run.learner", "libtorch"}};
+  EXPECT_EQ(plan_grid(spec, root)[0].status, RunStatus::Interrupted);
   fs::remove_all(root);
 }
 

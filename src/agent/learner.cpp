@@ -27,6 +27,12 @@ const Names<Precision>& precision_names() {
   return names;
 }
 
+Implementation resolved_implementation(const nn::NetConfig& net, const LearnerConfig& cfg) {
+  if (cfg.implementation != Implementation::Auto) return cfg.implementation;
+  return FusedLearner::unsupported_reason(net, cfg).empty() ? Implementation::Fused
+                                                            : Implementation::LibTorch;
+}
+
 torch::Tensor critic_target(const torch::Tensor& reward, const torch::Tensor& terminated,
                             double gamma, const torch::Tensor& next_q) {
   return reward + gamma * (1.0 - terminated) * next_q;
@@ -130,13 +136,12 @@ Learner::Learner(const nn::NetConfig& net, const LearnerConfig& cfg)
     throw Error("target noise and its clip must be >= 0");
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
   sync_target();
-  if (cfg.implementation == Implementation::LibTorch) return;
+  if (resolved_implementation(net, cfg) != Implementation::Fused) return;
   const std::string why = FusedLearner::unsupported_reason(net, cfg);
-  if (why.empty())
-    fused_ = std::make_unique<FusedLearner>(*online_, *target_, actor_opt_, critic_opt_, net, cfg,
-                                            torso_in_both_);
-  else if (cfg.implementation == Implementation::Fused)
+  if (!why.empty())
     throw Error("learner implementation 'fused' cannot run " + why + " (use auto or libtorch)");
+  fused_ = std::make_unique<FusedLearner>(*online_, *target_, actor_opt_, critic_opt_, net, cfg,
+                                          torso_in_both_);
 }
 
 Learner::~Learner() = default;

@@ -74,6 +74,12 @@ struct LearnerConfig {
   Implementation implementation = Implementation::Auto;
 };
 
+// The implementation a Learner built from (net, cfg) runs: `auto` becomes fused where the fused
+// learner applies (FusedLearner::unsupported_reason) and LibTorch elsewhere; an explicit choice
+// is returned as given (the Learner refuses `fused` where it cannot run). The network's sizes
+// do not enter.
+Implementation resolved_implementation(const nn::NetConfig& net, const LearnerConfig& cfg);
+
 // A minibatch as tensors: obs/next_obs [B, ...] (uint8 frames or float state), action [B, N],
 // reward [B, 1], terminated [B, 1] (1: terminal, no bootstrap; a truncation is 0).
 struct TrainBatch {

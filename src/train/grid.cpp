@@ -45,6 +45,17 @@ void require_unique(const std::vector<T>& v, const std::string& what) {
     throw Error("grid: " + what + " listed twice");
 }
 
+// The learner implementation a config runs; net_config's sizes do not enter it.
+agent::Implementation runs_on(const TrainConfig& c) {
+  return agent::resolved_implementation(c.net_config(0, 0), c.learner_config());
+}
+
+bool same_run(TrainConfig recorded, TrainConfig planned) {
+  recorded.learner.implementation = runs_on(recorded);
+  planned.learner.implementation = runs_on(planned);
+  return recorded.to_toml() == planned.to_toml();
+}
+
 void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
              const std::string& root, std::int64_t seed) {
   c.run.seed = seed;
@@ -59,8 +70,10 @@ void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
   if (fs::exists(cfg)) {
     // Compared as resolved configs, not text: a key added by a later version of cdacn (absent
     // from an older run's file) takes the value that reproduces the older behaviour.
-    const TrainConfig existing = load_recorded_config(cfg.string());
-    if (existing.to_toml() != c.to_toml())
+    // The learner is compared as the implementation it runs: a run recorded before
+    // run.learner existed reads as libtorch, and the grid's `auto` is LibTorch too wherever the
+    // fused learner does not apply (pixels, bf16, TD3), so such a run resumes.
+    if (!same_run(load_recorded_config(cfg.string()), c))
       throw Error("grid: " + r.dir + " holds a run with another configuration than this grid's "
                   "(use another --out, or the same options as before)");
     r.status = fs::exists(fs::path(r.dir) / "model.pt") ? RunStatus::Finished
