@@ -169,8 +169,9 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
     EXPECT_LE(max_abs_diff(mine, item.value()), 1e-5) << item.key();
     const double m = max_abs_diff(item.value(), initial[item.key()]);
     moved = std::max(moved, m);
-    if (item.key().rfind("actor", 0) == 0 || item.key().rfind("critic.", 0) == 0)
+    if (item.key().rfind("actor", 0) == 0 || item.key().rfind("critic.", 0) == 0) {
       EXPECT_GT(m, 1e-6) << item.key() << " never moved";
+    }
   }
   EXPECT_GT(moved, 2e-4);  // 25 steps of 2.5e-5 move a parameter by up to 6e-4
   for (const auto& item : reference.target()->named_parameters())

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -208,8 +209,11 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   EXPECT_EQ(metrics[4].substr(0, 4), "600,");
   // Updates start once replay holds the warm-up: iterations 64..600 -> 537 updates.
   const auto cols = csv_fields(metrics[4]);
-  ASSERT_EQ(cols.size(), 11u);
+  ASSERT_EQ(cols.size(), 13u);
   EXPECT_EQ(cols[10], "537");
+  const double mean_abs = std::stod(cols[11]), saturated = std::stod(cols[12]);
+  EXPECT_TRUE(mean_abs > 0 && mean_abs <= 1) << cols[11];
+  EXPECT_TRUE(saturated >= 0 && saturated <= 1) << cols[12];
   EXPECT_EQ(cols[5], "3");  // three 200-step pendulum episodes
   EXPECT_EQ(cols[3], "nan");  // 50 evaluation steps finish no 200-step pendulum episode
   // Wall-clock time lives in timing.csv, so metrics.csv is a pure function of the config.
@@ -347,12 +351,13 @@ TEST(Evaluate, AveragesOverEveryStepAcrossEpisodes) {
   agent::Learner learner(c.net_config(3, 1), c.learner_config());
   auto ref = env::make_env("pendulum", limit);
   ref->reset(9);
-  double rewards = 0, qs = 0, first_return = 0;
+  double rewards = 0, qs = 0, first_return = 0, abs_actions = 0;
   std::vector<float> s(3);
   for (int i = 0; i < 5; ++i) {
     ref->observe(s);
     const auto out = learner.act_and_value(torch::from_blob(s.data(), {1, 3}));
     qs += out.q.item<double>();
+    abs_actions += std::abs(out.action.item<double>());
     const auto r = ref->step(std::vector<double>{out.action.item<double>()});
     rewards += r.reward;
     if (i < 3) first_return += r.reward;
@@ -366,6 +371,37 @@ TEST(Evaluate, AveragesOverEveryStepAcrossEpisodes) {
   EXPECT_DOUBLE_EQ(e.avg_q, qs / 5);
   EXPECT_EQ(e.episodes, 1);
   EXPECT_DOUBLE_EQ(e.avg_return, first_return);
+  EXPECT_DOUBLE_EQ(e.mean_abs_action, abs_actions / 5);
+  EXPECT_GT(e.mean_abs_action, 0);
+}
+
+TEST(Evaluate, ActionStatisticsByHand) {
+  ActionStats a;
+  EXPECT_EQ(a.mean_abs(), 0);  // before any action: 0, not NaN
+  EXPECT_EQ(a.saturated_fraction(), 0);
+  a.add({0.5, -1.0});
+  a.add({0.995, 0.0});
+  a.add({-0.99, 0.9899});
+  EXPECT_EQ(a.components, 6);
+  EXPECT_DOUBLE_EQ(a.mean_abs(), (0.5 + 1.0 + 0.995 + 0.99 + 0.9899) / 6);
+  EXPECT_DOUBLE_EQ(a.saturated_fraction(), 3.0 / 6);  // -1, 0.995 and -0.99; not 0.9899
+}
+
+TEST(Evaluate, AnActorAtItsBoundIsSaturatedAtEveryStep) {
+  // The actor's last bias pushed far up: tanh gives +1 (to float precision) at every state,
+  // the stuck policy these columns are there to show.
+  torch::manual_seed(0);
+  TrainConfig c = tiny();
+  auto env = env::make_env("pendulum");
+  Observer o(*env, false, 4);
+  agent::Learner learner(c.net_config(3, 1), c.learner_config());
+  {
+    torch::NoGradGuard no_grad;
+    learner.online()->named_parameters()["actor.fc2.bias"].fill_(50.0);
+  }
+  const auto e = evaluate(learner, o, 30, 2);
+  EXPECT_DOUBLE_EQ(e.saturated_fraction, 1.0);
+  EXPECT_NEAR(e.mean_abs_action, 1.0, 1e-6);
 }
 
 // The command line: `cdacn train` on bad configs and `cdacn eval` on a finished run.
@@ -498,6 +534,39 @@ TEST(TrainConfig, EachKeySetsTheFieldItsModuleReads) {
                            "exploration = \"ou\"", "precision = \"bf16\"",
                            "observation = \"pixels\""})
     EXPECT_NE(toml.find(line), std::string::npos) << line;
+}
+
+TEST(RunLog, ARunFromBeforeTheActionColumnsGoesOnInItsOwnLayout) {
+  const std::string dir = temp_dir();
+  MetricsRow row;
+  row.iteration = 4;
+  row.eval.mean_abs_action = 0.25;
+  row.eval.saturated_fraction = 0.5;
+  {
+    RunLog log(dir, false);
+    log.evaluation(row);
+  }
+  auto rows = lines(read(fs::path(dir) / "metrics.csv"));
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0], kMetricsHeader);
+  EXPECT_EQ(rows[1], "4,0,0,0,0,0,0,0,0,0,0,0.25,0.5");
+  // An older run's file: resumed, its new rows have the old columns only, and check_rows
+  // accepts its header.
+  write(fs::path(dir) / "metrics.csv", std::string(kMetricsHeaderWithoutActions) + "\n");
+  {
+    RunLog log(dir, true);
+    log.evaluation(row);
+  }
+  rows = lines(read(fs::path(dir) / "metrics.csv"));
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1], "4,0,0,0,0,0,0,0,0,0,0");
+  const auto size = fs::file_size(fs::path(dir) / "metrics.csv");
+  EXPECT_NO_THROW(RunLog::check_rows(dir, {{"metrics.csv", size}}, 0, 0));
+  // Any other first line is not a metrics file to append to.
+  write(fs::path(dir) / "metrics.csv", "iteration,reward\n");
+  EXPECT_THROW(RunLog(dir, true), Error);
+  EXPECT_THROW(RunLog::check_rows(dir, {{"metrics.csv", 17}}, -1, 0), Error);
+  fs::remove_all(dir);
 }
 
 TEST(RunLog, CutBackTouchesOnlyTheRunsLogs) {

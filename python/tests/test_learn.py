@@ -53,7 +53,8 @@ def test_callback_gets_the_metrics_rows(tiny_run):
     assert len(rows) == len(written)
     for got, row in zip(rows, written):
         assert got["iteration"] == row["iteration"] and got["updates"] == row["updates"]
-        for key in ("avg_reward", "avg_q", "epsilon", "critic_loss"):
+        for key in ("avg_reward", "avg_q", "epsilon", "critic_loss", "mean_abs_action",
+                    "saturated_fraction"):
             assert got[key] == pytest.approx(row[key], rel=1e-9, abs=1e-12)
         assert got["wall_seconds"] >= 0
     episodes = cdacn.read_episodes(out)
@@ -69,11 +70,12 @@ def test_policy_acts_as_cdacn_eval(tiny_run, cdacn_binary):
     # cdacn eval's protocol: reset(seed), greedy steps, reset() at episode ends.
     steps, seed = 300, 4
     obs, _ = env.reset(seed=seed)
-    rewards, values = [], []
+    rewards, values, sizes = [], [], []
     for _ in range(steps):
         action = policy(obs)
         assert action.shape == (1,) and action.dtype == np.float32 and abs(action[0]) <= 1
         values.append(float(policy.value(obs)))
+        sizes.append(abs(float(action[0])))
         obs, r, term, trunc, _ = env.step(action)
         rewards.append(r)
         if term or trunc:
@@ -83,6 +85,8 @@ def test_policy_acts_as_cdacn_eval(tiny_run, cdacn_binary):
     expected = json.loads(cli.stdout)
     assert np.mean(rewards) == pytest.approx(expected["avg_reward"], rel=1e-9)
     assert np.mean(values) == pytest.approx(expected["avg_q"], rel=1e-6)
+    assert np.mean(sizes) == pytest.approx(expected["mean_abs_action"], rel=1e-6)
+    assert np.mean(np.array(sizes) >= 0.99) == pytest.approx(expected["saturated_fraction"])
 
 
 def test_policy_batches_and_checks_observations(tiny_run):

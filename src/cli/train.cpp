@@ -94,10 +94,11 @@ train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
     if (tty) std::cerr << "\r\033[K";
     char line[256];
     std::snprintf(line, sizeof line,
-                  "eval @ %lld: avg reward/step %.5f  avg Q %.4f  eps %.3f  train return %.3f  "
-                  "%.0fs\n",
+                  "eval @ %lld: avg reward/step %.5f  avg Q %.4f  |a| %.3f (%.0f%% at bound)  "
+                  "eps %.3f  train return %.3f  %.0fs\n",
                   static_cast<long long>(r.iteration), r.eval.avg_reward, r.eval.avg_q,
-                  r.epsilon, r.train_return, r.wall_seconds);
+                  r.eval.mean_abs_action, 100 * r.eval.saturated_fraction, r.epsilon,
+                  r.train_return, r.wall_seconds);
     std::cerr << line;
   };
   if (tty)
@@ -183,7 +184,8 @@ void run_eval(const EvalOptions& o) {
   nlohmann::json j = {{"run", o.run},           {"variant", loaded.config.variant().to_string()},
                       {"env", loaded.config.run.env}, {"steps", steps},
                       {"avg_reward", e.avg_reward}, {"avg_q", e.avg_q},
-                      {"episodes", e.episodes}};
+                      {"episodes", e.episodes}, {"mean_abs_action", e.mean_abs_action},
+                      {"saturated_fraction", e.saturated_fraction}};
   std::cout << j.dump() << '\n';
 }
 

@@ -34,6 +34,8 @@ py::dict row_dict(const train::MetricsRow& r) {
   d["actor_loss"] = r.actor_loss;
   d["active_fraction"] = r.active_fraction;
   d["updates"] = r.updates;
+  d["mean_abs_action"] = r.eval.mean_abs_action;
+  d["saturated_fraction"] = r.eval.saturated_fraction;
   d["wall_seconds"] = r.wall_seconds;
   return d;
 }

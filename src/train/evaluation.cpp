@@ -1,5 +1,6 @@
 #include "train/evaluation.hpp"
 
+#include <cmath>
 #include <limits>
 
 namespace cdacn::train {
@@ -14,16 +15,34 @@ std::uint64_t evaluation_seed(std::int64_t run_seed, std::int64_t evaluations_be
          static_cast<std::uint64_t>(evaluations_before);
 }
 
+void ActionStats::add(const std::vector<double>& action) {
+  for (double a : action) {
+    sum_abs += std::abs(a);
+    if (std::abs(a) >= kSaturatedAction) ++saturated;
+  }
+  components += static_cast<std::int64_t>(action.size());
+}
+
+double ActionStats::mean_abs() const {
+  return components > 0 ? sum_abs / static_cast<double>(components) : 0.0;
+}
+
+double ActionStats::saturated_fraction() const {
+  return components > 0 ? static_cast<double>(saturated) / static_cast<double>(components) : 0.0;
+}
+
 EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
                     std::uint64_t seed) {
   o.reset(seed);
   EvalResult e;
   double reward = 0, q = 0, episode_return = 0, returns = 0;
   std::vector<double> action;
+  ActionStats actions;
   for (std::int64_t i = 0; i < steps; ++i) {
     const auto out = learner.act_and_value(o.tensor());
     q += out.q.item<double>();
     action = to_doubles(out.action);
+    actions.add(action);
     const auto r = o.step(action);
     reward += r.reward;
     episode_return += r.reward;
@@ -36,6 +55,8 @@ EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
   }
   e.avg_reward = reward / static_cast<double>(steps);
   e.avg_q = q / static_cast<double>(steps);
+  e.mean_abs_action = actions.mean_abs();
+  e.saturated_fraction = actions.saturated_fraction();
   e.avg_return = e.episodes > 0 ? returns / static_cast<double>(e.episodes)
                                 : std::numeric_limits<double>::quiet_NaN();
   return e;

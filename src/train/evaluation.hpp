@@ -10,6 +10,15 @@
 
 namespace cdacn::train {
 
+// Sums the greedy actions' components for EvalResult's action columns.
+struct ActionStats {
+  double sum_abs = 0;
+  std::int64_t saturated = 0, components = 0;
+  void add(const std::vector<double>& action);
+  double mean_abs() const;            // 0 before any action
+  double saturated_fraction() const;  // share with |a| >= kSaturatedAction; 0 before any
+};
+
 // Runs `steps` greedy steps from reset(seed), resetting at episode ends.
 EvalResult evaluate(agent::Learner& learner, Observer& observer, std::int64_t steps,
                     std::uint64_t seed);

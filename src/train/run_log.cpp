@@ -11,9 +11,21 @@ namespace cdacn::train {
 
 namespace fs = std::filesystem;
 
-const char* const kMetricsHeader =
+namespace {
+std::string first_line(const fs::path& f) {
+  std::ifstream is(f, std::ios::binary);
+  std::string line;
+  std::getline(is, line);
+  return line;
+}
+}  // namespace
+
+const char* const kMetricsHeaderWithoutActions =
     "iteration,avg_reward,avg_q,eval_return,epsilon,episodes,train_return,critic_loss,"
     "actor_loss,active_fraction,updates";
+const char* const kMetricsHeader =
+    "iteration,avg_reward,avg_q,eval_return,epsilon,episodes,train_return,critic_loss,"
+    "actor_loss,active_fraction,updates,mean_abs_action,saturated_fraction";
 const char* const kTimingHeader = "iteration,wall_seconds";
 const char* const kEpisodesHeader = "episode,iteration,return,length";
 
@@ -55,7 +67,14 @@ RunLog::RunLog(const fs::path& run_dir, bool continuing)
       metrics_(dir_ / kLogNames[0], !continuing),
       episodes_(dir_ / kLogNames[1], !continuing),
       timing_(dir_ / kLogNames[2], !continuing) {
-  if (continuing) return;
+  if (continuing) {
+    const std::string header = first_line(dir_ / kLogNames[0]);
+    if (header == kMetricsHeaderWithoutActions)
+      action_columns_ = false;
+    else if (header != kMetricsHeader)
+      throw Error((dir_ / kLogNames[0]).string() + " line 1: not a metrics.csv header");
+    return;
+  }
   metrics_.write(std::string(kMetricsHeader) + '\n');
   episodes_.write(std::string(kEpisodesHeader) + '\n');
   timing_.write(std::string(kTimingHeader) + '\n');
@@ -75,7 +94,10 @@ void RunLog::evaluation(const MetricsRow& r) {
   row << r.iteration << ',' << f(r.eval.avg_reward) << ',' << f(r.eval.avg_q) << ','
       << f(r.eval.avg_return) << ',' << f(r.epsilon) << ',' << r.episodes << ','
       << f(r.train_return) << ',' << f(r.critic_loss) << ',' << f(r.actor_loss) << ','
-      << f(r.active_fraction) << ',' << r.updates << '\n';
+      << f(r.active_fraction) << ',' << r.updates;
+  if (action_columns_)
+    row << ',' << f(r.eval.mean_abs_action) << ',' << f(r.eval.saturated_fraction);
+  row << '\n';
   time << r.iteration << ',' << f(r.wall_seconds) << '\n';
   metrics_.write(row.str());
   timing_.write(time.str());
@@ -96,7 +118,8 @@ void RunLog::check_rows(const fs::path& run_dir,
                         std::int64_t evaluations, std::int64_t episodes) {
   for (const auto& [name, bytes] : sizes) {
     const bool is_episodes = name == kLogNames[1];
-    const char* header = name == kLogNames[0] ? kMetricsHeader
+    const bool is_metrics = name == kLogNames[0];
+    const char* header = is_metrics           ? kMetricsHeader
                          : is_episodes        ? kEpisodesHeader
                          : name == kLogNames[2] ? kTimingHeader : nullptr;
     if (!header) throw Error("'" + name + "' is not one of the run's logs");
@@ -111,7 +134,12 @@ void RunLog::check_rows(const fs::path& run_dir,
     if (!is.read(prefix.data(), static_cast<std::streamsize>(bytes)))
       throw Error("cannot read " + f.string());
     const auto lines = std::count(prefix.begin(), prefix.end(), '\n');
-    if (lines != rows || prefix.back() != '\n' || prefix.rfind(std::string(header) + '\n', 0) != 0)
+    const auto starts_with = [&](const char* h) {
+      return prefix.rfind(std::string(h) + '\n', 0) == 0;
+    };
+    const bool header_ok =
+        starts_with(header) || (is_metrics && starts_with(kMetricsHeaderWithoutActions));
+    if (lines != rows || prefix.back() != '\n' || !header_ok)
       throw Error(name + " does not hold the " + std::to_string(rows) +
                   " lines the checkpoint's counters imply (the log or the checkpoint was edited)");
   }

@@ -21,7 +21,14 @@ struct EvalResult {
   double avg_q = 0;       // Q(s, pi(s)) over the visited states
   std::int64_t episodes = 0;  // episodes finished during the evaluation
   double avg_return = 0;      // mean return of those episodes (NaN if none finished)
+  // The greedy actions' size, to tell a learning actor from one stuck at its tanh bound: the
+  // mean |a| over every component of every action, and the share of components at
+  // |a| >= kSaturatedAction.
+  double mean_abs_action = 0;
+  double saturated_fraction = 0;
 };
+
+inline constexpr double kSaturatedAction = 0.99;
 
 struct MetricsRow {
   std::int64_t iteration = 0;
@@ -51,12 +58,16 @@ struct RowAccumulator {
 inline constexpr const char* kLogNames[] = {"metrics.csv", "episodes.csv", "timing.csv"};
 
 extern const char* const kMetricsHeader;
+// metrics.csv as runs wrote it before the action columns (mean_abs_action, saturated_fraction):
+// a resumed older run goes on writing this layout, so its file stays one table.
+extern const char* const kMetricsHeaderWithoutActions;
 extern const char* const kTimingHeader;
 extern const char* const kEpisodesHeader;
 
 class RunLog {
  public:
-  // Fresh: creates the three files with their headers. Continuing: appends to them.
+  // Fresh: creates the three files with their headers. Continuing: appends to them, in the
+  // layout metrics.csv's header names (Error if it is neither known header).
   RunLog(const std::filesystem::path& run_dir, bool continuing);
 
   void episode(std::int64_t index, std::int64_t iteration, double episode_return,
@@ -78,6 +89,7 @@ class RunLog {
  private:
   std::filesystem::path dir_;
   AppendFile metrics_, episodes_, timing_;
+  bool action_columns_ = true;
 };
 
 // The number as the logs print it (10 significant digits; "nan" for NaN).
