@@ -103,13 +103,24 @@ bool has_png_signature(const fs::path& p) {
   return s.size() > 8 && s.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0;
 }
 
-VariantRuns variant_of(std::vector<Curve> curves) {
+// One seed's curve without the optional saturated_fraction column.
+struct Rows {
+  std::vector<std::int64_t> iteration;
+  std::vector<double> avg_reward, avg_q;
+};
+
+VariantRuns variant_of(const std::vector<Rows>& curves) {
   VariantRuns v;
   v.group = "g";
   v.name = "C-DACN-G";
   v.variant = cdacn::agent::Variant::parse(v.name);
-  for (std::size_t i = 0; i < curves.size(); ++i)
-    v.runs.push_back({"seed" + std::to_string(i), static_cast<int>(i), {}, std::move(curves[i])});
+  for (std::size_t i = 0; i < curves.size(); ++i) {
+    Curve c;
+    c.iteration = curves[i].iteration;
+    c.avg_reward = curves[i].avg_reward;
+    c.avg_q = curves[i].avg_q;
+    v.runs.push_back({"seed" + std::to_string(i), static_cast<int>(i), {}, std::move(c)});
+  }
   return v;
 }
 
@@ -450,6 +461,35 @@ TEST(Table, MarkdownTextForATinyGrid) {
             "| g | DACN-G | 1 | 30 | 0.0500 (no CI) | 0.2000 (no CI) | 0.0500 (no CI) |\n"
             "| g | DDPG | 1 | 10 | 1.5000 (no CI) | 1.5000 (no CI) | 1.5000 (no CI) |\n");
   EXPECT_EQ(format_estimate(Estimate{1, -0.00001, {}, {}}), "0.0000 (no CI)");  // no "-0.0000"
+}
+
+TEST(Table, TheShareOfActionsAtTheBoundWhereTheRunsLoggedIt) {
+  TempDir dir;
+  tiny_grid(dir.path());
+  // C-DACN-S's seeds logged saturated_fraction (final 1 and 0.5); the others predate it.
+  for (const auto& [seed, last] : {std::pair{"seed0", "1"}, std::pair{"seed1", "0.5"}})
+    write(dir.path() / "g/C-DACN-S" / seed / "metrics.csv",
+          std::string("iteration,avg_reward,avg_q,saturated_fraction\n10,0.1,1,0.25\n20,0.3,2,") +
+              last + "\n");
+  std::vector<std::string> notes;
+  const auto summaries = summarize_grid(scan_grid(dir.path()), notes);
+  ASSERT_TRUE(summaries[0].final_saturated);
+  EXPECT_DOUBLE_EQ(summaries[0].final_saturated->mean, 0.75);
+  EXPECT_FALSE(summaries[1].final_saturated);
+  // 0.75 +- t(0.975, 1) * 0.25 = 3.1766.
+  const std::string t = markdown_table(summaries);
+  EXPECT_NE(t.find("| AUC (mean avg reward/step) | final share of actions at the bound |\n"
+                   "|---|---|---:|---:|---:|---:|---:|---:|\n"),
+            std::string::npos)
+      << t;
+  // Both seeds now have rewards 0.1 and 0.3: AUC 0.2 +- 0.
+  EXPECT_NE(t.find("| 0.2000 ± 0.0000 | 0.7500 ± 3.1766 |\n"), std::string::npos) << t;
+  EXPECT_NE(t.find("| 0.0500 (no CI) | - |\n"), std::string::npos) << t;  // DACN-G: not logged
+  // A value that is not a share is a malformed file.
+  write(dir.path() / "g/C-DACN-S/seed0/metrics.csv",
+        "iteration,avg_reward,avg_q,saturated_fraction\n10,0.1,1,1.5\n20,0.3,2,1\n");
+  expect_error([&] { read_metrics(dir.path() / "g/C-DACN-S/seed0/metrics.csv"); },
+               {"line 2", "saturated_fraction", "1.5", "[0, 1]"});
 }
 
 TEST(Figures, OnePerGroupAndArchitectureWithReferencesInEach) {

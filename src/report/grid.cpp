@@ -118,6 +118,9 @@ Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
   const std::size_t c_iter = column("iteration");
   const std::size_t c_reward = column("avg_reward");
   const std::size_t c_q = column("avg_q");
+  const auto sat_at = std::find(header.begin(), header.end(), "saturated_fraction");
+  const bool has_sat = sat_at != header.end();
+  const auto c_sat = static_cast<std::size_t>(sat_at - header.begin());
 
   Curve curve;
   const auto add_row = [&](const std::string& row, const std::string& where) {
@@ -148,6 +151,11 @@ Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
       throw Error(where + ": iteration " + std::to_string(*iteration) + " does not follow " +
                   std::to_string(curve.iteration.back()) + " (iterations must increase)");
     const double reward = real(c_reward), q = real(c_q);
+    const double saturated = has_sat ? real(c_sat) : 0;
+    if (saturated < 0 || saturated > 1)
+      throw Error(where + " column 'saturated_fraction': " + std::string(fields[c_sat]) +
+                  " is not a share (outside [0, 1])");
+    if (has_sat) curve.saturated_fraction.push_back(saturated);
     curve.iteration.push_back(*iteration);
     curve.avg_reward.push_back(reward);
     curve.avg_q.push_back(q);

@@ -22,6 +22,9 @@ struct Curve {
   std::vector<std::int64_t> iteration;  // strictly increasing
   std::vector<double> avg_reward;       // average reward per step of the evaluation
   std::vector<double> avg_q;            // average Q(s, pi(s)) of the evaluation
+  // The share of the greedy actions at the tanh bound, one per row; empty when the file has
+  // no saturated_fraction column (runs written before it).
+  std::vector<double> saturated_fraction;
   std::size_t size() const { return iteration.size(); }
 };
 

@@ -59,8 +59,10 @@ VariantSummary summarize_variant(const VariantRuns& v, std::vector<std::string>&
                     std::to_string(v.runs.size()) + " have");
 
   std::vector<std::vector<double>> rewards, qs;
-  std::vector<double> finals, bests, aucs;
+  std::vector<double> finals, bests, aucs, saturated;
   for (const SeedRun& run : v.runs) {
+    if (!run.curve.saturated_fraction.empty())
+      saturated.push_back(at(run.curve, &Curve::saturated_fraction, s.iterations).back());
     rewards.push_back(at(run.curve, &Curve::avg_reward, s.iterations));
     qs.push_back(at(run.curve, &Curve::avg_q, s.iterations));
     const std::vector<double>& r = rewards.back();
@@ -83,6 +85,7 @@ VariantSummary summarize_variant(const VariantRuns& v, std::vector<std::string>&
   s.final_reward = estimate(finals);
   s.best_reward = estimate(bests);
   s.auc = estimate(aucs);
+  if (saturated.size() == v.runs.size()) s.final_saturated = estimate(saturated);
   return s;
 }
 

@@ -21,6 +21,8 @@ struct VariantSummary {
   Estimate final_reward;                  // avg_reward at the last common evaluation
   Estimate best_reward;                   // max of avg_reward over the common evaluations
   Estimate auc;                           // area_under_curve over the common evaluations
+  // saturated_fraction at the last common evaluation; only when every seed logged it.
+  std::optional<Estimate> final_saturated;
   int seeds_used() const { return static_cast<int>(seeds.size()); }
 };
 

@@ -21,14 +21,23 @@ std::string format_estimate(const Estimate& e) {
 }
 
 std::string markdown_table(const std::vector<VariantSummary>& summaries) {
+  // The column of actions at the bound appears once any variant logged it (runs from before
+  // the column show "-").
+  bool saturation = false;
+  for (const VariantSummary& s : summaries) saturation = saturation || s.final_saturated;
   std::string t =
       "| group | variant | seeds | iterations | final avg reward/step | best avg reward/step "
-      "| AUC (mean avg reward/step) |\n"
-      "|---|---|---:|---:|---:|---:|---:|\n";
-  for (const VariantSummary& s : summaries)
+      "| AUC (mean avg reward/step) |" +
+      std::string(saturation ? " final share of actions at the bound |" : "") + "\n" +
+      "|---|---|---:|---:|---:|---:|---:|" + (saturation ? "---:|" : "") + "\n";
+  for (const VariantSummary& s : summaries) {
     t += "| " + s.group + " | " + s.name + " | " + std::to_string(s.seeds_used()) + " | " +
          std::to_string(s.iterations.back()) + " | " + format_estimate(s.final_reward) + " | " +
-         format_estimate(s.best_reward) + " | " + format_estimate(s.auc) + " |\n";
+         format_estimate(s.best_reward) + " | " + format_estimate(s.auc) + " |";
+    if (saturation)
+      t += " " + (s.final_saturated ? format_estimate(*s.final_saturated) : std::string("-")) + " |";
+    t += "\n";
+  }
   return t;
 }
 
