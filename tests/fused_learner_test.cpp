@@ -75,6 +75,7 @@ struct Case {
   std::int64_t policy_delay = 1;
   double weight_decay = 0;
   std::vector<std::int64_t> state_hidden{};
+  double action_l2 = 0;
 };
 
 std::ostream& operator<<(std::ostream& os, const Case& c) { return os << c.name; }
@@ -97,6 +98,7 @@ LearnerConfig learner_of(const Case& c, Implementation impl) {
   l.tau = c.tau;
   l.policy_delay = c.policy_delay;
   l.critic_weight_decay = c.weight_decay;
+  l.action_l2 = c.action_l2;
   // The thesis's step sizes (2.5e-5; the critic's doubled so the two differ). Much larger
   // ones make the comparison chaotic rather than wrong: Adam divides by sqrt(v), so where a
   // gradient coordinate is near zero (the S rule zeroes whole samples) a rounding difference
@@ -244,6 +246,11 @@ std::vector<Case> cases() {
   delayed.policy_delay = 3;
   delayed.name = "C_DACN_G_policy_delay_3";
   out.push_back(delayed);
+  Case penalty;
+  penalty.consolidated = false;
+  penalty.action_l2 = 0.5;
+  penalty.name = "DACN_G_action_l2";
+  out.push_back(penalty);
   Case deep;
   deep.state_hidden = {64, 32};
   deep.rule = ActorRule::Hybrid;

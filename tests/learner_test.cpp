@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include "agent/learner.hpp"
@@ -131,6 +132,40 @@ TEST(Learner, TargetShiftLossGradientIsMinusDeltaAOverB) {
   EXPECT_FLOAT_EQ(loss.item<float>(), 0.5f * (1 + 4 + 9 + 0) / 2);
   loss.backward();
   EXPECT_TRUE(torch::allclose(pi.grad(), -delta / 2));
+}
+
+TEST(Learner, ActionPenaltyIsHalfCTimesTheSquaredNormAndPullsPiTowardsZero) {
+  auto pi = torch::tensor({0.5f, -1.0f, 0.0f, 2.0f}).reshape({2, 2}).requires_grad_(true);
+  const auto loss = action_penalty(pi, 0.4);
+  EXPECT_FLOAT_EQ(loss.item<float>(), 0.2f * (1.25f + 4.0f) / 2);  // 0.4/2 * mean(1.25, 4)
+  loss.backward();
+  EXPECT_TRUE(torch::allclose(pi.grad(), 0.4 * pi.detach() / 2));  // c pi / B
+}
+
+TEST(Learner, WithActionL2TheActorLossGainsThePenaltyAndTheActorMovesInwards) {
+  const auto batch = random_batch(64, 5, 2);
+  LearnerConfig lc;
+  lc.actor_lr = 1e-5;
+  torch::manual_seed(3);
+  Learner plain(state_net(false), lc);
+  lc.action_l2 = 2.0;
+  torch::manual_seed(3);
+  Learner penalised(state_net(false), lc);
+  const auto t0 = plain.compute_terms(batch), t1 = penalised.compute_terms(batch);
+  const auto pi0 = t0.pi.detach();
+  EXPECT_NEAR(t1.actor_loss.item<double>() - t0.actor_loss.item<double>(),
+              action_penalty(pi0, 2.0).item<double>(), 1e-6);
+  // The rule's deltaA is unchanged (the penalty is a loss term, not a new direction).
+  EXPECT_TRUE(torch::equal(t0.delta_a, t1.delta_a));
+  // One step each: the penalised actor ends nearer to zero, along -pi.
+  plain.update(batch);
+  penalised.update(batch);
+  const auto moved = penalised.act(batch.obs) - plain.act(batch.obs);
+  EXPECT_LT((moved * pi0).sum().item<float>(), 0.0f);
+  lc.action_l2 = -1;
+  EXPECT_THROW(Learner(state_net(false), lc), Error);
+  lc.action_l2 = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(Learner(state_net(false), lc), Error);
 }
 
 TEST(Learner, TargetIsADeepCopyRefreshedOnlyBySync) {

@@ -188,6 +188,7 @@ FusedLearner::FusedLearner(nn::ActorCriticImpl& online, nn::ActorCriticImpl& tar
       rule_(cfg.rule),
       guards_(cfg.guards),
       gamma_(static_cast<float>(cfg.gamma)),
+      action_l2_(static_cast<float>(cfg.action_l2)),
       consolidated_(net.consolidated),
       torso_in_both_(torso_in_both),
       // Which torso each loss trains: its own when separate; the shared one unless the
@@ -410,8 +411,9 @@ UpdateStats FusedLearner::update(const TrainBatch& b, bool with_actor) {
     const torch::Tensor delta_a = actor_direction(rule_, in, guards_).contiguous();
     const float* da = data(delta_a);
     // Step 6's loss 1/2 ||pi - stopgrad(pi + deltaA)||^2: its value, and its gradient
-    // (pi - goal) * 2 * 0.5/B with the goal rounded to fp32 as LibTorch's path has it.
-    double actor_sum = 0;
+    // (pi - goal) * 2 * 0.5/B with the goal rounded to fp32 as LibTorch's path has it; with
+    // agent.action_l2 = c, plus action_penalty's c/2 ||pi||^2, whose gradient is c pi * 2 * 0.5/B.
+    double actor_sum = 0, pi_sum = 0;
     std::int64_t active = 0;
     for (std::int64_t i = 0; i < rows; ++i) {
       bool any = false;
@@ -420,13 +422,14 @@ UpdateStats FusedLearner::update(const TrainBatch& b, bool with_actor) {
         const float goal = pi[k] + da[k];
         const float e = pi[k] - goal;
         actor_sum += static_cast<double>(e) * e;
+        pi_sum += static_cast<double>(pi[k]) * pi[k];
         // Through tanh: d pi / d z = 1 - pi^2.
-        d_out_[k] = ((2.0f * e) * inv_rows) * (1.0f - pi[k] * pi[k]);
+        d_out_[k] = ((2.0f * e + 2.0f * action_l2_ * pi[k]) * inv_rows) * (1.0f - pi[k] * pi[k]);
         any = any || da[k] != 0;
       }
       active += any;
     }
-    stats.actor_loss = 0.5 * actor_sum / static_cast<double>(rows);
+    stats.actor_loss = 0.5 * (actor_sum + action_l2_ * pi_sum) / static_cast<double>(rows);
     stats.active_fraction = static_cast<double>(active) / static_cast<double>(rows);
 
     dense::backward_weight(d_out_.data(), actor_head_.h[0].data(), rows, actions_, hidden_,

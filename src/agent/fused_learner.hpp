@@ -108,6 +108,7 @@ class FusedLearner {
   ActorRule rule_;
   RuleGuards guards_;
   float gamma_;
+  float action_l2_;  // agent.action_l2 (0: the thesis)
   bool consolidated_, torso_in_both_, actor_reaches_torso_, critic_reaches_torso_;
   float slope_;
   std::int64_t obs_dim_, features_, hidden_, actions_;

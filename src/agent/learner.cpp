@@ -2,6 +2,8 @@
 
 #include <ATen/autocast_mode.h>
 
+#include <cmath>
+
 #include "agent/fused_learner.hpp"
 #include "core/error.hpp"
 
@@ -52,6 +54,10 @@ bool policy_update_due(std::int64_t n, std::int64_t delay) { return n % delay ==
 torch::Tensor target_shift_loss(const torch::Tensor& pi, const torch::Tensor& delta_a) {
   const torch::Tensor goal = (pi + delta_a).detach();
   return 0.5 * (pi - goal).pow(2).sum(1).mean();
+}
+
+torch::Tensor action_penalty(const torch::Tensor& pi, double coefficient) {
+  return (0.5 * coefficient) * pi.pow(2).sum(1).mean();
 }
 
 namespace {
@@ -132,6 +138,8 @@ Learner::Learner(const nn::NetConfig& net, const LearnerConfig& cfg)
   if (!(cfg.gamma >= 0 && cfg.gamma <= 1)) throw Error("gamma must be in [0, 1]");
   if (!(cfg.tau >= 0 && cfg.tau <= 1)) throw Error("tau must be in [0, 1]");
   if (cfg.policy_delay < 1) throw Error("policy delay must be >= 1");
+  if (!(cfg.action_l2 >= 0) || !std::isfinite(cfg.action_l2))
+    throw Error("action_l2 must be a finite number >= 0");
   if (!(cfg.target_noise >= 0) || !(cfg.target_noise_clip >= 0))
     throw Error("target noise and its clip must be >= 0");
   for (auto& p : target_->parameters()) p.set_requires_grad(false);
@@ -207,6 +215,7 @@ Learner::Terms Learner::compute_terms(const TrainBatch& b, bool with_actor) {
   }
   t.delta_a = actor_direction(cfg_.rule, in, cfg_.guards);
   t.actor_loss = target_shift_loss(t.pi, t.delta_a);
+  if (cfg_.action_l2 > 0) t.actor_loss = t.actor_loss + action_penalty(t.pi, cfg_.action_l2);
   t.q_pi = in.q_pi;
   t.dq_da = in.dq_da;
   return t;

@@ -69,6 +69,7 @@ struct LearnerConfig {
   double target_noise = 0;         // std of the target-policy smoothing noise (0: none)
   double target_noise_clip = 0.5;  // the noise is clipped to [-c, c]
   double critic_weight_decay = 0;  // L2 penalty on the critic's parameters (Adam weight_decay)
+  double action_l2 = 0;  // > 0: step 6's loss gains action_penalty (not in the thesis)
   std::uint64_t seed = 0;          // of the smoothing noise
   Precision precision = Precision::FP32;
   Implementation implementation = Implementation::Auto;
@@ -111,6 +112,10 @@ bool policy_update_due(std::int64_t n, std::int64_t delay);
 // Algorithm 2 step 6: L_A = 1/2 ||pi - stopgrad(pi + deltaA)||^2, mean over the batch. Its gradient
 // with respect to pi is -deltaA / B: descending it moves pi along deltaA.
 torch::Tensor target_shift_loss(const torch::Tensor& pi, const torch::Tensor& delta_a);
+// c/2 ||pi(s)||^2, mean over the batch: added to step 6's loss with agent.action_l2 = c, it
+// pulls a tanh actor back from its bound (the action L2 term of HER's DDPG, Andrychowicz et al.
+// 2017). Its gradient adds c pi to the actor's error, so deltaA becomes deltaA - c pi.
+torch::Tensor action_penalty(const torch::Tensor& pi, double coefficient);
 
 class FusedLearner;
 

@@ -95,6 +95,8 @@ ParamSet TrainConfig::params() {
       .real("agent.target_noise", l.target_noise, 0.0, 10.0, "target-policy smoothing std (0: off)")
       .real("agent.target_noise_clip", l.target_noise_clip, 0.0, 10.0, "smoothing noise clip")
       .real("agent.critic_weight_decay", l.critic_weight_decay, 0.0, 1.0, "critic L2 penalty")
+      .real("agent.action_l2", l.action_l2, 0.0, 100.0,
+            "actor loss + c/2 ||pi(s)||^2, away from the tanh bound (0: off, the thesis)")
       .real("agent.demo_fraction", replay.demo_fraction, 0.0, 0.99,
             "share of each minibatch drawn from the demonstrations (0: prefill only)");
   return p;
@@ -568,7 +570,8 @@ const Overrides& legacy_values() {
       {"agent.random_steps", "0"},        {"agent.tau", "0"},
       {"agent.twin_critics", "false"},    {"agent.policy_delay", "1"},
       {"agent.target_noise", "0"},        {"agent.target_noise_clip", "0.5"},
-      {"agent.critic_weight_decay", "0"}, {"agent.demo_fraction", "0"}};
+      {"agent.critic_weight_decay", "0"}, {"agent.demo_fraction", "0"},
+      {"agent.action_l2", "0"}};
   return values;
 }
 
