@@ -251,11 +251,15 @@ TEST_F(SlurmCluster, OptionsSlurmRefusesAreOneLineAndLeaveNothing) {
 TEST_F(SlurmCluster, ARunLongerThanTheTimeLimitGoesOnInNewJobsWithTheSameResult) {
   TempDir t;
   const std::string g = t.file("slurm"), local = t.file("local");
-  // 60k iterations take over a minute at one thread; the limit is one minute, and the signal
-  // comes 30 s before it, so the run is cut at least once.
-  const auto args = grid_args(g, "60000", "S", "1");
-  ASSERT_EQ(run_process(with(args, {"--backend", "slurm", "--time", "1"}), t.path()).status, 0);
-  auto reference = local_grid(grid_args(local, "60000", "S", "1"), t.path());
+  // The limit is one minute and its signal comes 30 s before it. The run waits at iteration
+  // 4000 (CDACN_PAUSE_AT, up to two minutes) until a signal comes, so the first job is cut by
+  // the time limit however fast the machine trains; the resumed job goes on from the checkpoint
+  // at 4000 without waiting again. (A run merely long enough is not: the fused learner made
+  // 60k iterations take under 30 s.)
+  const auto args = grid_args(g, "20000", "S", "1");
+  ASSERT_EQ(run_process(with(args, {"--backend", "slurm", "--time", "1"}), t.path(),
+                        {"CDACN_PAUSE_AT=4000:" + t.file("paused")}).status, 0);
+  auto reference = local_grid(grid_args(local, "20000", "S", "1"), t.path());
   ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(900))) << status_of(g);
   ASSERT_EQ(reference.get(), 0);
   expect_same_runs(local, g, 1);
