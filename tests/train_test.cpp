@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -319,12 +320,18 @@ TEST(Train, PixelObservationsRunThroughTheConvTorso) {
   fs::remove_all(root);
 }
 
-TEST(Evaluate, AveragesRewardAndQOfTheGreedyPolicy) {
+// The tiny config's learner for pendulum (3 observations, 1 action), networks from seed 0.
+std::unique_ptr<agent::Learner> pendulum_learner() {
   torch::manual_seed(0);
-  TrainConfig c = tiny();
+  const TrainConfig c = tiny();
+  return std::make_unique<agent::Learner>(c.net_config(3, 1), c.learner_config());
+}
+
+TEST(Evaluate, AveragesRewardAndQOfTheGreedyPolicy) {
   auto env = env::make_env("pendulum");
   Observer o(*env, false, 4);
-  agent::Learner learner(c.net_config(3, 1), c.learner_config());
+  const auto owned = pendulum_learner();
+  agent::Learner& learner = *owned;
   // By hand: one step from reset(5) with pi's action; Q(s, pi(s)) at the reset state.
   auto ref_env = env::make_env("pendulum");
   ref_env->reset(5);
@@ -390,11 +397,10 @@ TEST(Evaluate, ActionStatisticsByHand) {
 TEST(Evaluate, AnActorAtItsBoundIsSaturatedAtEveryStep) {
   // The actor's last bias pushed far up: tanh gives +1 (to float precision) at every state,
   // the stuck policy these columns are there to show.
-  torch::manual_seed(0);
-  TrainConfig c = tiny();
   auto env = env::make_env("pendulum");
   Observer o(*env, false, 4);
-  agent::Learner learner(c.net_config(3, 1), c.learner_config());
+  const auto owned = pendulum_learner();
+  agent::Learner& learner = *owned;
   {
     torch::NoGradGuard no_grad;
     learner.online()->named_parameters()["actor.fc2.bias"].fill_(50.0);
