@@ -13,39 +13,55 @@ Run with glibc keeping freed memory, as the C++ does:
 import time
 
 import torch
+
 torch.set_num_threads(1)
-cl = torch.channels_last
-layers = [  # (in_ch, out_ch, k, stride, in_hw)
+CL = torch.channels_last
+LAYERS = [  # name, in channels, out channels, kernel, stride, input height/width (Figure 5)
     ("conv1", 4, 64, 8, 4, 84), ("conv2", 64, 64, 4, 2, 20), ("conv3", 64, 64, 3, 1, 9)]
+WEIGHT, INPUT = [False, True, True], [True, False, False]  # output masks: (input, weight, bias)
+
+
 def timeit(f, n=30):
-    for _ in range(3): f()
-    best = []
+    """Median of 5 repeats of n calls, ms per call, after 3 warm-up calls."""
+    for _ in range(3):
+        f()
+    times = []
     for _ in range(5):
-        s = time.perf_counter()
-        for _ in range(n): f()
-        best.append((time.perf_counter() - s) / n)
-    return sorted(best)[2] * 1e3
-tot_sep = tot_bat = 0
-for name, cin, cout, k, st, hw in layers:
-    x = torch.randn(32, cin, hw, hw).contiguous(memory_format=cl)
-    w = torch.randn(cout, cin, k, k).contiguous(memory_format=cl)
-    y = torch.nn.functional.conv2d(x, w, stride=st)
-    go = torch.randn_like(y).contiguous(memory_format=cl)
-    go2 = torch.cat([go, go], 1).contiguous(memory_format=cl)
-    w2 = torch.cat([w, w], 0).contiguous(memory_format=cl)
-    x2 = torch.cat([x, x], 0).contiguous(memory_format=cl)
-    gob = torch.cat([go, go], 0).contiguous(memory_format=cl)
-    cb = torch.ops.aten.convolution_backward
-    def wsep(): cb(go, x, w, [cout], [st, st], [0, 0], [1, 1], False, [0, 0], 1, [False, True, True]); cb(go, x, w, [cout], [st, st], [0, 0], [1, 1], False, [0, 0], 1, [False, True, True])
-    def wbat(): cb(go2, x, w2, [2 * cout], [st, st], [0, 0], [1, 1], False, [0, 0], 1, [False, True, True])
-    def isep(): cb(go, x, w, [cout], [st, st], [0, 0], [1, 1], False, [0, 0], 1, [True, False, False]); cb(go, x, w, [cout], [st, st], [0, 0], [1, 1], False, [0, 0], 1, [True, False, False])
-    def ibat(): cb(gob, x2, w, [cout], [st, st], [0, 0], [1, 1], False, [0, 0], 1, [True, False, False])
-    a, b = timeit(wsep), timeit(wbat)
-    line = f"{name}: weight grads 2 x 64 ch {a:.3f} ms, 1 x 128 ch {b:.3f} ms"
-    tot_sep += a; tot_bat += b
-    if name != "conv1":
-        c, d = timeit(isep), timeit(ibat)
-        line += f"; input grads 2 x batch 32 {c:.3f} ms, 1 x batch 64 {d:.3f} ms"
-        tot_sep += c; tot_bat += d
+        start = time.perf_counter()
+        for _ in range(n):
+            f()
+        times.append((time.perf_counter() - start) / n)
+    return sorted(times)[2] * 1e3
+
+
+def backward(grad_out, x, w, stride, mask):
+    return torch.ops.aten.convolution_backward(grad_out, x, w, [w.shape[0]], [stride, stride],
+                                               [0, 0], [1, 1], False, [0, 0], 1, mask)
+
+
+def stacked(a, dim):
+    return torch.cat([a, a], dim).contiguous(memory_format=CL)
+
+
+total_two = total_one = 0
+for name, cin, cout, k, st, hw in LAYERS:
+    x = torch.randn(32, cin, hw, hw).contiguous(memory_format=CL)
+    w = torch.randn(cout, cin, k, k).contiguous(memory_format=CL)
+    go = torch.randn_like(torch.nn.functional.conv2d(x, w, stride=st)).contiguous(memory_format=CL)
+    # Stacked once, outside the timing: a fused backward would write both losses' gradients
+    # into one buffer in the first place.
+    go_ch, w_ch, go_n, x_n = stacked(go, 1), stacked(w, 0), stacked(go, 0), stacked(x, 0)
+    two = timeit(lambda: (backward(go, x, w, st, WEIGHT), backward(go, x, w, st, WEIGHT)))
+    one = timeit(lambda: backward(go_ch, x, w_ch, st, WEIGHT))
+    line = f"{name}: weight grads 2 x {cout} ch {two:.3f} ms, 1 x {2 * cout} ch {one:.3f} ms"
+    total_two += two
+    total_one += one
+    if name != "conv1":  # conv1's input is the frame: no input gradient
+        two = timeit(lambda: (backward(go, x, w, st, INPUT), backward(go, x, w, st, INPUT)))
+        one = timeit(lambda: backward(go_n, x_n, w, st, INPUT))
+        line += f"; input grads 2 x batch 32 {two:.3f} ms, 1 x batch 64 {one:.3f} ms"
+        total_two += two
+        total_one += one
     print(line)
-print(f"conv backward of both losses: separate {tot_sep:.3f} ms, batched {tot_bat:.3f} ms ({tot_sep/tot_bat:.2f}x)")
+print(f"conv backward of both losses: two calls {total_two:.3f} ms, one call {total_one:.3f} ms "
+      f"({total_two / total_one:.2f}x)")
