@@ -31,8 +31,24 @@ torch::Tensor delta_hybrid(const torch::Tensor& q_a, const torch::Tensor& q_pi,
   return torch::where(q_a > q_pi, delta_sample(q_a, q_pi, a, pi, min_step), dq_da);
 }
 
+bool needs_q_at_pi(ActorRule rule) {
+  switch (rule) {
+    case ActorRule::Sample: return true;
+    case ActorRule::TemporalDifference: return false;
+    case ActorRule::Gradient: return true;
+    case ActorRule::Hybrid: return true;
+  }
+  throw Error("unknown actor rule");
+}
+
 bool needs_action_gradient(ActorRule rule) {
-  return rule == ActorRule::Gradient || rule == ActorRule::Hybrid;
+  switch (rule) {
+    case ActorRule::Sample: return false;
+    case ActorRule::TemporalDifference: return false;
+    case ActorRule::Gradient: return true;
+    case ActorRule::Hybrid: return true;
+  }
+  throw Error("unknown actor rule");
 }
 
 torch::Tensor actor_direction(ActorRule rule, const RuleInputs& in, const RuleGuards& g) {

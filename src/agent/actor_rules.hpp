@@ -42,7 +42,14 @@ struct RuleGuards {
   double td_min_norm = 1e-6;
 };
 torch::Tensor actor_direction(ActorRule rule, const RuleInputs& in, const RuleGuards& guards);
-// Whether the rule needs dQ/da at pi (G and H do).
+
+// What a rule reads besides Q(s, a), deltaC, a and pi. Both update backends fill RuleInputs by
+// these two functions alone, and the bench's FLOP count counts the critic's passes by them
+// (tests/update_backend_test.cpp holds them to each other).
+// Whether the rule evaluates the critic at a = pi(s) (q_pi): S and H compare Q(s, pi) with
+// Q(s, a), and G and H differentiate Q there; TD reads deltaC only.
+bool needs_q_at_pi(ActorRule rule);
+// Whether the rule needs dQ/da at a = pi(s) (dq_da; G and H). Implies needs_q_at_pi.
 bool needs_action_gradient(ActorRule rule);
 
 }  // namespace cdacn::agent

@@ -1,14 +1,24 @@
 #pragma once
-// Learner::update for the small networks of state observations, without autograd: the
-// forward and backward passes of Algorithm 2 steps 4-7 written out layer by layer over raw
-// arrays (nn/dense.hpp), and the two Adam steps on the same parameter and optimiser-state
-// tensors that the LibTorch path uses (docs/design.md, "The fused state learner").
+// The fused state learner: the update backend (agent/update_backend.hpp) for the small networks
+// of state observations, without autograd. The forward and backward passes of Algorithm 2
+// steps 4-7 are written out layer by layer over raw arrays (agent/fused_passes.hpp,
+// nn/dense.hpp), and the two Adam steps update the same parameter and optimiser-state tensors
+// that LibTorch's path uses (docs/design.md, "The fused state learner").
 //
 // Why: a state iteration is about 19 MFLOP, but LibTorch spends it in ~900 small ATen calls
 // (docs/benchmarks.md, "State"); here it is ~20 matrix products and a few loops.
-// The maths is the LibTorch path's (compute_terms + apply), term by term; the sums run in
-// another order, so results agree to rounding, not bit for bit (tests/fused_learner_test.cpp
-// bounds the difference after K updates). Runs are still deterministic per seed.
+// The maths is LibTorchLearner's, term by term, in steps named after its steps:
+//   critic_target              step 4, eq. (1)                  LibTorchLearner::critic_target
+//   critic_forward             step 5: Q(s, a), deltaC, L_C     LibTorchLearner::critic_terms
+//   critic_backward            dL_C through the critic head     (autograd, in step)
+//   actor_direction            rule inputs, deltaA (eq. 2-5)    LibTorchLearner::actor_terms
+//   actor_loss_gradient,       step 6's loss, dL_A through      LibTorchLearner::actor_terms
+//     actor_backward             tanh and the actor head          (its loss; autograd, in step)
+//   torso_gradients            the torso update's cases         LibTorchLearner::step
+//   adam_steps                 steps 6 and 7's Adam steps       LibTorchLearner::step
+// The sums run in another order, so results agree to rounding, not bit for bit
+// (tests/fused_learner_test.cpp bounds the difference after K updates). Runs are still
+// deterministic per seed.
 //
 // Where it applies (unsupported_reason() says why not): state observations, fp32, one critic
 // (no TD3 twin) and no target-policy smoothing, and a CPU with AVX-512. Everything else
@@ -16,74 +26,35 @@
 // policy delay, critic weight decay) is handled.
 #include <cstddef>
 #include <cstdint>
-#include <new>
 #include <string>
 #include <vector>
 
 #include <torch/torch.h>
 
-#include "agent/actor_rules.hpp"
-#include "nn/networks.hpp"
+#include "agent/fused_passes.hpp"
+#include "agent/update_backend.hpp"
 
 namespace cdacn::agent {
 
-struct LearnerConfig;
-struct TrainBatch;
-struct UpdateStats;
-
-// Eigen's kernels choose where their vectorised loops start from the data's alignment, so
-// buffers at different addresses could sum in different orders: every buffer is 64-byte
-// aligned, as LibTorch's tensors are, which makes the result independent of where it lives.
-template <class T>
-struct Aligned64 {
-  using value_type = T;
-  Aligned64() = default;
-  template <class U>
-  Aligned64(const Aligned64<U>&) {}
-  T* allocate(std::size_t n) {
-    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{64}));
-  }
-  void deallocate(T* p, std::size_t) { ::operator delete(p, std::align_val_t{64}); }
-  bool operator==(const Aligned64&) const { return true; }
-};
-using Buffer = std::vector<float, Aligned64<float>>;
-
-class FusedLearner {
+class FusedLearner final : public UpdateBackend {
  public:
   // "" when the fused learner can run this configuration, else why not (one phrase).
   static std::string unsupported_reason(const nn::NetConfig& net, const LearnerConfig& cfg);
 
-  // Works on the given networks and optimisers in place: their parameters and Adam states are
-  // the training state (checkpoints, target copies and acting see every step).
-  FusedLearner(nn::ActorCriticImpl& online, nn::ActorCriticImpl& target,
-               torch::optim::Adam& actor_opt, torch::optim::Adam& critic_opt,
-               const nn::NetConfig& net, const LearnerConfig& cfg, bool torso_in_both);
+  // Works on the learner's networks and optimisers in place: their parameters and Adam states
+  // are the training state (checkpoints, target copies and acting see every step).
+  explicit FusedLearner(const LearnerParts& parts);
 
+  Implementation implementation() const override { return Implementation::Fused; }
   // Steps 4-7 on one minibatch; with_actor false: the critic's step only (TD3's delay).
-  UpdateStats update(const TrainBatch& batch, bool with_actor);
-
-  // A linear layer's parameters (torch::nn::Linear's weight [out x in] and bias [out]).
-  struct Dense {
-    torch::Tensor weight, bias;
-    std::int64_t in = 0, out = 0;
-  };
-  // One network's layers, in forward order (torso layers are linear + leaky ReLU).
-  struct Layers {
-    std::vector<Dense> torso, critic_torso;  // critic_torso empty when consolidated
-    Dense actor1, actor2, critic1, critic2;
-  };
-  // The activations of one forward pass through a stack of layers: each layer's
-  // pre-activation z and output h, and (critic heads) the concatenated input [features, a].
-  struct Pass {
-    Buffer input;
-    std::vector<Buffer> z, h;
-  };
-  // d loss / d parameter for each layer of Layers, in the order of all_layers().
-  struct Gradients {
-    std::vector<Buffer> weight, bias;
-  };
+  UpdateStats update(const TrainBatch& batch, bool with_actor) override;
 
  private:
+  using Buffer = fused::Buffer;
+  using Dense = fused::Dense;
+  using Pass = fused::Pass;
+  using Gradients = fused::Gradients;
+
   // An optimiser's parameter and where its two gradients are.
   struct AdamEntry {
     torch::Tensor param;
@@ -91,15 +62,27 @@ class FusedLearner {
     const float* grad_critic;  // d L_C / d param (zero where L_C does not reach)
   };
   std::vector<AdamEntry> entries_of(torch::optim::Adam& opt);
+  void size_buffers(std::int64_t rows);
+  // The minibatch, checked and copied into aligned memory (obs_, action_, next_obs_, ...).
+  void load_batch(const TrainBatch& batch);
+
+  // The steps of update(), in order (see the table above).
+  void critic_target();
+  UpdateStats critic_forward();
+  void critic_backward();
+  torch::Tensor actor_direction();
+  void action_gradient();
+  void actor_loss_gradient(const float* delta_a, UpdateStats& stats);
+  void actor_backward();
+  void torso_gradients(bool with_actor);
+  void adam_steps(bool with_actor);
+
+  // d L / d parameters of a torso, from d L / d features, into `grads`.
+  void torso_backward(const std::vector<Dense>& layers, std::size_t first_index, const Pass& pass,
+                      const float* d_features, Gradients& grads);
   // One Adam step of `opt` on L_A's gradient (use_actor), L_C's, or their sum (both).
   void adam_step(torch::optim::Adam& opt, const std::vector<AdamEntry>& entries, bool use_actor,
                  bool use_critic);
-  void size_buffers(std::int64_t rows);
-  // Eq. (1): y = r + gamma (1 - terminated) Q-(s', pi-(s')), into y_.
-  void critic_target(const float* next_obs, const float* reward, const float* terminated);
-  // d L / d parameters of a torso, from d L / d features, into `grads`.
-  void torso_backward(const std::vector<Dense>& layers, std::size_t first_index, const Pass& pass,
-                      const float* obs, const float* d_features, Gradients& grads);
 
   nn::ActorCriticImpl& online_;
   nn::ActorCriticImpl& target_;
@@ -112,13 +95,16 @@ class FusedLearner {
   bool consolidated_, torso_in_both_, actor_reaches_torso_, critic_reaches_torso_;
   float slope_;
   std::int64_t obs_dim_, features_, hidden_, actions_;
-  Layers online_layers_, target_layers_;
+  fused::Layers online_layers_, target_layers_;
   Gradients grad_actor_, grad_critic_;
   std::vector<AdamEntry> actor_entries_, critic_entries_;
   std::int64_t rows_ = 0;  // the batch size the buffers below are sized for
+  float inv_rows_ = 0;     // 0.5 / rows: d(0.5 mean(x^2))/dx = 2x * inv_rows_
   Pass torso_, critic_torso_, actor_head_, critic_head_, critic_at_pi_;
   Pass target_torso_, target_critic_torso_, target_actor_, target_critic_;
-  Buffer obs_, action_, next_obs_;  // the minibatch, copied to aligned memory
+  Buffer obs_, action_, next_obs_, reward_, terminated_;  // the minibatch, in aligned memory
+  const float* f_actor_ = nullptr;   // the online torso's features for the actor ...
+  const float* f_critic_ = nullptr;  // ... and for the critic (the same when consolidated)
   Buffer y_, delta_c_, dq_da_, d_out_, d_hidden_, d_input_,
       d_critic_features_, d_actor_features_, grad_sum_;
 };

@@ -16,28 +16,12 @@
 #include <torch/torch.h>
 
 #include "agent/actor_rules.hpp"
+#include "agent/torso_update.hpp"
 #include "core/names.hpp"
 #include "core/rng.hpp"
 #include "nn/networks.hpp"
 
 namespace cdacn::agent {
-
-// How steps 6 and 7 of Algorithm 2 update a torso shared by actor and critic (C-DACN with
-// routing "both"; docs/design.md, "Two Adam updates of the shared torso").
-//   TwoAdam: the thesis. kappa and theta both contain the torso, and each step is its own
-//            Adam update: the actor's Adam steps the torso with dL_A/dtorso at beta, the
-//            critic's Adam with dL_C/dtorso at alpha, each with its own moment estimates.
-//   Summed:  one backward of L_C + L_A and the torso in the critic's Adam only. A different
-//            algorithm (Adam normalises the summed gradient per coordinate, so the larger of
-//            the two sets the step), kept to compare against.
-// Separate networks, and the routings "critic" and "actor", have no parameter that both losses
-// train, so the two modes are the same there.
-enum class TorsoUpdate { TwoAdam, Summed };
-const Names<TorsoUpdate>& torso_update_names();  // "two-adam", "summed"
-inline TorsoUpdate parse_torso_update(std::string_view name) {
-  return torso_update_names().parse(name);
-}
-inline std::string to_string(TorsoUpdate mode) { return torso_update_names().name(mode); }
 
 // Arithmetic of the conv and linear layers: FP32 (the thesis), or BF16: bfloat16 under CPU
 // autocast, forward and backward, on every pass (update, act, evaluation). Parameters, Adam
@@ -47,9 +31,10 @@ enum class Precision { FP32, BF16 };
 const Names<Precision>& precision_names();  // "fp32", "bf16"
 inline std::string to_string(Precision p) { return precision_names().name(p); }
 
-// Which code runs Learner::update: LibTorch's autograd (every configuration), or the fused
-// state learner (agent/fused_learner.hpp: state networks, fp32, one critic, AVX-512; the same
-// maths to rounding, several times faster). Auto: the fused one wherever it applies.
+// Which update backend runs Learner::update (agent/update_backend.hpp): LibTorch's autograd
+// (agent/libtorch_learner.hpp, every configuration), or the fused state learner
+// (agent/fused_learner.hpp: state networks, fp32, one critic, AVX-512; the same maths to
+// rounding, several times faster). Auto: the fused one wherever it applies.
 enum class Implementation { Auto, LibTorch, Fused };
 const Names<Implementation>& implementation_names();  // "auto", "libtorch", "fused"
 inline std::string to_string(Implementation i) { return implementation_names().name(i); }
@@ -78,7 +63,7 @@ struct LearnerConfig {
 // The implementation a Learner built from (net, cfg) runs: `auto` becomes fused where the fused
 // learner applies (FusedLearner::unsupported_reason) and LibTorch elsewhere; an explicit choice
 // is returned as given (the Learner refuses `fused` where it cannot run). The network's sizes
-// do not enter.
+// do not enter. Defined beside the backend table (agent/update_backend.cpp).
 Implementation resolved_implementation(const nn::NetConfig& net, const LearnerConfig& cfg);
 
 // A minibatch as tensors: obs/next_obs [B, ...] (uint8 frames or float state), action [B, N],
@@ -117,40 +102,52 @@ torch::Tensor target_shift_loss(const torch::Tensor& pi, const torch::Tensor& de
 // 2017). Its gradient adds c pi to the actor's error, so deltaA becomes deltaA - c pi.
 torch::Tensor action_penalty(const torch::Tensor& pi, double coefficient);
 
-class FusedLearner;
+// Every quantity of one LibTorch update, with the autograd graph of both losses (Algorithm 2
+// steps 4-6; LibTorchLearner::compute_terms). q2_a and delta_c2 only with twin critics; pi,
+// delta_a and actor_loss only with the actor's step; q_pi (Q(s, pi(s))) and dq_da (dQ/da at
+// a = pi(s)) only for the rules that read them (needs_q_at_pi, needs_action_gradient).
+struct UpdateTerms {
+  torch::Tensor y, q_a, q2_a, pi, q_pi, dq_da, delta_c, delta_c2, delta_a, critic_loss,
+      actor_loss;
+};
 
+class UpdateBackend;
+struct LearnerParts;
+
+// The learner keeps the networks, the two Adam optimisers with their state, and the
+// bookkeeping (the update count, the soft target step, TD3's noise stream, acting). The update
+// itself, steps 4-7 on one minibatch, is its UpdateBackend's (agent/update_backend.hpp),
+// chosen once when it is built.
 class Learner {
  public:
   // Error for a bad setting, or for Implementation::Fused where the fused learner cannot run.
   Learner(const nn::NetConfig& net, const LearnerConfig& cfg);
   ~Learner();
-  // The fused learner holds references to this learner's networks and optimisers.
+  // The backend holds references to this learner's networks and optimisers.
   Learner(const Learner&) = delete;
   Learner& operator=(const Learner&) = delete;
 
-  // Every quantity of one update, with the autograd graph of both losses (Algorithm 2 steps 4-6).
-  // q2_a and delta_c2 only with twin critics; pi, q_pi, delta_a and actor_loss only
-  // `with_actor`; dq_da (dQ/da at a = pi(s)) only for the rules that use it (G, H).
-  struct Terms {
-    torch::Tensor y, q_a, q2_a, pi, q_pi, dq_da, delta_c, delta_c2, delta_a, critic_loss,
-        actor_loss;
-  };
+  // LibTorch's update in two halves, whichever backend update() runs (tests take gradients of
+  // the terms; a fused learner's parameters and optimisers are the same objects).
+  // compute_terms: steps 4-6's quantities (LibTorchLearner::compute_terms).
+  using Terms = UpdateTerms;
   Terms compute_terms(const TrainBatch& batch, bool with_actor = true);
+  // apply: steps 6 and 7 from computed terms (with_actor: terms with an actor loss): both
+  // gradients are taken at the same parameters, then the actor's Adam steps kappa along deltaA
+  // (step 6) and the critic's Adam steps theta on 1/2 deltaC^2 (step 7). A shared torso gets one
+  // step from each under TorsoUpdate::TwoAdam. Then the bookkeeping, as after update().
+  UpdateStats apply(const Terms& terms);
 
   // Whether the next update also updates the actor (every one, or every d-th with a delay).
   bool actor_update_due() const;
-  // Steps 6 and 7 from computed terms (with_actor: terms with an actor loss): both gradients are
-  // taken at the same parameters, then the actor's Adam steps kappa along deltaA (step 6) and the
-  // critic's Adam steps theta on 1/2 deltaC^2 (step 7). A shared torso gets one step from each
-  // under TorsoUpdate::TwoAdam. A soft target update (tau > 0) follows an actor step.
-  UpdateStats apply(const Terms& terms);
-  // Steps 4-7 on one minibatch: apply(compute_terms(batch, actor_update_due())), or the fused
-  // learner's update of the same maths where it runs.
+  // Steps 4-7 on one minibatch by the backend, then the bookkeeping: the update count, and a
+  // soft target update (tau > 0) after an actor step.
   UpdateStats update(const TrainBatch& batch);
-  // Whether update() runs the fused state learner.
-  bool fused() const { return fused_ != nullptr; }
+  // The backend update() runs (never Auto), and whether it is the fused state learner.
+  Implementation implementation() const;
+  bool fused() const { return implementation() == Implementation::Fused; }
 
-  // Whether the shared torso is in both optimisers (consolidated, routing both, TwoAdam).
+  // Whether the shared torso is in both optimisers (shared_torso_in_both_optimizers).
   bool torso_in_both_optimizers() const { return torso_in_both_; }
 
   // Algorithm 2 step 8: theta- <- theta, kappa- <- kappa (hard copy into separate storage).
@@ -175,11 +172,10 @@ class Learner {
   Rng& noise_rng() { return noise_rng_; }
 
  private:
-  torch::Tensor smoothing_noise(const torch::Tensor& like);
-
-  // Steps 6 and 7 as two updates: each loss's gradient over its own optimiser's parameters
-  // (a shared torso's two gradients are taken one after the other), then each Adam steps.
-  void step_separately(const Terms& t);
+  // What a backend works on: this learner's networks, optimisers, settings and noise stream.
+  LearnerParts parts();
+  // The bookkeeping after steps 6-7, whichever code ran them (update and apply).
+  UpdateStats finish_update(const UpdateStats& stats);
 
   LearnerConfig cfg_;
   bool torso_in_both_ = false;
@@ -189,7 +185,7 @@ class Learner {
   torch::optim::Adam critic_opt_;
   std::int64_t updates_ = 0;
   Rng noise_rng_;
-  std::unique_ptr<FusedLearner> fused_;  // null: LibTorch's path
+  std::unique_ptr<UpdateBackend> backend_;  // make_update_backend's choice
 };
 
 }  // namespace cdacn::agent

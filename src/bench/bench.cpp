@@ -342,7 +342,7 @@ Reference run_reference(const std::string& python, const std::string& script,
   const std::string cmd =
       quoted(python) + " " + quoted(script) + " --observation " + train::to_string(c.run.observation) + " --arch " +
       (c.net.consolidated ? "consolidated" : "separate") + " --rule " + agent::to_string(c.learner.rule) + " --torso-update " +
-      (c.net.routing == nn::TorsoRouting::Both ? agent::to_string(c.learner.torso_update) : "summed") + " --obs-dim " +
+      (agent::shared_torso_in_both_optimizers(c.net, c.learner.torso_update) ? "two-adam" : "summed") + " --obs-dim " +
       std::to_string(obs_dim) + " --action-dim " + std::to_string(action_dim) + " --threads " +
       std::to_string(c.resolved_threads()) + " --iterations " + std::to_string(iterations) +
       " --repeats " + std::to_string(repeats) + " --target-period " +
@@ -380,13 +380,12 @@ double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
   const double critic = static_cast<double>(nn::find_part(parts, "critic").macs());
   const double torsos = c.net.consolidated ? 1 : 2;  // forward passes through torsos per batch
   // A shared torso trained by both losses with two Adam updates is backpropagated once per loss.
-  const bool two_backwards =
-      c.net.consolidated && c.net.routing == nn::TorsoRouting::Both &&
-      c.learner.torso_update == agent::TorsoUpdate::TwoAdam;
+  const bool two_backwards = agent::shared_torso_in_both_optimizers(c.net, c.learner.torso_update);
   const double torso_backwards = two_backwards ? 2 : torsos;
   const double per_sample =
       2 * (torsos * torso + actor + critic)        // target and online forward
-      + (agent::needs_action_gradient(c.learner.rule) ? 2 * critic : critic)  // Q(s, pi(s)) [+ dQ/da]
+      + (agent::needs_q_at_pi(c.learner.rule) ? critic : 0)            // Q(s, pi(s))
+      + (agent::needs_action_gradient(c.learner.rule) ? critic : 0)    // dQ/da at pi
       + 2 * (actor + critic)                       // weight and input gradients of the heads
       + torso_backwards * (2 * torso - first);     // torso gradients (no input gradient)
   return 2 * (per_sample * static_cast<double>(c.replay.batch_size) + torso + actor);  // + act

@@ -85,12 +85,12 @@ std::vector<LayerTiming> layer_timings(const train::TrainConfig& c, std::int64_t
   // As iteration_flops counts: target and online forward of each torso; a shared torso trained
   // by both losses with two Adam updates is backpropagated once per loss.
   const int torsos = c.net.consolidated ? 1 : 2;
-  const bool two_backwards = c.net.consolidated && c.net.routing == nn::TorsoRouting::Both &&
-                             c.learner.torso_update == agent::TorsoUpdate::TwoAdam;
+  const bool two_backwards =
+      agent::shared_torso_in_both_optimizers(c.net, c.learner.torso_update);
   const int torso_backwards = two_backwards ? 2 : torsos;
-  // LibTorch's learner evaluates Q(s, pi(s)) for every rule (a third critic forward), and for G
-  // and H backpropagates it to the action (a second input gradient of the critic head).
-  const bool q_at_pi = true;
+  // Both learners evaluate Q(s, pi(s)) for the rules that read it (a third critic forward), and
+  // for G and H backpropagate it to the action (a second input gradient of the critic head).
+  const bool q_at_pi = agent::needs_q_at_pi(c.learner.rule);
   const bool dq_da = agent::needs_action_gradient(c.learner.rule);
   std::vector<LayerTiming> out;
   const auto& torso = nn::find_part(parts, "torso").layers;

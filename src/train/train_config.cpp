@@ -192,7 +192,7 @@ agent::Variant TrainConfig::variant() const {
   v.rule = learner.rule;
   // One Adam over the summed gradient is another algorithm than the thesis's C-DACN; it only
   // differs where both losses train the shared torso.
-  v.summed = net.consolidated && net.routing == nn::TorsoRouting::Both &&
+  v.summed = agent::shared_torso_trained_by_both(net) &&
              learner.torso_update == agent::TorsoUpdate::Summed;
   return v;
 }

@@ -130,8 +130,8 @@ class Run {
         // Steps 4-6, deltaC = y - Q(s, a) with y = r + gamma Q-(s', pi-(s')) from the target
         // networks (eq. 1), and deltaA from the actor rule (eq. 2-5); steps 6-7, the actor's
         // Adam steps kappa along deltaA, the critic's Adam steps theta on 1/2 deltaC^2 (a
-        // shared torso gets both steps; docs/design.md). Learner::update is
-        // apply(compute_terms(...)) with LibTorch, or FusedLearner::update for state networks.
+        // shared torso gets both steps; docs/design.md). Learner::update runs its backend
+        // (LibTorchLearner, or FusedLearner for state networks; agent/update_backend.hpp).
         s_.since_last_row.add(learner_->update(*batch));
       }
       // Step 8, every C iterations the target networks become copies of the online ones.

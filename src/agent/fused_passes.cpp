@@ -1,0 +1,160 @@
+#include "agent/fused_passes.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include "core/error.hpp"
+#include "nn/dense.hpp"
+
+namespace cdacn::agent::fused {
+
+namespace dense = nn::dense;
+
+float* data(const torch::Tensor& t) { return t.data_ptr<float>(); }
+
+std::vector<const Dense*> all_layers(const Layers& l) {
+  std::vector<const Dense*> out;
+  for (const auto& d : l.torso) out.push_back(&d);
+  for (const auto& d : l.critic_torso) out.push_back(&d);
+  for (const Dense* d : {&l.actor1, &l.actor2, &l.critic1, &l.critic2}) out.push_back(d);
+  return out;
+}
+std::size_t actor1_index(const Layers& l) { return l.torso.size() + l.critic_torso.size(); }
+
+Layers layers_of(nn::ActorCriticImpl& net) {
+  Layers l;
+  const auto params = net.named_parameters(/*recurse=*/true);
+  const auto dense = [&](const std::string& prefix) {
+    const auto* w = params.find(prefix + ".weight");
+    const auto* b = params.find(prefix + ".bias");
+    if (!w || !b || w->dim() != 2) throw Error("fused learner: no linear layer '" + prefix + "'");
+    if (w->scalar_type() != torch::kFloat32 || !w->is_contiguous() || !b->is_contiguous())
+      throw Error("fused learner: layer '" + prefix + "' is not contiguous fp32");
+    return Dense{*w, *b, w->size(1), w->size(0)};
+  };
+  for (const auto& item : params) {
+    const std::string& key = item.key();
+    for (const std::string torso : {"torso", "critic_torso"}) {
+      const std::string head = torso + ".layers.";
+      if (key.rfind(head, 0) == 0 && key.size() > 7 && key.substr(key.size() - 7) == ".weight") {
+        auto& list = torso == "torso" ? l.torso : l.critic_torso;
+        list.push_back(dense(key.substr(0, key.size() - 7)));
+      }
+    }
+  }
+  l.actor1 = dense("actor.fc1");
+  l.actor2 = dense("actor.fc2");
+  l.critic1 = dense("critic.fc1");
+  l.critic2 = dense("critic.fc2");
+  return l;
+}
+
+Gradients zero_gradients(const Layers& l) {
+  Gradients g;
+  for (const Dense* d : all_layers(l)) {
+    g.weight.emplace_back(static_cast<std::size_t>(d->in * d->out), 0.0f);
+    g.bias.emplace_back(static_cast<std::size_t>(d->out), 0.0f);
+  }
+  return g;
+}
+
+void size_pass(Pass& p, std::int64_t rows, const std::vector<std::int64_t>& outs,
+               std::int64_t input) {
+  p.input.assign(static_cast<std::size_t>(rows * input), 0.0f);
+  p.z.resize(outs.size());
+  p.h.resize(outs.size());
+  for (std::size_t l = 0; l < outs.size(); ++l) {
+    p.z[l].assign(static_cast<std::size_t>(rows * outs[l]), 0.0f);
+    p.h[l].assign(static_cast<std::size_t>(rows * outs[l]), 0.0f);
+  }
+}
+
+std::vector<std::int64_t> outs_of(const std::vector<Dense>& layers) {
+  std::vector<std::int64_t> outs;
+  for (const auto& d : layers) outs.push_back(d.out);
+  return outs;
+}
+
+namespace {
+void leaky(const float* z, std::size_t n, float slope, float* h) {
+  dense::leaky_relu(z, static_cast<std::int64_t>(n), slope, h);
+}
+}  // namespace
+
+void leaky_backward(const float* z, std::size_t n, float slope, float* d) {
+  dense::leaky_relu_backward(z, static_cast<std::int64_t>(n), slope, d);
+}
+
+const float* torso_forward(const std::vector<Dense>& layers, const float* obs, std::int64_t rows,
+                           float slope, Pass& p) {
+  const float* x = obs;
+  for (std::size_t l = 0; l < layers.size(); ++l) {
+    const Dense& d = layers[l];
+    dense::forward(x, rows, d.in, data(d.weight), data(d.bias), d.out, p.z[l].data());
+    leaky(p.z[l].data(), p.z[l].size(), slope, p.h[l].data());
+    x = p.h[l].data();
+  }
+  return x;
+}
+
+const float* actor_forward(const Layers& l, const float* f, std::int64_t rows, float slope,
+                           Pass& p) {
+  dense::forward(f, rows, l.actor1.in, data(l.actor1.weight), data(l.actor1.bias), l.actor1.out,
+                 p.z[0].data());
+  leaky(p.z[0].data(), p.z[0].size(), slope, p.h[0].data());
+  dense::forward(p.h[0].data(), rows, l.actor2.in, data(l.actor2.weight), data(l.actor2.bias),
+                 l.actor2.out, p.z[1].data());
+  std::transform(p.z[1].begin(), p.z[1].end(), p.h[1].begin(),
+                 [](float z) { return std::tanh(z); });
+  return p.h[1].data();
+}
+
+const float* critic_forward(const Layers& l, const float* f, const float* a, std::int64_t rows,
+                            std::int64_t features, std::int64_t actions, float slope, Pass& p) {
+  const std::int64_t in = features + actions;
+  for (std::int64_t i = 0; i < rows; ++i) {
+    std::copy_n(f + i * features, features, p.input.data() + i * in);
+    std::copy_n(a + i * actions, actions, p.input.data() + i * in + features);
+  }
+  dense::forward(p.input.data(), rows, in, data(l.critic1.weight), data(l.critic1.bias),
+                 l.critic1.out, p.z[0].data());
+  leaky(p.z[0].data(), p.z[0].size(), slope, p.h[0].data());
+  dense::forward(p.h[0].data(), rows, l.critic2.in, data(l.critic2.weight), data(l.critic2.bias),
+                 1, p.z[1].data());
+  p.h[1] = p.z[1];
+  return p.h[1].data();
+}
+
+const torch::optim::AdamOptions& adam_options(torch::optim::Adam& opt) {
+  return static_cast<const torch::optim::AdamOptions&>(opt.param_groups().at(0).options());
+}
+
+torch::optim::AdamParamState& adam_state(torch::optim::Adam& opt, const torch::Tensor& p) {
+  const std::string key = c10::guts::to_string(p.unsafeGetTensorImpl());
+  auto& states = opt.state();
+  auto it = states.find(key);
+  if (it == states.end()) {
+    auto s = std::make_unique<torch::optim::AdamParamState>();
+    s->step(0);
+    s->exp_avg(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+    s->exp_avg_sq(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+    it = states.emplace(key, std::move(s)).first;
+  }
+  auto& s = static_cast<torch::optim::AdamParamState&>(*it->second);
+  // A state read from a checkpoint is used through raw pointers: it must be dense fp32 of the
+  // parameter's size (made so if only the layout differs).
+  for (const bool first : {true, false}) {
+    const torch::Tensor& t = first ? s.exp_avg() : s.exp_avg_sq();
+    if (!t.defined() || t.scalar_type() != torch::kFloat32 || t.sizes() != p.sizes())
+      throw Error("fused learner: an Adam state does not match its parameter's shape");
+    if (!t.is_contiguous()) {
+      if (first) s.exp_avg(t.contiguous());
+      else s.exp_avg_sq(t.contiguous());
+    }
+  }
+  return s;
+}
+
+}  // namespace cdacn::agent::fused
