@@ -31,7 +31,7 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 # Two libraries, so code that needs no neural network (environments, rendering, replay)
 # builds, links and starts without LibTorch (loading LibTorch delays every test binary's start).
 #   cdacn_core:   core/, env/, render/, report/, teach/, and the agent's parts below (no LibTorch)
-#   cdacn_engine: nn/, agent/ (learner, rules), train/, bench/ (LibTorch)
+#   cdacn_engine: nn/, agent/ (learner, rules), train/, grid/, bench/ (LibTorch)
 set(CDACN_CORE_AGENT_SOURCES replay_memory replay_file exploration actor_rule variant)
 list(TRANSFORM CDACN_CORE_AGENT_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/)
 list(TRANSFORM CDACN_CORE_AGENT_SOURCES APPEND .cpp)
@@ -44,7 +44,7 @@ target_link_libraries(cdacn_core PUBLIC
   nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus PNG::PNG GIF::GIF OpenSSL::Crypto)
 
 file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp src/train/*.cpp
-  src/bench/*.cpp)
+  src/grid/*.cpp src/bench/*.cpp)
 list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CDACN_CORE_AGENT_SOURCES})
 add_library(cdacn_engine ${CDACN_ENGINE_SOURCES})
 target_link_libraries(cdacn_engine PUBLIC cdacn_core ${TORCH_LIBRARIES})

@@ -1,4 +1,4 @@
-// The grid (train/grid.hpp, `cdacn grid`): the thesis's 16 runs per seed and their names, the
+// The grid (grid/plan.hpp, grid/backend.hpp, `cdacn grid`): the thesis's 16 runs per seed and their names, the
 // base presets, refusing to mix results, and a grid that is stopped and started again ending
 // with the same results as one run straight through.
 #include <gtest/gtest.h>
@@ -19,14 +19,17 @@
 
 #include "core/error.hpp"
 #include "core/run_lock.hpp"
+#include "grid/backend.hpp"
+#include "grid/plan.hpp"
 #include "nn/dense.hpp"
 #include "test_util.hpp"
-#include "train/grid.hpp"
 
 namespace cdacn::train {
 namespace {
 
 namespace fs = std::filesystem;
+using namespace cdacn::grid;
+using agent::ActorRule;
 
 std::string temp_dir() { return cdacn::testing::make_temp_dir("cdacn-grid"); }
 std::string read(const fs::path& p) { return cdacn::testing::read_file(p); }
@@ -55,8 +58,8 @@ TEST(GridPlan, TheThesisGridIsSixteenRunsPerSeed) {
 TEST(GridPlan, BaselinesOverridesAndBasePresets) {
   GridSpec spec;
   spec.envs = {"pendulum", "acrobot"};
-  spec.observation = "state";
-  spec.rules = {"G"};
+  spec.observation = Observation::State;
+  spec.rules = {ActorRule::Gradient};
   spec.consolidated = {true};
   spec.baselines = {"ddpg", "td3"};
   spec.overrides = {{"run.iterations", "5000"}};
@@ -80,10 +83,10 @@ TEST(GridPlan, BaselinesOverridesAndBasePresets) {
 TEST(GridPlan, BadSpecsAreErrors) {
   const auto expect_error = [](GridSpec s) { EXPECT_THROW(plan_grid(s, "g"), Error); };
   GridSpec s;
-  s.rules = {"S", "S"};
+  s.rules = {ActorRule::Sample, ActorRule::Sample};
   expect_error(s);
   s = {};
-  s.rules = {"Q"};
+  s.consolidated = {true, true};
   expect_error(s);
   s = {};
   s.envs = {};
@@ -104,12 +107,45 @@ TEST(GridPlan, BadSpecsAreErrors) {
   EXPECT_EQ(plan_grid(s, "g").size(), 2u);
 }
 
+// The defaults are the name tables, not copies of them: a rule added to agent::ActorRule's
+// table is in the thesis grid without an edit here or in the command.
+TEST(GridPlan, DefaultsAreEveryNameOfTheTables) {
+  const GridSpec d;
+  EXPECT_EQ(d.rules, agent::actor_rule_names().values());
+  EXPECT_EQ(d.rules.size(), 4u);
+  EXPECT_EQ(d.consolidated, architecture_names().values());
+  EXPECT_EQ(d.consolidated, (std::vector<bool>{true, false}));
+  EXPECT_EQ(d.observation, Observation::Pixels);
+  EXPECT_EQ(architecture_names().parse("consolidated"), true);
+  EXPECT_EQ(architecture_names().parse("separate"), false);
+}
+
+// Every --backend name has an implementation, and `grid status` / `grid cancel` ask each.
+TEST(GridBackends, EveryNameMakesABackendAndStatusAsksThemAll) {
+  std::ostringstream log;
+  EXPECT_EQ(backend_names().labels(), (std::vector<std::string>{"local", "slurm"}));
+  for (const BackendKind kind : backend_names().values())
+    EXPECT_NE(make_backend(kind, {}, log), nullptr) << backend_names().name(kind);
+  EXPECT_EQ(all_backends(log).size(), backend_names().values().size());
+  // Each backend refuses the other's options.
+  BackendOptions cpus;
+  cpus.cpus = 2;
+  EXPECT_NE(cdacn::testing::error_of([&] { make_backend(BackendKind::Slurm, cpus, log); })
+                .find("--cpus is the local backend's budget"), std::string::npos);
+  BackendOptions slurm;
+  slurm.slurm.partition = "main";
+  EXPECT_NE(cdacn::testing::error_of([&] { make_backend(BackendKind::Local, slurm, log); })
+                .find("need --backend slurm"), std::string::npos);
+  EXPECT_EQ(cpu_budget(cpus), 2);
+  EXPECT_GE(cpu_budget({}), 1);
+}
+
 TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {
   const std::string root = temp_dir();
   GridSpec spec;
   spec.envs = {"pendulum"};
-  spec.observation = "state";
-  spec.rules = {"G"};
+  spec.observation = Observation::State;
+  spec.rules = {ActorRule::Gradient};
   spec.consolidated = {true};
   spec.seeds = {0, 1};
   auto runs = plan_grid(spec, root);
@@ -149,13 +185,13 @@ TEST(GridPlan, ARunFromBeforeTheLearnerKeyResumesWhereAutoMeansLibTorch) {
   const std::string root = temp_dir();
   GridSpec spec;
   spec.envs = {"bounce"};
-  spec.observation = "pixels";
-  spec.rules = {"G"};
+  spec.observation = Observation::Pixels;
+  spec.rules = {ActorRule::Gradient};
   spec.consolidated = {true};
   spec.seeds = {0};
   write_without_learner_key(plan_grid(spec, root)[0]);
   EXPECT_EQ(plan_grid(spec, root)[0].status, RunStatus::Interrupted);
-  spec.observation = "state";
+  spec.observation = Observation::State;
   write_without_learner_key(plan_grid(spec, root)[0]);
   if (nn::dense::available())
     EXPECT_THROW(plan_grid(spec, root), Error);
@@ -185,6 +221,55 @@ TEST(GridPlan, ConfigsRoundTripThroughTheFileTheChildReads) {
 int run_cli(const std::string& args) {
   const int rc = std::system((std::string(CDACN_BINARY) + " " + args + " >/dev/null 2>&1").c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+// What `grid` prints and exits with: stderr, stdout and the status.
+cdacn::testing::Process run_grid(const std::string& root, std::vector<std::string> args) {
+  args.insert(args.begin(), {CDACN_BINARY, "grid"});
+  return cdacn::testing::run_process(args, root);
+}
+
+// An unknown name is one line naming the flag and every known value, before anything is
+// planned or written.
+TEST(GridCli, UnknownNamesAreOneLineNamingTheFlagAndTheKnownValues) {
+  const std::string root = temp_dir();
+  const std::string out = root + "/g";
+  const struct {
+    std::vector<std::string> args;
+    std::string message;
+  } cases[] = {
+      {{"--rules", "G,Q"}, "--rules: unknown actor rule 'Q' (known: S, TD, G, H)"},
+      {{"--arch", "shared"}, "--arch: unknown architecture 'shared' (known: consolidated, separate)"},
+      {{"--observation", "rgb"}, "--observation: unknown observation 'rgb' (known: state, pixels)"},
+      {{"--backend", "pbs"}, "--backend: unknown backend 'pbs' (known: local, slurm)"},
+  };
+  for (const auto& c : cases) {
+    std::vector<std::string> args{"--out", out, "--dry-run"};
+    args.insert(args.end(), c.args.begin(), c.args.end());
+    const auto r = run_grid(root, args);
+    EXPECT_EQ(r.status, 2) << c.message;
+    EXPECT_EQ(r.err, "cdacn: error: " + c.message + "\n");
+    EXPECT_FALSE(fs::exists(out));
+  }
+  fs::remove_all(root);
+}
+
+// Without --rules, --arch or --observation the command plans GridSpec's defaults: the thesis's
+// 16 runs per seed, from pixels.
+TEST(GridCli, TheDefaultsAreTheSpecsDefaults) {
+  const std::string root = temp_dir();
+  const auto r = run_grid(root, {"--out", root + "/g", "--dry-run"});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto listed = cdacn::testing::lines_of(r.out);
+  const auto planned = plan_grid(GridSpec{}, root + "/g");
+  ASSERT_EQ(listed.size(), planned.size());
+  ASSERT_EQ(listed.size(), 16u);
+  for (std::size_t i = 0; i < planned.size(); ++i)
+    EXPECT_EQ(listed[i].substr(0, listed[i].find('\t')), planned[i].dir);
+  EXPECT_NE(r.err.find("cdacn grid: 16 runs in " + root + "/g (0 finished, 0 to resume, 16 new)"),
+            std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(root + "/g"));  // a dry run writes nothing
+  fs::remove_all(root);
 }
 
 const char* const kTinyGrid =

@@ -15,7 +15,7 @@
 #include "core/error.hpp"
 #include "core/subprocess.hpp"
 #include "test_util.hpp"
-#include "train/slurm.hpp"
+#include "grid/slurm_script.hpp"
 #include "train/train_config.hpp"
 
 namespace cdacn {
@@ -42,34 +42,34 @@ TEST(Subprocess, CollectsOutputErrorAndExitCode) {
 }
 
 TEST(SlurmTime, EveryFormatSlurmTakes) {
-  EXPECT_EQ(train::slurm_time_seconds("1"), 60);
-  EXPECT_EQ(train::slurm_time_seconds("90"), 5400);
-  EXPECT_EQ(train::slurm_time_seconds("1:30"), 90);
-  EXPECT_EQ(train::slurm_time_seconds("01:00:00"), 3600);
-  EXPECT_EQ(train::slurm_time_seconds("2-0"), 2 * 86400);
-  EXPECT_EQ(train::slurm_time_seconds("1-2:3"), 86400 + 2 * 3600 + 3 * 60);
-  EXPECT_EQ(train::slurm_time_seconds("1-2:3:4"), 86400 + 2 * 3600 + 3 * 60 + 4);
+  EXPECT_EQ(grid::slurm_time_seconds("1"), 60);
+  EXPECT_EQ(grid::slurm_time_seconds("90"), 5400);
+  EXPECT_EQ(grid::slurm_time_seconds("1:30"), 90);
+  EXPECT_EQ(grid::slurm_time_seconds("01:00:00"), 3600);
+  EXPECT_EQ(grid::slurm_time_seconds("2-0"), 2 * 86400);
+  EXPECT_EQ(grid::slurm_time_seconds("1-2:3"), 86400 + 2 * 3600 + 3 * 60);
+  EXPECT_EQ(grid::slurm_time_seconds("1-2:3:4"), 86400 + 2 * 3600 + 3 * 60 + 4);
   for (const char* bad : {"", "x", "0", "0:0", "1:2:3:4", "-1", "1-", "infinite", "1.5", "1:x"})
-    EXPECT_THROW(train::slurm_time_seconds(bad), Error) << bad;
-  EXPECT_NE(testing::error_of([] { train::slurm_time_seconds("soon"); }).find("'soon'"),
+    EXPECT_THROW(grid::slurm_time_seconds(bad), Error) << bad;
+  EXPECT_NE(testing::error_of([] { grid::slurm_time_seconds("soon"); }).find("'soon'"),
             std::string::npos);
 }
 
 TEST(SlurmTime, TheSignalComesTwoMinutesOrHalfTheLimitBefore) {
-  EXPECT_EQ(train::signal_lead_seconds(3600), 120);
-  EXPECT_EQ(train::signal_lead_seconds(240), 120);
-  EXPECT_EQ(train::signal_lead_seconds(239), 119);
-  EXPECT_EQ(train::signal_lead_seconds(60), 30);
+  EXPECT_EQ(grid::signal_lead_seconds(3600), 120);
+  EXPECT_EQ(grid::signal_lead_seconds(240), 120);
+  EXPECT_EQ(grid::signal_lead_seconds(239), 119);
+  EXPECT_EQ(grid::signal_lead_seconds(60), 30);
 }
 
 TEST(SlurmScript, OneTaskPerRunWithTheRunsResourcesAndOptions) {
-  train::SlurmOptions o;
+  grid::SlurmOptions o;
   o.partition = "gpu";
   o.time = "4:00:00";
   o.account = "lab";
   o.qos = "long";
   o.sbatch_args = {"--exclusive"};
-  const std::string s = train::slurm_batch_script({"/g/a/seed0", "/g/it's/seed1"}, "/bin/cdacn",
+  const std::string s = grid::slurm_batch_script({"/g/a/seed0", "/g/it's/seed1"}, "/bin/cdacn",
                                                   "/g/.slurm/array-0.sh", "/g/.slurm", 2, 1865, o);
   for (const char* line :
        {"#SBATCH --array=0-1\n", "#SBATCH --cpus-per-task=2\n", "#SBATCH --mem=1865M\n",
@@ -79,29 +79,29 @@ TEST(SlurmScript, OneTaskPerRunWithTheRunsResourcesAndOptions) {
         "  '/g/it'\\''s/seed1'\n", "exe='/bin/cdacn'\n"})
     EXPECT_NE(s.find(line), std::string::npos) << line;
   EXPECT_EQ(s.find("--partition", s.find("--qos")), std::string::npos);  // each once
-  EXPECT_THROW(train::slurm_batch_script({}, "/bin/cdacn", "/s", "/o", 1, 1, o), Error);
+  EXPECT_THROW(grid::slurm_batch_script({}, "/bin/cdacn", "/s", "/o", 1, 1, o), Error);
 }
 
 TEST(SlurmScript, MemoryIsTheReplayAndAQuarterPlusOneGigabyte) {
   // 100,000 frames of 84 x 84 bytes = 705.6 MB, + 1/4 = 882,000,000 B = 841 MB, + 1024.
-  EXPECT_EQ(train::run_memory_mb(train::preset("acrobot-pixels")), 841 + 1024);
+  EXPECT_EQ(grid::run_memory_mb(train::preset("acrobot-pixels")), 841 + 1024);
   // From state: 100,000 x 6 floats = 2.4 MB, + 1/4 = 3,000,000 B = 2 MB, + 1024.
-  EXPECT_EQ(train::run_memory_mb(train::preset("acrobot-state")), 2 + 1024);
+  EXPECT_EQ(grid::run_memory_mb(train::preset("acrobot-state")), 2 + 1024);
 }
 
 TEST(SlurmRecord, TheLastJobOfARunIsItsJob) {
   TempDir t;
-  const std::string path = t.write("jobs", train::job_record_line("5_0", "/g/a") +
-                                               train::job_record_line("5_1", "/g/b") +
-                                               train::job_record_line("9_0", "/g/a"));
-  const auto jobs = train::read_job_record(path);
+  const std::string path = t.write("jobs", grid::job_record_line("5_0", "/g/a") +
+                                               grid::job_record_line("5_1", "/g/b") +
+                                               grid::job_record_line("9_0", "/g/a"));
+  const auto jobs = grid::read_job_record(path);
   EXPECT_EQ(jobs.at("/g/a"), "9_0");
   EXPECT_EQ(jobs.at("/g/b"), "5_1");
-  EXPECT_TRUE(train::read_job_record(t.file("none")).empty());
+  EXPECT_TRUE(grid::read_job_record(t.file("none")).empty());
   t.write("bad", "5_0 /g/a\n");
-  EXPECT_NE(testing::error_of([&] { train::read_job_record(t.file("bad")); }).find("bad:1"),
+  EXPECT_NE(testing::error_of([&] { grid::read_job_record(t.file("bad")); }).find("bad:1"),
             std::string::npos);
-  const auto q = train::parse_squeue("5_0|RUNNING\n5_1|PENDING\n\n");
+  const auto q = grid::parse_squeue("5_0|RUNNING\n5_1|PENDING\n\n");
   EXPECT_EQ(q.at("5_0"), "RUNNING");
   EXPECT_EQ(q.at("5_1"), "PENDING");
   EXPECT_EQ(q.size(), 2u);

@@ -29,6 +29,12 @@ class Names {
       if (v == value) return n;
     throw Error("a " + what_ + " without a name");  // unreachable for a complete table
   }
+  // Every value, in the table's order (e.g. a default "all of them").
+  std::vector<E> values() const {
+    std::vector<E> out;
+    for (const auto& entry : table_) out.push_back(entry.second);
+    return out;
+  }
   std::vector<std::string> labels() const {
     std::vector<std::string> out;
     for (const auto& entry : table_) out.push_back(entry.first);

@@ -1,4 +1,4 @@
-#include "train/grid.hpp"
+#include "grid/plan.hpp"
 
 #include <algorithm>
 #include <filesystem>
@@ -8,9 +8,18 @@
 
 #include "core/error.hpp"
 
-namespace cdacn::train {
+namespace cdacn::grid {
 
 namespace fs = std::filesystem;
+using train::apply_baseline;
+using train::load_recorded_config;
+using train::preset;
+using train::TrainConfig;
+
+const Names<bool>& architecture_names() {
+  static const Names<bool> names("architecture", {{"consolidated", true}, {"separate", false}});
+  return names;
+}
 
 std::string to_string(RunStatus s) {
   switch (s) {
@@ -22,9 +31,12 @@ std::string to_string(RunStatus s) {
 }
 
 TrainConfig base_config(const std::string& env, const std::string& observation) {
-  if (observation != "state" && observation != "pixels")
-    throw Error("unknown observation '" + observation + "' (known: state, pixels)");
-  const auto names = preset_names();
+  return base_config(env, train::observation_names().parse(observation));
+}
+
+TrainConfig base_config(const std::string& env, train::Observation kind) {
+  const std::string observation = train::to_string(kind);
+  const auto names = train::preset_names();
   const auto has = [&](const std::string& n) {
     return std::find(names.begin(), names.end(), n) != names.end();
   };
@@ -33,7 +45,7 @@ TrainConfig base_config(const std::string& env, const std::string& observation) 
     throw Error("grid: no preset for environment '" + env + "' (presets exist for acrobot, "
                 "bounce, pendulum)");
   TrainConfig c = preset(env + "-state");
-  c.run.observation = observation_names().parse(observation);
+  c.run.observation = kind;
   return c;
 }
 
@@ -62,7 +74,7 @@ void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
   for (const auto& [k, v] : spec.overrides) c.set(k, v);
   c.validate();
   GridRun r;
-  r.group = c.run.env + "-" + to_string(c.run.observation);
+  r.group = c.run.env + "-" + train::to_string(c.run.observation);
   r.variant = c.variant().to_string();
   r.seed = seed;
   r.dir = (fs::path(root) / r.group / r.variant / ("seed" + std::to_string(seed))).string();
@@ -95,14 +107,12 @@ std::vector<GridRun> plan_grid(const GridSpec& spec, const std::string& root) {
   require_unique(spec.consolidated, "architectures");
   require_unique(spec.seeds, "seeds");
   if (!spec.baselines.empty()) require_unique(spec.baselines, "baselines");
-  std::vector<agent::ActorRule> rules;
-  for (const auto& rule : spec.rules) rules.push_back(agent::parse_actor_rule(rule));
   std::vector<GridRun> runs;
   for (std::int64_t seed : spec.seeds) {
     for (const auto& env : spec.envs) {
       const TrainConfig base = base_config(env, spec.observation);
       for (bool consolidated : spec.consolidated) {
-        for (const agent::ActorRule rule : rules) {
+        for (const agent::ActorRule rule : spec.rules) {
           TrainConfig c = base;
           c.net.consolidated = consolidated;
           c.learner.rule = rule;
@@ -113,7 +123,7 @@ std::vector<GridRun> plan_grid(const GridSpec& spec, const std::string& root) {
         // On Pendulum-v1 from state the tuned preset; elsewhere the algorithm's switches on
         // the environment's own settings.
         TrainConfig c = base;
-        if (env == "pendulum" && spec.observation == "state") c = preset(name);
+        if (env == "pendulum" && spec.observation == train::Observation::State) c = preset(name);
         else apply_baseline(c, name);
         add_run(runs, c, spec, root, seed);
       }
@@ -122,4 +132,4 @@ std::vector<GridRun> plan_grid(const GridSpec& spec, const std::string& root) {
   return runs;
 }
 
-}  // namespace cdacn::train
+}  // namespace cdacn::grid

@@ -1,8 +1,8 @@
 #pragma once
 // The Slurm backend of `cdacn grid` (docs/cluster.md), the parts that are text: the batch
 // script of a job array (one task per run), the memory a run asks for, the grid's job
-// record (GRID/.slurm/jobs) and squeue's answer. cli/grid_slurm.cpp runs sbatch, squeue and
-// scancel with them.
+// record (GRID/.slurm/jobs) and squeue's answer. grid/slurm_backend.cpp runs sbatch, squeue
+// and scancel with them.
 //
 // A task trains its run with `cdacn train` (--config/--out for a new run, --resume otherwise)
 // into the run's own log, as the local backend does. Slurm is asked for SIGUSR1 some time
@@ -16,9 +16,9 @@
 #include <string>
 #include <vector>
 
-#include "train/grid.hpp"
+#include "train/train_config.hpp"
 
-namespace cdacn::train {
+namespace cdacn::grid {
 
 struct SlurmOptions {
   std::string partition, time, account, qos;  // passed on when given
@@ -37,7 +37,7 @@ std::int64_t signal_lead_seconds(std::int64_t limit_seconds);
 // Memory to ask for, in MB: the replay memory (capacity x one stored frame, uint8 84x84 for
 // pixels or D floats for state, plus the frame stack's next frames) with a quarter more, and
 // 1 GB for LibTorch, the networks and Adam.
-std::int64_t run_memory_mb(const TrainConfig& config);
+std::int64_t run_memory_mb(const train::TrainConfig& config);
 
 // The batch script of one job array over `dirs` (task i trains dirs[i]), `script` being the
 // path it is written to (the task submits it again at a time limit). Error for an empty list.
@@ -56,4 +56,4 @@ std::map<std::string, std::string> parse_squeue(const std::string& text);
 // Single-quoted for bash: it'd -> 'it'\''d'.
 std::string shell_quote(const std::string& s);
 
-}  // namespace cdacn::train
+}  // namespace cdacn::grid

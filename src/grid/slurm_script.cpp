@@ -1,4 +1,4 @@
-#include "train/slurm.hpp"
+#include "grid/slurm_script.hpp"
 
 #include <fstream>
 #include <sstream>
@@ -7,13 +7,14 @@
 #include "env/env.hpp"
 #include "env/registry.hpp"
 
-namespace cdacn::train {
+namespace cdacn::grid {
 
-std::int64_t run_memory_mb(const TrainConfig& config) {
+std::int64_t run_memory_mb(const train::TrainConfig& config) {
   const std::int64_t frame_bytes =
-      config.pixels() ? env::kPixelCount
-                      : 4 * static_cast<std::int64_t>(
-                                env::env_spec(config.run.env, config.env_settings).observation.size());
+      config.pixels()
+          ? env::kPixelCount
+          : 4 * static_cast<std::int64_t>(
+                    env::env_spec(config.run.env, config.env_settings).observation.size());
   const std::int64_t replay = config.replay.capacity * frame_bytes;
   return (replay + replay / 4) / (1024 * 1024) + 1024;
 }
@@ -94,7 +95,8 @@ std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::
   s << ")\n"
     << R"(dir=${runs[$SLURM_ARRAY_TASK_ID]}
 [ -f "$dir/model.pt" ] && exit 0
-if [ -f "$dir/config.toml" ]; then args=(train --resume "$dir"); else args=(train --config "$dir.toml" --out "$dir"); fi
+if [ -f "$dir/config.toml" ]; then args=(train --resume "$dir"); )"
+       R"(else args=(train --config "$dir.toml" --out "$dir"); fi
 "$exe" "${args[@]}" >> "$dir.log" 2>&1 &
 child=$!
 limit=0
@@ -145,4 +147,4 @@ std::map<std::string, std::string> parse_squeue(const std::string& text) {
   return states;
 }
 
-}  // namespace cdacn::train
+}  // namespace cdacn::grid

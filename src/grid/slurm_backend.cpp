@@ -1,0 +1,207 @@
+#include "grid/slurm_backend.hpp"
+
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include "core/atomic_file.hpp"
+#include "core/error.hpp"
+#include "core/file_io.hpp"
+#include "core/run_lock.hpp"
+#include "core/subprocess.hpp"
+#include "grid/status.hpp"
+
+namespace cdacn::grid {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path slurm_dir(const std::string& grid) { return fs::path(grid) / ".slurm"; }
+fs::path jobs_file(const std::string& grid) { return slurm_dir(grid) / "jobs"; }
+
+std::string first_line(const std::string& text) {
+  std::string line = text.substr(0, text.find('\n'));
+  return line.empty() ? "(no message)" : line;
+}
+
+// Slurm states in which a job still holds or will hold its run.
+bool active(const std::string& state) {
+  static const std::set<std::string> kActive{"PENDING",   "RUNNING",    "CONFIGURING",
+                                             "COMPLETING", "REQUEUED",   "REQUEUE_HOLD",
+                                             "REQUEUE_FED", "RESIZING",  "SUSPENDED",
+                                             "STAGE_OUT",  "SIGNALING"};
+  return kActive.count(state) > 0;
+}
+
+// The user's Slurm jobs, array tasks one by one: job id -> state. Error if squeue fails.
+std::map<std::string, std::string> slurm_jobs() {
+  const auto r = run_program({"squeue", "-h", "-r", "-o", "%i|%T"});
+  if (r.timed_out || r.exit_code != 0)
+    throw Error("squeue failed: " + first_line(r.err.empty() ? r.out : r.err));
+  return parse_squeue(r.out);
+}
+
+std::string absolute(const std::string& dir) {
+  return fs::absolute(dir).lexically_normal().string();
+}
+
+// The task's state under Slurm, or "" when it has no job or its job has ended.
+std::string job_state(const std::map<std::string, std::string>& record,
+                      const std::map<std::string, std::string>& jobs, const std::string& dir,
+                      std::string* job_id = nullptr) {
+  const auto it = record.find(absolute(dir));
+  if (it == record.end()) return "";
+  if (job_id) *job_id = it->second;
+  const auto s = jobs.find(it->second);
+  return s != jobs.end() && active(s->second) ? s->second : "";
+}
+
+// Submits one job array over `members` (which share threads and memory); Error with sbatch's
+// message if it refuses, leaving nothing of the submission behind. Returns the job id.
+std::string submit_array(const std::vector<const GridRun*>& members, const std::string& grid,
+                         int threads, std::int64_t memory_mb, const SlurmOptions& options,
+                         const std::string& exe, std::vector<std::string>& dirs) {
+  std::error_code ec;
+  std::vector<std::string> written;  // the seed configs this submission made
+  for (const auto* r : members) {
+    dirs.push_back(absolute(r->dir));
+    if (r->status == RunStatus::New && !fs::exists(r->dir + ".toml")) {
+      fs::create_directories(fs::path(r->dir).parent_path(), ec);
+      write_file_atomically(r->dir + ".toml", r->config.to_toml());
+      written.push_back(r->dir + ".toml");
+    }
+  }
+  int n = 0;
+  while (fs::exists(slurm_dir(grid) / ("array-" + std::to_string(n) + ".sh"))) ++n;
+  const fs::path script = slurm_dir(grid) / ("array-" + std::to_string(n) + ".sh");
+  write_file_atomically(script, slurm_batch_script(dirs, exe, absolute(script.string()),
+                                                   absolute(slurm_dir(grid).string()), threads,
+                                                   memory_mb, options));
+  const auto r = run_program({"sbatch", "--parsable", script.string()});
+  if (r.timed_out || r.exit_code != 0) {
+    fs::remove(script, ec);  // nothing of a refused submission stays
+    for (const auto& f : written) fs::remove(f, ec);
+    throw Error("sbatch refused the job: " + first_line(r.err.empty() ? r.out : r.err));
+  }
+  return first_line(r.out).substr(0, first_line(r.out).find(';'));
+}
+
+}  // namespace
+
+bool any_given(const SlurmOptions& o) {
+  return !o.partition.empty() || !o.time.empty() || !o.account.empty() || !o.qos.empty() ||
+         !o.sbatch_args.empty();
+}
+
+void require_sbatch() {
+  if (!find_on_path("sbatch"))
+    throw Error("--backend slurm: no sbatch on PATH (install Slurm's client, Debian's "
+                "slurm-client, or submit from a machine of the cluster)");
+}
+
+SlurmBackend::SlurmBackend(const SlurmOptions& options, std::ostream& log)
+    : options_(options), log_(log) {
+  if (!options_.time.empty())
+    options_.signal_seconds = signal_lead_seconds(slurm_time_seconds(options_.time));
+}
+
+int SlurmBackend::submit(const std::vector<GridRun>& runs, const std::string& grid) {
+  require_sbatch();  // before anything is written
+  const bool existed = fs::exists(grid);
+  create_grid_directory(grid);
+  try {
+    const RunLock grid_lock(grid, "grid directory");  // no local grid beside the submission
+    const int status = submit_arrays(runs, grid);
+    record_grid_runs(grid, runs);
+    return status;
+  } catch (const Error&) {
+    std::error_code ec;
+    if (!existed) fs::remove_all(grid, ec);  // a refused first submission leaves nothing
+    throw;
+  }
+}
+
+int SlurmBackend::submit_arrays(const std::vector<GridRun>& runs, const std::string& grid) {
+  require_sbatch();
+  const std::string grid_abs = absolute(grid);
+  if (grid_abs == "/tmp" || grid_abs.rfind("/tmp/", 0) == 0)
+    log_ << "cdacn grid: warning: " << grid << " is under /tmp, which the cluster's other "
+         << "nodes may not see; use a shared filesystem for a real cluster\n";
+  const auto record = read_job_record(jobs_file(grid).string());
+  const auto jobs = slurm_jobs();
+  // One array per (threads, memory): the runs of a grid usually share both.
+  std::map<std::pair<int, std::int64_t>, std::vector<const GridRun*>> groups;
+  int busy = 0, finished = 0;
+  for (const auto& r : runs) {
+    if (r.status == RunStatus::Finished) {
+      ++finished;
+      continue;
+    }
+    if (!job_state(record, jobs, r.dir).empty()) {
+      ++busy;
+      continue;
+    }
+    require_unlocked(r, "submit again");
+    groups[{r.config.threads_used(), run_memory_mb(r.config)}].push_back(&r);
+  }
+  std::error_code ec;
+  fs::create_directories(slurm_dir(grid), ec);
+  if (ec) throw Error("cannot create " + slurm_dir(grid).string() + ": " + ec.message());
+  const std::string exe = this_program();
+  int submitted = 0;
+  for (const auto& [key, members] : groups) {
+    std::vector<std::string> dirs;
+    const std::string id =
+        submit_array(members, grid, key.first, key.second, options_, exe, dirs);
+    AppendFile out(jobs_file(grid), false);
+    for (std::size_t i = 0; i < dirs.size(); ++i)
+      out.write(job_record_line(id + "_" + std::to_string(i), dirs[i]));
+    out.sync();
+    submitted += static_cast<int>(dirs.size());
+    log_ << "cdacn grid: submitted " << dirs.size() << " run(s) as Slurm job " << id << " ("
+         << key.first << " CPU(s), " << key.second << " MB each)\n";
+  }
+  log_ << "cdacn grid: " << runs.size() << " runs in " << grid << ": " << submitted
+       << " submitted, " << busy << " already queued or running, " << finished
+       << " finished; follow with: cdacn grid status " << grid << "\n";
+  return 0;
+}
+
+std::vector<RunActivity> SlurmBackend::status(const std::string& grid,
+                                              const std::vector<std::string>& dirs) {
+  std::vector<RunActivity> out(dirs.size());
+  const auto record = read_job_record(jobs_file(grid).string());
+  if (record.empty()) return out;
+  const auto jobs = slurm_jobs();
+  for (std::size_t i = 0; i < dirs.size(); ++i) {
+    std::string job;
+    const std::string state = job_state(record, jobs, dirs[i], &job);
+    if (state.empty()) continue;
+    out[i].kind = state == "RUNNING" ? RunActivity::Kind::Running : RunActivity::Kind::Queued;
+    out[i].where = "Slurm job " + job;
+    out[i].state = state;
+  }
+  return out;
+}
+
+int SlurmBackend::cancel(const std::string& grid, const std::vector<std::string>& dirs) {
+  const auto record = read_job_record(jobs_file(grid).string());
+  if (record.empty()) return 0;
+  const auto jobs = slurm_jobs();
+  std::vector<std::string> ids{"scancel"};
+  for (const auto& dir : dirs) {
+    std::string job;
+    if (!job_state(record, jobs, dir, &job).empty()) ids.push_back(job);
+  }
+  if (ids.size() == 1) return 0;
+  const auto r = run_program(ids);
+  if (r.timed_out || r.exit_code != 0)
+    throw Error("scancel failed: " + first_line(r.err.empty() ? r.out : r.err));
+  const int cancelled = static_cast<int>(ids.size() - 1);
+  log_ << "cdacn grid: cancelled " << cancelled << " Slurm job(s); running runs write "
+       << "their checkpoints\n";
+  return cancelled;
+}
+
+}  // namespace cdacn::grid

@@ -1,0 +1,176 @@
+#include "grid/status.hpp"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "core/atomic_file.hpp"
+#include "core/error.hpp"
+#include "grid/backend.hpp"
+#include "train/train_config.hpp"
+
+namespace cdacn::grid {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Progress {
+  std::int64_t iteration = -1;
+  double avg_reward = 0;
+  double rate = 0;  // iterations per second over the last two evaluations
+};
+
+std::vector<std::string> csv_lines(const fs::path& path) {
+  std::vector<std::string> lines;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) lines.push_back(line);
+  return lines;
+}
+
+Progress progress_of(const fs::path& dir) {
+  Progress p;
+  const auto metrics = csv_lines(dir / "metrics.csv");
+  if (metrics.size() >= 2) {
+    std::istringstream row(metrics.back());
+    std::string cell;
+    std::getline(row, cell, ',');
+    p.iteration = std::stoll(cell);
+    std::getline(row, cell, ',');
+    p.avg_reward = std::stod(cell);
+  }
+  const auto timing = csv_lines(dir / "timing.csv");
+  if (timing.size() >= 3) {
+    auto parse = [](const std::string& l) {
+      const auto c = l.find(',');
+      return std::pair{std::stod(l.substr(0, c)), std::stod(l.substr(c + 1))};
+    };
+    const auto [i1, t1] = parse(timing[timing.size() - 2]);
+    const auto [i2, t2] = parse(timing.back());
+    if (t2 > t1) p.rate = (i2 - i1) / (t2 - t1);
+  }
+  return p;
+}
+
+// The last line of the run's log that reports an error, if any.
+std::string last_error(const fs::path& log) {
+  std::string found;
+  std::ifstream in(log);
+  for (std::string line; std::getline(in, line);)
+    if (line.find("error") != std::string::npos || line.find("FAILED") != std::string::npos)
+      found = line;
+  return found;
+}
+
+// One run as every backend sees it: running if one runs it, else queued if one holds it
+// queued; `where` and `state` from the first backend (in all_backends' order) that has it.
+RunActivity merged(const std::vector<RunActivity>& seen) {
+  RunActivity m;
+  for (const auto& a : seen) {
+    if (a.kind == RunActivity::Kind::None) continue;
+    if (m.where.empty()) {
+      m.where = a.where;
+      m.state = a.state;
+    }
+    if (a.kind == RunActivity::Kind::Running || m.kind == RunActivity::Kind::None) m.kind = a.kind;
+  }
+  return m;
+}
+
+// ", iteration I, avg reward R, N it/s, ETA S s" of a running run, as far as it is known.
+std::string running_progress(const fs::path& dir, const Progress& p) {
+  if (p.iteration < 0) return "";
+  std::ostringstream line;
+  line << ", iteration " << p.iteration << ", avg reward " << p.avg_reward;
+  std::int64_t total = 0;
+  try {
+    total = train::load_recorded_config((dir / "config.toml").string()).run.iterations;
+  } catch (const Error&) {
+  }
+  if (p.rate > 0) {
+    line << ", " << static_cast<long>(p.rate) << " it/s";
+    if (total > p.iteration)
+      line << ", ETA " << static_cast<long>((total - p.iteration) / p.rate) << " s";
+  }
+  return line.str();
+}
+
+// The status line of one run (after its path) and its kind, for the totals.
+std::pair<std::string, std::string> run_status(const std::string& dir, const RunActivity& a) {
+  const fs::path d(dir);
+  const Progress p = progress_of(d);
+  std::ostringstream line;
+  if (fs::exists(d / "model.pt")) {
+    line << "finished, avg reward " << p.avg_reward;
+    return {"finished", line.str()};
+  }
+  if (a.kind == RunActivity::Kind::Running)
+    return {"running",
+            "running" + (a.where.empty() ? "" : " (" + a.where + ")") + running_progress(d, p)};
+  if (a.kind == RunActivity::Kind::Queued)
+    return {"queued", "queued (" + a.where + ", " + a.state + ")"};
+  if (const std::string err = last_error(dir + ".log"); !err.empty())
+    return {"failed", "failed: " + err};
+  if (fs::exists(d / "config.toml")) {
+    line << "stopped at iteration " << std::max<std::int64_t>(p.iteration, 0)
+         << " (resumable: run the grid again)";
+    return {"stopped", line.str()};
+  }
+  return {"not started", "not started"};
+}
+
+}  // namespace
+
+void record_grid_runs(const std::string& grid, const std::vector<GridRun>& runs) {
+  const fs::path path = fs::path(grid) / ".grid-runs";
+  std::set<std::string> all;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) all.insert(line);
+  for (const auto& r : runs) all.insert(fs::path(r.dir).lexically_relative(grid).string());
+  std::string text;
+  for (const auto& r : all) text += r + "\n";
+  write_file_atomically(path, text);
+}
+
+std::vector<std::string> recorded_runs(const std::string& grid) {
+  if (!fs::is_directory(grid)) throw Error("grid directory '" + grid + "' does not exist");
+  const fs::path path = fs::path(grid) / ".grid-runs";
+  if (!fs::exists(path))
+    throw Error("'" + grid + "' is not a grid directory (no .grid-runs: run cdacn grid first)");
+  std::vector<std::string> runs;
+  for (const auto& line : csv_lines(path)) runs.push_back((fs::path(grid) / line).string());
+  return runs;
+}
+
+void print_grid_status(const std::string& grid, std::ostream& out, std::ostream& log) {
+  const auto runs = recorded_runs(grid);
+  std::vector<std::vector<RunActivity>> seen;  // [backend][run]
+  for (const auto& backend : all_backends(log)) seen.push_back(backend->status(grid, runs));
+  std::map<std::string, int> totals;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    std::vector<RunActivity> of_run;
+    for (const auto& by_backend : seen) of_run.push_back(by_backend[i]);
+    const auto [kind, text] = run_status(runs[i], merged(of_run));
+    ++totals[kind];
+    out << runs[i] << "  " << text << "\n";
+  }
+  out << runs.size() << " runs:";
+  for (const char* k : {"finished", "running", "queued", "stopped", "failed", "not started"})
+    if (totals[k]) out << " " << totals[k] << " " << k;
+  out << "\n";
+}
+
+void cancel_grid(const std::string& grid, std::ostream& log) {
+  const auto runs = recorded_runs(grid);
+  int cancelled = 0;
+  for (const auto& backend : all_backends(log)) cancelled += backend->cancel(grid, runs);
+  if (cancelled == 0) log << "cdacn grid: nothing of " << grid << " is queued or running\n";
+  log << "cdacn grid: continue with the same cdacn grid command (either backend)\n";
+}
+
+}  // namespace cdacn::grid
