@@ -3,6 +3,7 @@
 // cluster that scripts/slurm-local.sh starts (root only; the tests say why they skip
 // otherwise), grids whose results equal the local backend's byte for byte: straight through,
 // across jobs cut by a time limit, after a requeue (what preemption does), and after cancel.
+#include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -39,6 +40,36 @@ TEST(Subprocess, CollectsOutputErrorAndExitCode) {
   EXPECT_FALSE(find_on_path("no-such-program-cdacn").has_value());
   EXPECT_NE(testing::error_of([] { run_program({"no-such-program-cdacn"}); }).find("not found on PATH"),
             std::string::npos);
+}
+
+// What the bench's reference (2>&1, no time limit) and the report's gnuplot (its own
+// directory, stdout discarded, a signal told apart from an exit status) ask of it.
+TEST(Subprocess, OptionsMergeDiscardRunElsewhereAndNameTheSignal) {
+  TempDir t;
+  ProgramOptions merged;
+  merged.merge_error = true;
+  merged.timeout_seconds = 0;  // no limit
+  auto r = run_program({"sh", "-c", "echo out; echo err >&2; echo last"}, merged);
+  EXPECT_EQ(r.out, "out\nerr\nlast\n");
+  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(r.exit_code, 0);
+  ProgramOptions quiet;
+  quiet.capture_output = false;
+  quiet.directory = t.path();
+  r = run_program({"sh", "-c", "pwd; pwd >&2; exit 4"}, quiet);
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(r.err, fs::canonical(t.path()).string() + "\n");
+  EXPECT_EQ(r.exit_code, 4);
+  EXPECT_EQ(r.signal, 0);
+  r = run_program({"sh", "-c", "kill -TERM $$"});
+  EXPECT_EQ(r.signal, SIGTERM);
+  EXPECT_EQ(r.exit_code, 128 + SIGTERM);
+  // A program that closes its output and goes on is still killed at the limit.
+  const auto start = std::chrono::steady_clock::now();
+  r = run_program({"sh", "-c", "exec >/dev/null 2>&1; sleep 5"}, 0.3);
+  EXPECT_TRUE(r.timed_out);
+  EXPECT_EQ(r.signal, SIGKILL);
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(3));
 }
 
 TEST(SlurmTime, EveryFormatSlurmTakes) {

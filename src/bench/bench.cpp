@@ -18,6 +18,7 @@
 #include "agent/replay_memory.hpp"
 #include "core/error.hpp"
 #include "core/rng.hpp"
+#include "core/subprocess.hpp"
 #include "env/registry.hpp"
 #include "nn/layer_shapes.hpp"
 #include "train/batch_tensors.hpp"
@@ -76,13 +77,6 @@ agent::ReplayMemory<T> filled_memory(std::int64_t n, std::int64_t frame_size,
     if (end) m.begin_episode(frame);
   }
   return m;
-}
-
-// Shell-quotes one argument for popen(): 'it''s' style.
-std::string quoted(const std::string& s) {
-  std::string out = "'";
-  for (char ch : s) out += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
-  return out + "'";
 }
 
 }  // namespace
@@ -339,29 +333,34 @@ Reference run_reference(const std::string& python, const std::string& script,
     r.why = "no reference script at " + script;
     return r;
   }
-  const std::string cmd =
-      quoted(python) + " " + quoted(script) + " --observation " + train::to_string(c.run.observation) + " --arch " +
-      (c.net.consolidated ? "consolidated" : "separate") + " --rule " + agent::to_string(c.learner.rule) + " --torso-update " +
-      (c.net.routing == nn::TorsoRouting::Both ? agent::to_string(c.learner.torso_update) : "summed") + " --obs-dim " +
-      std::to_string(obs_dim) + " --action-dim " + std::to_string(action_dim) + " --threads " +
-      std::to_string(c.resolved_threads()) + " --iterations " + std::to_string(iterations) +
-      " --repeats " + std::to_string(repeats) + " --target-period " +
-      std::to_string(c.learner.target_period > 0 ? c.learner.target_period : 512) + " 2>&1";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  if (!pipe) {
-    r.why = "cannot start " + python;
+  const std::vector<std::string> argv = {
+      python, script, "--observation", train::to_string(c.run.observation), "--arch",
+      c.net.consolidated ? "consolidated" : "separate", "--rule", agent::to_string(c.learner.rule),
+      "--torso-update",
+      (c.net.routing == nn::TorsoRouting::Both ? agent::to_string(c.learner.torso_update) : "summed"),
+      "--obs-dim", std::to_string(obs_dim), "--action-dim", std::to_string(action_dim),
+      "--threads", std::to_string(c.resolved_threads()), "--iterations", std::to_string(iterations),
+      "--repeats", std::to_string(repeats), "--target-period",
+      std::to_string(c.learner.target_period > 0 ? c.learner.target_period : 512)};
+  // Its output and errors as one text (a traceback ends it), without a time limit: the
+  // reference runs as long as the measurement takes.
+  ProgramOptions options;
+  options.timeout_seconds = 0;
+  options.merge_error = true;
+  ProgramResult ran;
+  try {
+    ran = run_program(argv, options);
+  } catch (const Error& e) {
+    r.why = "cannot start " + python + ": " + e.what();
     return r;
   }
-  std::string out;
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, pipe.get())) out += buf;
-  const int status = pclose(pipe.release());
+  std::string out = std::move(ran.out);
   // The result is the last line; anything before it (warnings) is ignored.
   while (!out.empty() && out.back() == '\n') out.pop_back();
   const std::size_t newline = out.find_last_of('\n');
   const std::string last = newline == std::string::npos ? out : out.substr(newline + 1);
   r = parse_reference_output(last);
-  if (!r.available && status != 0 && r.why.rfind("the reference printed no JSON", 0) == 0)
+  if (!r.available && ran.exit_code != 0 && r.why.rfind("the reference printed no JSON", 0) == 0)
     r.why = "the reference failed: " + (last.empty() ? "no output" : last);
   return r;
 }

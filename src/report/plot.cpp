@@ -1,23 +1,13 @@
 #include "report/plot.hpp"
 
-#include <fcntl.h>
-#include <poll.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
-#include <thread>
 
 #include "core/error.hpp"
-
-extern char** environ;
+#include "core/subprocess.hpp"
 
 namespace cdacn::report {
 
@@ -203,82 +193,11 @@ fs::path find_gnuplot(const std::string& program) {
               install);
 }
 
-void run_gnuplot(const fs::path& gnuplot, const fs::path& dir, const std::string& script,
-                 std::vector<std::string>& notes, double timeout_seconds) {
-  int pipe_fd[2];
-  if (pipe(pipe_fd) != 0) throw Error(std::string("cannot run gnuplot: ") + std::strerror(errno));
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addchdir_np(&fa, dir.c_str());
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_adddup2(&fa, pipe_fd[1], 2);
-  posix_spawn_file_actions_addclose(&fa, pipe_fd[0]);
-  posix_spawn_file_actions_addclose(&fa, pipe_fd[1]);
-  std::string program = gnuplot.string(), arg = script;
-  char* argv[] = {program.data(), arg.data(), nullptr};
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, program.c_str(), &fa, nullptr, argv, environ);
-  posix_spawn_file_actions_destroy(&fa);
-  close(pipe_fd[1]);
-  if (rc != 0) {
-    close(pipe_fd[0]);
-    throw Error("cannot run '" + program + "': " + std::strerror(rc));
-  }
-  // Reads what gnuplot says until it closes stderr (it exits), or the time limit passes.
-  // (Something gnuplot started and left running with our pipe as its stderr is not waited
-  // for past the limit either.)
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                            std::chrono::duration<double>(timeout_seconds));
-  std::string err;
-  char buf[4096];
-  bool timed_out = false;
-  while (true) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-        deadline - std::chrono::steady_clock::now());
-    if (left.count() <= 0) {
-      timed_out = true;
-      break;
-    }
-    pollfd p{pipe_fd[0], POLLIN, 0};
-    const int ready = poll(&p, 1, static_cast<int>(std::min<long long>(left.count() + 1, 60'000)));
-    if (ready < 0 && errno == EINTR) continue;
-    if (ready < 0) break;
-    if (ready == 0) continue;  // the deadline is checked at the top
-    const ssize_t n = read(pipe_fd[0], buf, sizeof buf);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;  // EOF: gnuplot (and all that shared its stderr) ended
-    err.append(buf, static_cast<std::size_t>(n));
-  }
-  close(pipe_fd[0]);
-  // Then waits for it to exit, within the same limit (it may close stderr and go on).
-  int status = 0;
-  bool reaped = false;
-  while (!timed_out) {
-    const pid_t r = waitpid(pid, &status, WNOHANG);
-    if (r == pid) {
-      reaped = true;
-      break;
-    }
-    if (r < 0 && errno != EINTR) break;
-    if (std::chrono::steady_clock::now() >= deadline) timed_out = true;
-    else std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  // gnuplot stays in our process group, so Ctrl-C reaches it too.
-  if (timed_out) kill(pid, SIGKILL);
-  while (!reaped && waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  if (timed_out) {
-    const std::string figure = fs::path(script).stem().string();
-    char seconds[32];
-    std::snprintf(seconds, sizeof seconds, "%g", timeout_seconds);
-    throw Error("gnuplot did not finish figure '" + figure + "' (" + (dir / script).string() +
-                ") within " + seconds + " s and was killed (" + std::string(kGnuplotTimeoutVariable) +
-                " sets the limit in seconds)");
-  }
-  // gnuplot's messages span lines (the offending command, a caret, the message): keep the
-  // non-blank ones, joined.
+namespace {
+
+// gnuplot's messages span lines (the offending command, a caret, the message): the non-blank
+// ones, joined.
+std::string joined_messages(const std::string& err) {
   std::string said;
   std::size_t start = 0;
   while (start < err.size()) {
@@ -290,11 +209,33 @@ void run_gnuplot(const fs::path& gnuplot, const fs::path& dir, const std::string
     if (first == std::string::npos) continue;
     said += (said.empty() ? "" : " | ") + line.substr(first);
   }
+  return said;
+}
+
+}  // namespace
+
+void run_gnuplot(const fs::path& gnuplot, const fs::path& dir, const std::string& script,
+                 std::vector<std::string>& notes, double timeout_seconds) {
+  // What gnuplot says goes to stderr; its stdout is not read. gnuplot stays in our process
+  // group, so Ctrl-C reaches it too.
+  ProgramOptions options;
+  options.timeout_seconds = timeout_seconds;
+  options.directory = dir;
+  options.capture_output = false;
+  const ProgramResult r = run_program({gnuplot.string(), script}, options);
+  if (r.timed_out) {
+    const std::string figure = fs::path(script).stem().string();
+    char seconds[32];
+    std::snprintf(seconds, sizeof seconds, "%g", timeout_seconds);
+    throw Error("gnuplot did not finish figure '" + figure + "' (" + (dir / script).string() +
+                ") within " + seconds + " s and was killed (" +
+                std::string(kGnuplotTimeoutVariable) + " sets the limit in seconds)");
+  }
+  const std::string said = joined_messages(r.err);
   const std::string where = "gnuplot on '" + (dir / script).string() + "'";
-  if (!WIFEXITED(status))
-    throw Error(where + " was killed by signal " + std::to_string(WTERMSIG(status)));
-  if (WEXITSTATUS(status) != 0)
-    throw Error(where + " failed (exit " + std::to_string(WEXITSTATUS(status)) + ")" +
+  if (r.signal != 0) throw Error(where + " was killed by signal " + std::to_string(r.signal));
+  if (r.exit_code != 0)
+    throw Error(where + " failed (exit " + std::to_string(r.exit_code) + ")" +
                 (said.empty() ? "" : ": " + said));
   if (!said.empty()) notes.push_back(where + ": " + said);
 }
