@@ -74,5 +74,39 @@ TEST(Force, NeverReplacesAnythingButARegularFile) {
   EXPECT_NE(read_file(dir.file("old.gif")), "old");
 }
 
+// bench --json has no --force: it refuses anything at the name, and calls what is not a
+// regular file by its kind, before the bench runs. A dangling symbolic link used to be written
+// through (an ofstream follows it and creates its target).
+TEST(JsonOutput, BenchRefusesEveryKindOfNonRegularFileBeforeItRuns) {
+  TempDir dir;
+  std::vector<std::pair<std::string, std::string>> targets;  // path, what the error says
+  if (::mknod(dir.file("null").c_str(), S_IFCHR | 0666, makedev(1, 3)) == 0)
+    targets.emplace_back(dir.file("null"), "is a character device");
+  ASSERT_EQ(::mkfifo(dir.file("pipe").c_str(), 0644), 0);
+  targets.emplace_back(dir.file("pipe"), "is a named pipe");
+  const std::string victim = dir.write("victim.txt", "not yours");
+  fs::create_symlink(victim, dir.file("link.json"));
+  targets.emplace_back(dir.file("link.json"), "is a symbolic link");
+  fs::create_symlink(dir.file("created-through-the-link.json"), dir.file("dangling.json"));
+  targets.emplace_back(dir.file("dangling.json"), "is a symbolic link");
+  for (const auto& [target, says] : targets) {
+    const Ran r = run_cli("bench --only replay --observation state --repeats 1 --json " + target,
+                          dir);
+    EXPECT_EQ(r.status, 2) << target << ": " << r.err;
+    EXPECT_EQ(r.err, "cdacn: error: --json: '" + target + "' " + says +
+                         ", not a regular file (refusing to replace it)\n") << target;
+  }
+  EXPECT_FALSE(fs::exists(dir.file("created-through-the-link.json")));
+  EXPECT_TRUE(fs::is_symlink(dir.file("dangling.json")));
+  EXPECT_EQ(read_file(victim), "not yours");
+  EXPECT_TRUE(fs::is_fifo(dir.file("pipe")));
+  // A new name is written, whole, through the atomic writer (no temporary left beside it).
+  const std::string json = dir.file("bench.json");
+  ASSERT_EQ(run_cli("bench --only replay --observation state --repeats 1 --json " + json, dir)
+                .status, 0);
+  EXPECT_NE(read_file(json).find("\"replay_bytes_per_transition\""), std::string::npos);
+  EXPECT_FALSE(fs::exists(json + ".tmp"));
+}
+
 }  // namespace
 }  // namespace cdacn
