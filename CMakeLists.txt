@@ -30,13 +30,15 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
 
 # Two libraries, so code that needs no neural network (environments, rendering, replay)
 # builds, links and starts without LibTorch (loading LibTorch delays every test binary's start).
-#   cdacn_core:   core/, env/, render/, report/, teach/, and the agent's parts below (no LibTorch)
+#   cdacn_core:   core/, env/, render/, video/, report/, teach/, and the agent's parts below
+#                 (no LibTorch)
 #   cdacn_engine: nn/, agent/ (learner, rules), train/, grid/, bench/ (LibTorch)
 set(CDACN_CORE_AGENT_SOURCES replay_memory replay_file exploration actor_rule variant)
 list(TRANSFORM CDACN_CORE_AGENT_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/src/agent/)
 list(TRANSFORM CDACN_CORE_AGENT_SOURCES APPEND .cpp)
 file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/env/*.cpp src/env/*/*.cpp src/render/*.cpp src/report/*.cpp src/teach/*.cpp)
+  src/core/*.cpp src/env/*.cpp src/env/*/*.cpp src/render/*.cpp src/video/*.cpp src/report/*.cpp
+  src/teach/*.cpp)
 list(APPEND CDACN_CORE_SOURCES ${CDACN_CORE_AGENT_SOURCES})
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)

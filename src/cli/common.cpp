@@ -9,7 +9,6 @@
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
-#include "core/rng.hpp"
 #include "core/text.hpp"
 
 namespace cdacn::cli {
@@ -21,11 +20,6 @@ void print_error(std::string_view message) {
   while (!line.empty() && line.back() == ' ') line.pop_back();
   std::cerr << "cdacn: error: " << line << std::endl;
 }
-
-namespace {
-
-
-}  // namespace
 
 double parse_real(std::string_view token, const std::string& where) {
   const std::string_view t = trim(token);
@@ -103,56 +97,6 @@ void add_env_options(CLI::App& cmd, EnvOptions& o) {
   cmd.add_option("--seed", o.seed, "seed of reset(seed) (default 0)")->type_name("N");
 }
 
-Policy make_policy(const std::string& name, const env::EnvInfo& info, const env::Env& env,
-                   std::uint64_t seed) {
-  if (name == "scripted") return info.make_controller(env);
-  if (name == "zero")
-    return [](const env::Env&, std::span<double> a) { std::fill(a.begin(), a.end(), 0.0); };
-  if (name == "random") {
-    // A separate stream (the constant decorrelates it from the env's reset(seed) stream).
-    auto rng = std::make_shared<Rng>(seed ^ 0x6a09e667f3bcc909ULL);
-    return [rng](const env::Env&, std::span<double> a) {
-      for (auto& x : a) x = rng->uniform(-1.0, 1.0);
-    };
-  }
-  throw Error("unknown policy '" + name + "' (known: scripted, random, zero)");
-}
-
-View parse_view(const std::string& name) {
-  if (name == "rgb") return View::Rgb;
-  if (name == "gray") return View::Gray;
-  throw Error("unknown view '" + name + "' (known: rgb, gray)");
-}
-
-int view_width(const env::EnvSpec& spec, View view) {
-  return view == View::Rgb ? spec.rgb_width : env::kPixelSize * kGrayScale;
-}
-int view_height(const env::EnvSpec& spec, View view) {
-  return view == View::Rgb ? spec.rgb_height : env::kPixelSize * kGrayScale;
-}
-
-render::RgbImage render_view(const env::Env& env, View view) {
-  if (view == View::Rgb) return env.render_rgb();
-  std::vector<std::uint8_t> gray(env::kPixelCount);
-  env.render_gray(gray);
-  const int side = env::kPixelSize * kGrayScale;
-  render::RgbImage img(side, side);
-  for (int y = 0; y < side; ++y)
-    for (int x = 0; x < side; ++x) {
-      const std::uint8_t v = gray[(y / kGrayScale) * env::kPixelSize + x / kGrayScale];
-      std::uint8_t* p = &img.data[(static_cast<std::size_t>(y) * side + x) * 3];
-      p[0] = p[1] = p[2] = v;
-    }
-  return img;
-}
-
-int frame_delay_cs(const env::EnvSpec& spec) {
-  const auto it = spec.config.find("dt");
-  if (it == spec.config.end() || !it->is_number()) return 5;
-  const double cs = std::round(it->get<double>() * 100.0);
-  return static_cast<int>(std::clamp(cs, 2.0, 65535.0));
-}
-
 void check_output_file(const std::string& path, bool force) {
   std::error_code ec;
   const auto st = std::filesystem::symlink_status(path, ec);
@@ -168,11 +112,6 @@ void prepare_output_file(const std::string& path, bool force) {
   std::error_code ec;
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
   if (ec) throw Error("cannot create folder '" + parent.string() + "': " + ec.message());
-}
-
-std::int64_t default_video_steps(const env::EnvSpec& spec) {
-  constexpr std::int64_t kMax = 1000;
-  return spec.max_episode_steps > 0 ? std::min(spec.max_episode_steps, kMax) : kMax;
 }
 
 }  // namespace cdacn::cli

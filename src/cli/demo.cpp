@@ -15,13 +15,21 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
-#include "cli/video.hpp"
 #include "core/error.hpp"
 #include "render/image_io.hpp"
+#include "video/episode.hpp"
 
 namespace cdacn::cli {
 
 namespace {
+
+using video::EpisodeSummary;
+using video::Policy;
+using video::View;
+using video::default_video_steps;
+using video::frame_delay_cs;
+using video::make_policy;
+using video::record_episode;
 
 struct DemoOptions {
   std::string out = "out/demo";

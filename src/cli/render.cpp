@@ -8,13 +8,26 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
-#include "cli/video.hpp"
 #include "core/error.hpp"
 #include "render/image_io.hpp"
+#include "video/episode.hpp"
 
 namespace cdacn::cli {
 
 namespace {
+
+using video::EpisodeSummary;
+using video::Policy;
+using video::View;
+using video::default_video_steps;
+using video::frame_delay_cs;
+using video::kPolicies;
+using video::make_policy;
+using video::parse_view;
+using video::record_episode;
+using video::view_height;
+using video::view_names;
+using video::view_width;
 
 struct RenderOptions {
   EnvOptions env;
@@ -69,7 +82,7 @@ void add_render_command(CLI::App& app, int& status) {
       ->type_name("N");
   cmd->add_option("--view", o->view,
                   "rgb: the colour frame (default); gray: the 84x84 observation scaled 4x")
-      ->check(CLI::IsMember({"rgb", "gray"}));
+      ->check(CLI::IsMember(view_names().labels()));
   cmd->add_flag("--force", o->force, "overwrite existing output files");
   cmd->callback([o, &status] { status = run(*o); });
 }

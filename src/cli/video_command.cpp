@@ -10,17 +10,29 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
-#include "cli/video.hpp"
 #include "core/error.hpp"
 #include "core/params.hpp"
 #include "env/registry.hpp"
 #include "render/image_io.hpp"
 #include "train/observer.hpp"
 #include "train/trainer.hpp"
+#include "video/episode.hpp"
 
 namespace cdacn::cli {
 
 namespace {
+
+using video::EpisodeDriver;
+using video::EpisodeSummary;
+using video::Policy;
+using video::View;
+using video::default_video_steps;
+using video::frame_delay_cs;
+using video::parse_view;
+using video::record_episode;
+using video::view_height;
+using video::view_names;
+using video::view_width;
 
 struct VideoOptions {
   std::string run;
@@ -88,7 +100,7 @@ void add_video_command(CLI::App& app, int& status) {
   cmd->add_option("--seed", o->seed, "seed of reset(seed) (default 0)")->type_name("N");
   cmd->add_option("--view", o->view,
                   "rgb: the colour frame (default); gray: the 84x84 observation scaled 4x")
-      ->check(CLI::IsMember({"rgb", "gray"}));
+      ->check(CLI::IsMember(view_names().labels()));
   cmd->add_flag("--force", o->force, "overwrite an existing output file");
   cmd->callback([o, &status] { status = run(*o); });
 }

@@ -4,10 +4,12 @@
 #include <functional>
 #include <span>
 
-#include "cli/common.hpp"
+#include "env/env.hpp"
 #include "render/image_io.hpp"
+#include "video/policy.hpp"
+#include "video/view.hpp"
 
-namespace cdacn::cli {
+namespace cdacn::video {
 
 struct EpisodeSummary {
   std::int64_t steps = 0;
@@ -33,4 +35,4 @@ EpisodeSummary record_episode(env::Env& env, const EpisodeDriver& driver, const 
                               std::uint64_t seed, std::int64_t max_steps, View view,
                               render::GifWriter& gif);
 
-}  // namespace cdacn::cli
+}  // namespace cdacn::video

@@ -1,8 +1,8 @@
-#include "cli/video.hpp"
+#include "video/episode.hpp"
 
 #include <vector>
 
-namespace cdacn::cli {
+namespace cdacn::video {
 
 EpisodeSummary record_episode(env::Env& env, const Policy& policy, std::uint64_t seed,
                               std::int64_t max_steps, View view, render::GifWriter& gif) {
@@ -34,4 +34,4 @@ EpisodeSummary record_episode(env::Env& env, const EpisodeDriver& driver, const 
   return s;
 }
 
-}  // namespace cdacn::cli
+}  // namespace cdacn::video
