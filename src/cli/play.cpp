@@ -170,6 +170,145 @@ std::string episode_summary(const teach::DemoEpisode& ep, std::int64_t k, std::i
   return line;
 }
 
+// The numbers the options give, checked.
+struct PlaySettings {
+  std::uint64_t seed = 0;
+  std::int64_t episodes = 1, steps = 0;
+  double fps = 25, hold = 0.1;
+};
+
+PlaySettings settings_of(const PlayOptions& o, const EnvOptions& eo, const env::EnvSpec& spec) {
+  if (spec.action_dim != 1)
+    throw Error("play drives one action with the keyboard; " + spec.name + " takes " +
+                std::to_string(spec.action_dim));
+  PlaySettings s;
+  s.seed = eo.seed_value();
+  s.episodes = parse_integer(o.episodes, "--episodes", 1, 10'000);
+  s.fps = parse_real(o.fps, "--fps");
+  if (s.fps < 1 || s.fps > 1000) throw Error("--fps: " + o.fps + " is outside [1, 1000]");
+  s.hold = parse_real(o.hold, "--hold");
+  if (s.hold < 0 || s.hold > 10) throw Error("--hold: " + o.hold + " is outside [0, 10] seconds");
+  if (o.steps.empty() && spec.max_episode_steps <= 0)
+    throw Error(spec.name + " has no time limit: give --steps");
+  s.steps = o.steps.empty() ? spec.max_episode_steps
+                            : parse_integer(o.steps, "--steps", 1, 100'000'000);
+  return s;
+}
+
+// The episodes played in the terminal, recorded as demonstrations (teacher "human").
+class Game {
+ public:
+  Game(env::Env& env, const PlaySettings& s, std::string out)
+      : env_(env), spec_(env.spec()), s_(s), out_(std::move(out)),
+        demos_(teach::demonstrations_for(env, "human")), recorder_(env, s.steps),
+        controls_(teach::hold_steps_for(s.hold, s.fps)) {}
+
+  // Plays until the episodes are done or the player quits (a key, Ctrl-C, a stop signal, the
+  // terminal closing); the terminal is restored however it ends.
+  void play() {
+    const auto period =
+        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / s_.fps));
+    recorder_.begin(s_.seed);
+    g_stop_signal = 0;
+    RawTerminal terminal;
+    teach::CellLayout shown{};
+    auto next_tick = Clock::now();
+    while (!quit_) {
+      draw(shown);  // what the env shows now; then the keys of the coming step
+      next_tick += period;
+      const auto now = Clock::now();
+      if (next_tick < now - period) next_tick = now;  // fell behind (suspended): no catch-up burst
+      std::vector<teach::Key> keys;
+      if (!read_keys_until(next_tick, parser_, keys) || has(keys, teach::Key::Quit)) {
+        quit_ = true;
+        break;
+      }
+      if (waiting_) {
+        if (keys.empty()) continue;
+        waiting_ = false;  // the starting key is not an action
+        controls_.clear();
+        next_tick = Clock::now();
+        continue;
+      }
+      action_ = controls_.next(keys);
+      const double a[1] = {action_};
+      recorder_.step(a);
+      if (!recorder_.running() && !next_episode()) break;
+    }
+    terminal.restore();
+  }
+
+  // Quit during an episode: what was played is still a valid demonstration (every step a
+  // real transition), so it is kept.
+  void keep_unfinished() {
+    if (!quit_ || !recorder_.running() || recorder_.current().actions.empty()) return;
+    demos_.episodes.push_back(recorder_.current());
+    summary_.push_back(episode_summary(recorder_.current(), episode_ + 1, s_.episodes, false));
+    save();
+  }
+
+  void report(std::ostream& out) const {
+    for (const auto& line : summary_) out << line << "\n";
+    if (out_.empty())
+      out << "not recorded (no --out)\n";
+    else if (demos_.episodes.empty())
+      out << "no step played: " << out_ << " not written\n";
+    else
+      out << "wrote " << out_ << ": " << demos_.episodes.size() << " episodes, "
+          << teach::total_steps(demos_) << " steps (" << spec_.name << ", human teacher)\n";
+  }
+
+ private:
+  void draw(teach::CellLayout& shown) {
+    const auto [cols, rows] = RawTerminal::size();
+    const teach::CellLayout layout =
+        teach::fit_frame(spec_.rgb_width, spec_.rgb_height, cols, rows - 1, 4);
+    std::string screen =
+        (layout.stride != shown.stride || layout.cols != shown.cols) ? "\x1b[2J" : "";
+    shown = layout;
+    teach::HudInfo hud{spec_.name, episode_ + 1, s_.episodes, recorder_.current().seed,
+                       static_cast<std::int64_t>(recorder_.current().actions.size()), s_.steps,
+                       recorder_.current().total_reward, action_, waiting_};
+    std::string status = teach::hud_line(hud);
+    if (static_cast<int>(status.size()) > cols) status.resize(static_cast<std::size_t>(cols));
+    screen += "\x1b[1;1H\x1b[0m" + status + "\x1b[K";
+    screen += teach::frame_to_ansi(env_.render_rgb(), layout, 2);
+    RawTerminal::put(screen);
+  }
+
+  // The episode just finished is kept and saved; then the next begins (false after the last).
+  bool next_episode() {
+    demos_.episodes.push_back(recorder_.current());
+    summary_.push_back(episode_summary(recorder_.current(), episode_ + 1, s_.episodes, true));
+    save();
+    if (++episode_ == s_.episodes) return false;
+    recorder_.begin(s_.seed + static_cast<std::uint64_t>(episode_));
+    waiting_ = true;
+    action_ = 0;
+    return true;
+  }
+
+  // Rewritten (atomically) after every finished episode, so a crash loses at most the one
+  // being played.
+  void save() {
+    if (!out_.empty() && !demos_.episodes.empty())
+      teach::write_demonstrations(demos_, out_, /*force=*/true);
+  }
+
+  env::Env& env_;
+  const env::EnvSpec& spec_;
+  const PlaySettings s_;
+  const std::string out_;
+  teach::Demonstrations demos_;
+  std::vector<std::string> summary_;
+  teach::EpisodeRecorder recorder_;
+  teach::PaddleControls controls_;
+  teach::KeyParser parser_;
+  std::int64_t episode_ = 0;  // 0-based index of the episode being played
+  bool waiting_ = true, quit_ = false;
+  double action_ = 0;
+};
+
 int run(const PlayOptions& o) {
   if (!isatty(STDIN_FILENO))
     throw Error("play needs a terminal: standard input is not a terminal");
@@ -177,105 +316,12 @@ int run(const PlayOptions& o) {
     throw Error("play needs a terminal: standard output is not a terminal");
   EnvOptions eo{o.env, o.set, o.seed};
   const auto env = eo.make();
-  const env::EnvSpec& spec = env->spec();
-  if (spec.action_dim != 1)
-    throw Error("play drives one action with the keyboard; " + spec.name + " takes " +
-                std::to_string(spec.action_dim));
-  const std::uint64_t seed = eo.seed_value();
-  const std::int64_t episodes = parse_integer(o.episodes, "--episodes", 1, 10'000);
-  const double fps = parse_real(o.fps, "--fps");
-  if (fps < 1 || fps > 1000) throw Error("--fps: " + o.fps + " is outside [1, 1000]");
-  const double hold = parse_real(o.hold, "--hold");
-  if (hold < 0 || hold > 10) throw Error("--hold: " + o.hold + " is outside [0, 10] seconds");
-  if (o.steps.empty() && spec.max_episode_steps <= 0)
-    throw Error(spec.name + " has no time limit: give --steps");
-  const std::int64_t steps = o.steps.empty() ? spec.max_episode_steps
-                                             : parse_integer(o.steps, "--steps", 1, 100'000'000);
+  const PlaySettings s = settings_of(o, eo, env->spec());
   if (!o.out.empty()) prepare_output_file(o.out, o.force);
-
-  teach::Demonstrations demos = teach::demonstrations_for(*env, "human");
-  // Rewritten (atomically) after every finished episode, so a crash loses at most the one
-  // being played.
-  auto save = [&] {
-    if (!o.out.empty() && !demos.episodes.empty())
-      teach::write_demonstrations(demos, o.out, /*force=*/true);
-  };
-  std::vector<std::string> summary;
-  teach::EpisodeRecorder recorder(*env, steps);
-  teach::PaddleControls controls(teach::hold_steps_for(hold, fps));
-  teach::KeyParser parser;
-  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / fps));
-
-  std::int64_t episode = 0;  // 0-based index of the episode being played
-  recorder.begin(seed);
-  bool waiting = true, quit = false;
-  double action = 0;
-  g_stop_signal = 0;
-  {
-    RawTerminal terminal;
-    teach::CellLayout shown{};
-    auto next_tick = Clock::now();
-    while (!quit) {
-      // Draw what the env shows now, then collect the keys of the coming step.
-      const auto [cols, rows] = RawTerminal::size();
-      const teach::CellLayout layout =
-          teach::fit_frame(spec.rgb_width, spec.rgb_height, cols, rows - 1, 4);
-      std::string screen = (layout.stride != shown.stride || layout.cols != shown.cols)
-                               ? "\x1b[2J" : "";
-      shown = layout;
-      teach::HudInfo hud{spec.name, episode + 1, episodes, recorder.current().seed,
-                         static_cast<std::int64_t>(recorder.current().actions.size()), steps,
-                         recorder.current().total_reward, action, waiting};
-      std::string status = teach::hud_line(hud);
-      if (static_cast<int>(status.size()) > cols) status.resize(static_cast<std::size_t>(cols));
-      screen += "\x1b[1;1H\x1b[0m" + status + "\x1b[K";
-      screen += teach::frame_to_ansi(env->render_rgb(), layout, 2);
-      RawTerminal::put(screen);
-
-      next_tick += period;
-      const auto now = Clock::now();
-      if (next_tick < now - period) next_tick = now;  // fell behind (suspended): no catch-up burst
-      std::vector<teach::Key> keys;
-      if (!read_keys_until(next_tick, parser, keys) || has(keys, teach::Key::Quit)) {
-        quit = true;
-        break;
-      }
-      if (waiting) {
-        if (keys.empty()) continue;
-        waiting = false;  // the starting key is not an action
-        controls.clear();
-        next_tick = Clock::now();
-        continue;
-      }
-      action = controls.next(keys);
-      const double a[1] = {action};
-      recorder.step(a);
-      if (recorder.running()) continue;
-      demos.episodes.push_back(recorder.current());
-      summary.push_back(episode_summary(recorder.current(), episode + 1, episodes, true));
-      save();
-      if (++episode == episodes) break;
-      recorder.begin(seed + static_cast<std::uint64_t>(episode));
-      waiting = true;
-      action = 0;
-    }
-    terminal.restore();
-  }
-  // Quit during an episode: what was played is still a valid demonstration (every step a
-  // real transition), so it is kept.
-  if (quit && recorder.running() && !recorder.current().actions.empty()) {
-    demos.episodes.push_back(recorder.current());
-    summary.push_back(episode_summary(recorder.current(), episode + 1, episodes, false));
-    save();
-  }
-  for (const auto& line : summary) std::cout << line << "\n";
-  if (o.out.empty())
-    std::cout << "not recorded (no --out)\n";
-  else if (demos.episodes.empty())
-    std::cout << "no step played: " << o.out << " not written\n";
-  else
-    std::cout << "wrote " << o.out << ": " << demos.episodes.size() << " episodes, "
-              << teach::total_steps(demos) << " steps (" << spec.name << ", human teacher)\n";
+  Game game(*env, s, o.out);
+  game.play();
+  game.keep_unfinished();
+  game.report(std::cout);
   return kExitOk;
 }
 
