@@ -153,6 +153,24 @@ TEST(Png, UnwritablePathIsAnErrorNamingThePath) {
   }
 }
 
+// A PNG is written as every output is (core/atomic_file.hpp): never through a symbolic link,
+// dangling or not (libpng's own writer opened the name and followed it).
+TEST(Png, ASymbolicLinkAtTheNameIsRefusedNotFollowed) {
+  TempDir dir;
+  const auto link = dir.file("link.png");
+  fs::create_symlink(dir.file("target.png"), link);
+  try {
+    write_png(link, RgbImage(4, 4));
+    FAIL() << "expected Error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "'" + link + "' is a symbolic link, not a regular file (refusing to replace it)");
+  }
+  EXPECT_FALSE(fs::exists(dir.file("target.png")));
+  EXPECT_TRUE(fs::is_symlink(link));
+  EXPECT_FALSE(fs::exists(link + ".tmp"));
+}
+
 TEST(Png, MismatchedBufferIsAnError) {
   TempDir dir;
   RgbImage img(4, 4);

@@ -35,11 +35,22 @@ void write_png_pixels(const std::string& path, int width, int height, std::size_
   img.width = static_cast<png_uint_32>(width);
   img.height = static_cast<png_uint_32>(height);
   img.format = format;
-  if (!png_image_write_to_file(&img, path.c_str(), 0, pixels, 0, nullptr)) {
+  // Encoded in memory, then written atomically (core/atomic_file.hpp): never a partial file
+  // under the name, and never through a symbolic link (libpng's own writer follows one).
+  png_alloc_size_t bytes = 0;
+  std::vector<std::uint8_t> encoded;
+  if (png_image_write_get_memory_size(img, bytes, 0, pixels, 0, nullptr)) {
+    encoded.resize(bytes);
+    if (!png_image_write_to_memory(&img, encoded.data(), &bytes, 0, pixels, 0, nullptr))
+      bytes = 0;
+  }
+  if (bytes == 0) {
     const std::string why = img.message;
     png_image_free(&img);
     throw Error("cannot write PNG '" + path + "': " + why);
   }
+  write_file_atomically(path, std::string_view(reinterpret_cast<const char*>(encoded.data()),
+                                               static_cast<std::size_t>(bytes)));
 }
 
 }  // namespace

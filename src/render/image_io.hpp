@@ -1,6 +1,8 @@
 #pragma once
-// Writing pictures: PNG (libpng) for single frames, animated GIF (giflib) for episodes.
-// Every failure (unwritable path, wrong frame size) throws cdacn::Error naming the file.
+// Writing pictures: PNG (libpng) for single frames, animated GIF (giflib) for episodes, both
+// through the atomic writer (core/atomic_file.hpp: a complete file or none, and nothing but a
+// regular file is replaced). Every failure (unwritable path, wrong frame size) throws
+// cdacn::Error naming the file.
 #include <memory>
 #include <string>
 
