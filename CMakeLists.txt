@@ -73,7 +73,7 @@ if(CDACN_BUILD_TESTS)
   # Tests of the learning system link LibTorch; the others only the core library.
   set(CDACN_TORCH_TESTS slurm_test fused_learner_test actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
     teacher_training_test
-    train_test config_strict_test)
+    train_test config_strict_test presets_test)
   # Tests that run the real `cdacn` binary.
   set(CDACN_CLI_TESTS slurm_test bench_test checkpoint_test cli_test grid_test output_safety_test report_test
     teach_cli_test train_test cli_errors_test)

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <new>
 #include <stdexcept>
 #include <string>
@@ -178,6 +179,29 @@ TEST(RecordedConfig, AnEmptyOrIncompleteRunConfigurationIsRefused) {
   EXPECT_EQ(user.learner.gamma, 0.9);
   load_toml(user, dir.write("empty.toml", ""));
   EXPECT_EQ(user.learner.gamma, 0.9);
+}
+
+// The legacy values as they were listed by hand before each key's declaration carried its own
+// (src/train/train_config.cpp at b7ce0ad): deriving them from the key table must give exactly
+// these pairs (order aside: each sets its own key), and no key twice. A key added later with a
+// legacy value adds its pair here: a recorded config may lack exactly these keys.
+TEST(RecordedConfig, LegacyValuesAreTheOnesListedBeforeTheKeyTableCarriedThem) {
+  const std::map<std::string, std::string> listed{
+      {"run.checkpoint_every", "10000"},  {"run.channels_last", "true"},
+      {"run.precision", "fp32"},          {"agent.torso_update", "summed"},
+      {"run.learner", "libtorch"},
+      {"agent.features", "256"},          {"agent.head_hidden", "128"},
+      {"agent.exploration", "epsilon"},   {"agent.noise_sigma", "0.1"},
+      {"agent.ou_theta", "0.15"},         {"agent.ou_dt", "1"},
+      {"agent.random_steps", "0"},        {"agent.tau", "0"},
+      {"agent.twin_critics", "false"},    {"agent.policy_delay", "1"},
+      {"agent.target_noise", "0"},        {"agent.target_noise_clip", "0.5"},
+      {"agent.critic_weight_decay", "0"}, {"agent.demo_fraction", "0"},
+      {"agent.action_l2", "0"}};
+  const cdacn::Overrides& derived = legacy_values();
+  const std::map<std::string, std::string> as_map(derived.begin(), derived.end());
+  EXPECT_EQ(as_map, listed);
+  EXPECT_EQ(derived.size(), listed.size());
 }
 
 TEST(ConfigPath, MustBeAReadableRegularFile) {
