@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "test_util.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
 

@@ -5,6 +5,7 @@
 
 #include "agent/learner.hpp"
 #include "core/error.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 
 namespace cdacn::agent {

@@ -24,6 +24,8 @@
 #include "core/run_lock.hpp"
 #include "test_util.hpp"
 #include "train/checkpoint.hpp"
+#include "train/config_file.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
 

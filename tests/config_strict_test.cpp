@@ -22,6 +22,8 @@
 #include "cli/failure.hpp"
 #include "core/error.hpp"
 #include "test_util.hpp"
+#include "train/config_file.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 
 namespace fs = std::filesystem;

@@ -12,6 +12,8 @@
 #include "agent/learner.hpp"
 #include "core/error.hpp"
 #include "nn/dense.hpp"
+#include "train/config_file.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 
 namespace cdacn::agent {

@@ -21,7 +21,9 @@
 #include "core/run_lock.hpp"
 #include "nn/dense.hpp"
 #include "test_util.hpp"
+#include "train/config_file.hpp"
 #include "train/grid.hpp"
+#include "train/presets.hpp"
 
 namespace cdacn::train {
 namespace {

@@ -13,6 +13,7 @@
 #include "env/registry.hpp"
 #include "test_util.hpp"
 #include "train/grid.hpp"
+#include "train/presets.hpp"
 
 namespace cdacn::train {
 namespace {
@@ -101,14 +102,13 @@ TEST(VariantConfig, TheBenchBuildsWhatItBuiltBefore) {
         const std::string name = v.to_string();
         const std::string old =
             toml_or_error([&] { return old_bench_config(info.name, observation, name); });
-        EXPECT_EQ(toml_or_error([&] { return bench::variant_config(info.name, observation, name); }),
-                  old)
-            << info.name << " " << observation << " " << name;
+        const auto now = [&] { return bench::variant_config(info.name, observation, name); };
+        EXPECT_EQ(toml_or_error(now), old) << info.name << " " << observation << " " << name;
         configs += old.rfind("error: ", 0) != 0;
       }
     }
   }
-  EXPECT_GE(configs, 4 * 2 * 36);  // every name with a configuration, on every environment
+  EXPECT_EQ(configs, 4 * 2 * 36);  // every name with a configuration, on every environment
 }
 
 TEST(VariantConfig, TheGridPlansWhatItPlannedBefore) {
@@ -126,6 +126,44 @@ TEST(VariantConfig, TheGridPlansWhatItPlannedBefore) {
     for (std::size_t i = 0; i < runs.size(); ++i)
       EXPECT_EQ(runs[i].config.to_toml(), old[i].to_toml()) << runs[i].dir;
   }
+}
+
+// The one mapping is what both users build: the bench on the defaults with its environment and
+// observation, the grid on base_config (or, for a baseline on Pendulum-v1 from state, its preset).
+TEST(VariantConfig, BenchAndGridBuildTheirRunsWithConfigFor) {
+  for (const char* observation : {"state", "pixels"}) {
+    TrainConfig base;
+    base.run.env = "bounce";
+    base.run.observation = observation_names().parse(observation);
+    for (const auto& v : every_variant()) {
+      const std::string name = v.to_string();
+      EXPECT_EQ(toml_or_error([&] { return bench::variant_config("bounce", observation, name); }),
+                toml_or_error([&] {
+                  TrainConfig c = config_for(v, base);
+                  c.validate();
+                  return c;
+                }))
+          << name;
+    }
+  }
+  GridSpec spec;
+  spec.envs = {"pendulum"};
+  spec.observation = "state";
+  spec.rules = {"TD"};
+  spec.consolidated = {false};
+  spec.baselines = {"td3"};
+  const std::vector<GridRun> runs = plan_grid(spec, "/nonexistent-grid");
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].config.to_toml(),
+            config_for({.consolidated = false, .rule = agent::ActorRule::TemporalDifference},
+                       base_config("pendulum", "state"))
+                .to_toml());
+  EXPECT_EQ(runs[1].config.to_toml(), config_for(baseline_variant("td3"), preset("td3")).to_toml());
+  EXPECT_EQ(baseline_variant("ddpg").to_string(), "DDPG");
+  EXPECT_EQ(baseline_variant("td3").to_string(), "TD3");
+  EXPECT_THROW(baseline_variant("sac"), Error);
+  // A -summed name needs a shared torso.
+  EXPECT_THROW(config_for({.consolidated = false, .summed = true}, TrainConfig{}), Error);
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include "core/subprocess.hpp"
 #include "test_util.hpp"
 #include "train/slurm.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 
 namespace cdacn {

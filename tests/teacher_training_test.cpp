@@ -13,6 +13,7 @@
 #include "test_util.hpp"
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
+#include "train/presets.hpp"
 #include "train/trainer.hpp"
 
 namespace cdacn::train {

@@ -16,6 +16,8 @@
 
 #include "core/error.hpp"
 #include "env/registry.hpp"
+#include "train/config_file.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 #include "train/loop_state.hpp"
 #include "train/run_log.hpp"

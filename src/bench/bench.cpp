@@ -22,6 +22,7 @@
 #include "nn/layer_shapes.hpp"
 #include "train/batch_tensors.hpp"
 #include "train/observer.hpp"
+#include "train/presets.hpp"
 #include "train/trainer.hpp"
 
 namespace cdacn::bench {
@@ -97,13 +98,7 @@ train::TrainConfig variant_config(const std::string& env, const std::string& obs
     throw Error("unknown variant '" + variant +
                 "' (known: C-DACN-<rule> or DACN-<rule> with rule S, TD, G or H; DDPG, C-DDPG, "
                 "TD3, C-TD3; -summed after a consolidated one)");
-  if (v->algorithm != agent::Algorithm::Thesis)
-    train::apply_baseline(c, v->algorithm == agent::Algorithm::DDPG ? "ddpg" : "td3");
-  c.net.consolidated = v->consolidated;
-  c.learner.rule = v->rule;
-  if (v->summed) c.learner.torso_update = agent::TorsoUpdate::Summed;
-  if (c.variant() != *v)  // "-summed" without a shared torso
-    throw Error("variant '" + variant + "' has no configuration (-summed needs a consolidated network)");
+  c = train::config_for(*v, c);
   c.validate();
   return c;
 }

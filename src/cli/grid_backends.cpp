@@ -16,6 +16,7 @@
 #include "core/file_io.hpp"
 #include "core/run_lock.hpp"
 #include "core/subprocess.hpp"
+#include "train/config_file.hpp"
 #include "train/train_config.hpp"
 
 namespace cdacn::cli {

@@ -22,6 +22,8 @@
 #include "core/error.hpp"
 #include "env/registry.hpp"
 #include "train/observer.hpp"
+#include "train/config_file.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
 

@@ -38,6 +38,12 @@ ParamSet& ParamSet::choice(std::string name, std::string& field,
   return *this;
 }
 
+ParamSet& ParamSet::legacy(std::string value) {
+  if (params_.empty()) throw Error(owner_ + ": legacy value '" + value + "' before any key");
+  params_.back().legacy = std::move(value);
+  return *this;
+}
+
 bool ParamSet::has(std::string_view key) const {
   for (const auto& p : params_)
     if (p.name == key) return true;

@@ -5,6 +5,7 @@
 // one-line error, documentation (`cdacn envs`) and JSON export from the same declaration.
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -45,6 +46,8 @@ class ParamSet {
     Target target;
     double min = 0, max = 0;           // inclusive bounds for Real and Integer
     std::vector<std::string> choices;  // for Choice
+    // The value the key had before it existed (legacy()); none: the key has always existed.
+    std::optional<std::string> legacy = std::nullopt;
   };
 
   explicit ParamSet(std::string owner) : owner_(std::move(owner)) {}
@@ -65,6 +68,12 @@ class ParamSet {
                        0, 0, names.labels()});
     return *this;
   }
+
+  // Gives the key declared last its legacy value: the text of the value it had, in effect,
+  // before it was added, which a config recorded without the key is read with (so an old run
+  // resumes as it ran; train::legacy_values). Given explicitly, not taken from the default, so
+  // that changing a default later does not change how older configs read.
+  ParamSet& legacy(std::string value);
 
   // Parses and assigns; throws Error naming the key for an unknown key (listing the known
   // ones), an unparsable value, NaN/inf, or a value out of range.

@@ -14,7 +14,7 @@
 #include "core/error.hpp"
 #include "env/registry.hpp"
 #include "python/convert.hpp"
-#include "train/train_config.hpp"
+#include "train/presets.hpp"
 #include "train/trainer.hpp"
 
 namespace cdacn::python {

@@ -7,6 +7,8 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "train/config_file.hpp"
+#include "train/presets.hpp"
 
 namespace cdacn::train {
 
@@ -103,19 +105,16 @@ std::vector<GridRun> plan_grid(const GridSpec& spec, const std::string& root) {
       const TrainConfig base = base_config(env, spec.observation);
       for (bool consolidated : spec.consolidated) {
         for (const agent::ActorRule rule : rules) {
-          TrainConfig c = base;
-          c.net.consolidated = consolidated;
-          c.learner.rule = rule;
-          add_run(runs, c, spec, root, seed);
+          const agent::Variant v{.consolidated = consolidated, .rule = rule};
+          add_run(runs, config_for(v, base), spec, root, seed);
         }
       }
       for (const auto& name : spec.baselines) {
         // On Pendulum-v1 from state the tuned preset; elsewhere the algorithm's switches on
         // the environment's own settings.
-        TrainConfig c = base;
-        if (env == "pendulum" && spec.observation == "state") c = preset(name);
-        else apply_baseline(c, name);
-        add_run(runs, c, spec, root, seed);
+        const agent::Variant v = baseline_variant(name);
+        const bool tuned = env == "pendulum" && spec.observation == "state";
+        add_run(runs, config_for(v, tuned ? preset(name) : base), spec, root, seed);
       }
     }
   }

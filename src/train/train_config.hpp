@@ -1,8 +1,9 @@
 #pragma once
 // Everything a training run is: the environment, the observation kind, the agent's
-// hyper-parameters (defaults: the thesis's, section VIII) and the evaluation protocol. Read
-// from TOML ([run], [agent], [env] tables), named presets and `--set section.key=value`
-// overrides (docs/training.md).
+// hyper-parameters (defaults: the thesis's, section VIII) and the evaluation protocol, with the
+// key table every setting goes through and its checks (docs/training.md, "Keys"). Read from
+// named presets (train/presets.hpp), TOML files and recorded configs (train/config_file.hpp)
+// and `--set section.key=value` overrides.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -78,40 +79,11 @@ struct TrainConfig {
 // declarations in TrainConfig::params(); docs/training.md holds it (`cdacn train --print-keys`).
 std::string key_table_markdown();
 
-// Named presets (see docs/training.md): "quick", "acrobot-state", "acrobot-pixels",
-// "bounce-pixels", "bounce-state", "pendulum-state", and the baselines on Pendulum-v1 "ddpg",
-// "td3" (docs/baselines.md).
-std::vector<std::string> preset_names();
-// Sets the algorithm switches of a baseline ("ddpg" or "td3") on top of any config, keeping its
-// environment, step sizes and protocol; Error for another name.
-void apply_baseline(TrainConfig& config, const std::string& name);
-TrainConfig preset(const std::string& name);  // Error for an unknown name
-// What `cdacn train` and Python's cdacn.train build a run from: the preset, then the TOML file
-// (if any), then each override in order (`section.key`, value), validated.
-TrainConfig resolve_config(const std::string& preset_name, const std::string& config_path,
-                           const Overrides& overrides);
-
 // The value a key had before it existed, for configs that cdacn recorded (a run's config.toml,
-// a checkpoint's copy) without it: every key added after the first recorded format, mostly at
-// its default; agent.torso_update is "summed", the only update there was. A recorded config
-// lists every key, so a missing key means it was written before the key; a key without an
-// entry is required. (A key added to TrainConfig::params() needs an entry here, or recorded
-// configs from before it are refused.)
+// a checkpoint's copy) without it: every key added after the first recorded format, with the
+// legacy value its declaration in TrainConfig::params() carries (ParamSet::legacy), in
+// declaration order. A recorded config lists every key, so a missing key means it was written
+// before the key; a key without a legacy value is required (train/config_file.hpp).
 const Overrides& legacy_values();
-
-// Reads a TOML file on top of `base`; Error naming the file (and line) on any problem: missing,
-// a directory or anything but a regular file, unreadable, malformed, unknown table or key, a
-// value whose TOML type is not its key's (an integer key needs an integer, a real key an
-// integer or a float, a boolean key a boolean, the others a string; [env] keys by the type of
-// the environment's setting), an out-of-range value. The file may hold any subset of the keys.
-void load_toml(TrainConfig& base, const std::string& path);
-// The same for TOML text (a checkpoint's copy of its config); `name` stands for the path.
-void load_toml_text(TrainConfig& base, const std::string& text, const std::string& name);
-// A config that cdacn recorded (file or text): load_toml over the defaults, with
-// legacy_values() for the keys it lacks. It must hold every other key to_toml() writes, [env]
-// settings included: Error "config NAME is empty (not a recorded run configuration)", or one
-// naming the first missing key.
-TrainConfig load_recorded_config(const std::string& path);
-TrainConfig load_recorded_config_text(const std::string& text, const std::string& name);
 
 }  // namespace cdacn::train

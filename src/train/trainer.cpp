@@ -15,6 +15,7 @@
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
 #include "train/checkpoint.hpp"
+#include "train/config_file.hpp"
 #include "train/evaluation.hpp"
 #include "train/experience.hpp"
 #include "train/loop_state.hpp"
