@@ -23,6 +23,8 @@
 #include "grid/plan.hpp"
 #include "nn/dense.hpp"
 #include "test_util.hpp"
+#include "train/config_file.hpp"
+#include "train/presets.hpp"
 
 namespace cdacn::train {
 namespace {

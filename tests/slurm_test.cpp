@@ -17,6 +17,7 @@
 #include "core/subprocess.hpp"
 #include "test_util.hpp"
 #include "grid/slurm_script.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 
 namespace cdacn {

@@ -17,6 +17,7 @@
 #include "core/error.hpp"
 #include "nn/dense.hpp"
 #include "nn/layer_shapes.hpp"
+#include "train/presets.hpp"
 #include "train/train_config.hpp"
 
 namespace cdacn::agent {

@@ -10,6 +10,7 @@
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "grid/backend.hpp"
+#include "train/config_file.hpp"
 #include "train/train_config.hpp"
 
 namespace cdacn::grid {
