@@ -22,8 +22,13 @@
 namespace cdacn::agent {
 namespace {
 
-const std::vector<ActorRule> kRules{ActorRule::Sample, ActorRule::TemporalDifference,
-                                    ActorRule::Gradient, ActorRule::Hybrid};
+// Every rule of the name table, so that a new rule is checked here without an edit.
+std::vector<ActorRule> all_rules() {
+  std::vector<ActorRule> rules;
+  for (const std::string& name : actor_rule_names().labels())
+    rules.push_back(parse_actor_rule(name));
+  return rules;
+}
 const std::vector<nn::TorsoRouting> kRoutings{
     nn::TorsoRouting::Both, nn::TorsoRouting::CriticOnly, nn::TorsoRouting::ActorOnly};
 constexpr std::int64_t kObs = 6, kActions = 1;
@@ -59,7 +64,7 @@ TEST(SharedTorsoPredicate, EveryUserAgreesAcrossTheCrossProduct) {
   for (const bool consolidated : {true, false}) {
     for (const nn::TorsoRouting routing : kRoutings) {
       for (const TorsoUpdate mode : {TorsoUpdate::TwoAdam, TorsoUpdate::Summed}) {
-        for (const ActorRule rule : kRules) {
+        for (const ActorRule rule : all_rules()) {
           const train::TrainConfig c = state_config(consolidated, routing, mode, rule);
           const nn::NetConfig net = c.net_config(kObs, kActions);
           const std::string what = (consolidated ? "consolidated " : "separate ") +
@@ -104,7 +109,21 @@ TEST(SharedTorsoPredicate, EveryUserAgreesAcrossTheCrossProduct) {
       }
     }
   }
-  EXPECT_EQ(shared, 4);  // consolidated, both, two-adam: one per rule
+  // Consolidated, both, two-adam: one per rule.
+  EXPECT_EQ(shared, static_cast<int>(all_rules().size()));
+}
+
+// The thesis's rules (section VII.A-D): S compares Q(s, pi) with Q(s, a) (eq. 2), TD reads
+// deltaC only (eq. 3), G is dQ/da at pi (eq. 4), H both (eq. 5).
+TEST(RuleNeeds, TheThesisRulesReadWhatTheirEquationsRead) {
+  EXPECT_TRUE(needs_q_at_pi(ActorRule::Sample));
+  EXPECT_FALSE(needs_action_gradient(ActorRule::Sample));
+  EXPECT_FALSE(needs_q_at_pi(ActorRule::TemporalDifference));
+  EXPECT_FALSE(needs_action_gradient(ActorRule::TemporalDifference));
+  EXPECT_TRUE(needs_q_at_pi(ActorRule::Gradient));
+  EXPECT_TRUE(needs_action_gradient(ActorRule::Gradient));
+  EXPECT_TRUE(needs_q_at_pi(ActorRule::Hybrid));
+  EXPECT_TRUE(needs_action_gradient(ActorRule::Hybrid));
 }
 
 // Every rule's needs, against both backends (their flags, and LibTorch's terms: Q(s, pi) and
@@ -115,12 +134,10 @@ TEST(RuleNeeds, BothBackendsAndTheBenchFollowTheRuleFunctions) {
                    ActorRule::TemporalDifference);
   const double critic_macs = static_cast<double>(
       nn::find_part(nn::layer_shapes(td.net_config(kObs, kActions)), "critic").macs());
-  for (const ActorRule rule : kRules) {
+  for (const ActorRule rule : all_rules()) {
     const std::string what = to_string(rule);
     const bool q_at_pi = needs_q_at_pi(rule), dq_da = needs_action_gradient(rule);
     EXPECT_TRUE(!dq_da || q_at_pi) << what << ": dQ/da at pi needs the pass at pi";
-    EXPECT_EQ(q_at_pi, rule != ActorRule::TemporalDifference) << what;
-    EXPECT_EQ(dq_da, rule == ActorRule::Gradient || rule == ActorRule::Hybrid) << what;
 
     const train::TrainConfig c =
         state_config(true, nn::TorsoRouting::Both, TorsoUpdate::TwoAdam, rule);
@@ -157,8 +174,11 @@ TEST(RuleNeeds, BothBackendsAndTheBenchFollowTheRuleFunctions) {
     const auto rows = bench::layer_timings(c, kObs, kActions, 1, 1);
     EXPECT_EQ(per_iteration(rows, "critic.0", "forward"), q_at_pi ? 3 : 2) << what;
     EXPECT_EQ(per_iteration(rows, "critic.0", "input gradient"), dq_da ? 2 : 1) << what;
+    const auto critic_passes = [](ActorRule r) {  // beyond the target's and Q(s, a)'s
+      return (needs_q_at_pi(r) ? 1 : 0) + (needs_action_gradient(r) ? 1 : 0);
+    };
     const double extra = 2.0 * critic_macs * static_cast<double>(c.replay.batch_size) *
-                         ((q_at_pi ? 1 : 0) + (dq_da ? 1 : 0));
+                         (critic_passes(rule) - critic_passes(ActorRule::TemporalDifference));
     EXPECT_DOUBLE_EQ(bench::iteration_flops(c, kObs, kActions),
                      bench::iteration_flops(td, kObs, kActions) + extra)
         << what;
