@@ -40,6 +40,9 @@ file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
   src/core/*.cpp src/env/*.cpp src/env/*/*.cpp src/render/*.cpp src/video/*.cpp src/report/*.cpp
   src/teach/*.cpp)
 list(APPEND CDACN_CORE_SOURCES ${CDACN_CORE_AGENT_SOURCES})
+# metrics.csv's column table: read by the report and the Python envs module, no LibTorch.
+set(CDACN_CORE_TRAIN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/train/metrics_columns.cpp)
+list(APPEND CDACN_CORE_SOURCES ${CDACN_CORE_TRAIN_SOURCES})
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(cdacn_core PUBLIC
@@ -47,7 +50,7 @@ target_link_libraries(cdacn_core PUBLIC
 
 file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp src/train/*.cpp
   src/grid/*.cpp src/bench/*.cpp)
-list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CDACN_CORE_AGENT_SOURCES})
+list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CDACN_CORE_AGENT_SOURCES} ${CDACN_CORE_TRAIN_SOURCES})
 add_library(cdacn_engine ${CDACN_ENGINE_SOURCES})
 target_link_libraries(cdacn_engine PUBLIC cdacn_core ${TORCH_LIBRARIES})
 target_link_libraries(cdacn_engine PRIVATE Eigen3::Eigen)

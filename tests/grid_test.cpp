@@ -21,6 +21,7 @@
 #include "core/run_lock.hpp"
 #include "grid/backend.hpp"
 #include "grid/plan.hpp"
+#include "grid/status.hpp"
 #include "nn/dense.hpp"
 #include "test_util.hpp"
 #include "train/config_file.hpp"
@@ -140,6 +141,41 @@ TEST(GridBackends, EveryNameMakesABackendAndStatusAsksThemAll) {
                 .find("need --backend slurm"), std::string::npos);
   EXPECT_EQ(cpu_budget(cpus), 2);
   EXPECT_GE(cpu_budget({}), 1);
+}
+
+// `grid status` reads metrics.csv by column name (the header's order is the file's own); a
+// run whose metrics.csv holds a bad line is one "damaged" line, not fatal to the whole status.
+TEST(GridStatus, ReadsMetricsByNameAndSurvivesBadLines) {
+  cdacn::testing::TempDir grid("cdacn-grid-status");
+  GridSpec spec;
+  spec.envs = {"pendulum"};
+  spec.observation = Observation::State;
+  spec.rules = {ActorRule::Gradient};
+  spec.consolidated = {true};
+  spec.seeds = {0, 1, 2};
+  const auto runs = plan_grid(spec, grid.path().string());
+  for (const auto& r : runs) {
+    fs::create_directories(r.dir);
+    std::ofstream(r.dir + "/config.toml") << r.config.to_toml();
+  }
+  // seed0: finished; avg_reward is not the second column of this (older-ordered) file.
+  std::ofstream(runs[0].dir + "/metrics.csv") << "avg_q,iteration,avg_reward\n1,0,-2\n3,2000,-0.25\n";
+  std::ofstream(runs[0].dir + "/model.pt") << "x";
+  // seed1: a garbage row in the middle (damaged) and an unparsable timing line.
+  std::ofstream(runs[1].dir + "/metrics.csv") << "iteration,avg_reward,avg_q\nx,y\n2000,1,1\n";
+  std::ofstream(runs[1].dir + "/timing.csv") << "iteration,wall_seconds\n0,zero\n2000,oops\n";
+  // seed2: stopped, its last line cut mid-write.
+  std::ofstream(runs[2].dir + "/metrics.csv") << "iteration,avg_reward,avg_q\n0,1,1\n2000,1,1\n4000,0.";
+  record_grid_runs(grid.path().string(), runs);
+  std::ostringstream out, log;
+  ASSERT_NO_THROW(print_grid_status(grid.path().string(), out, log));
+  const auto lines = cdacn::testing::lines_of(out.str());
+  ASSERT_EQ(lines.size(), 4u) << out.str();
+  EXPECT_EQ(lines[0], runs[0].dir + "  finished, avg reward -0.25");
+  EXPECT_EQ(lines[1], runs[1].dir + "  damaged: '" + runs[1].dir +
+                          "/metrics.csv' line 2: 2 fields, the header has 3");
+  EXPECT_EQ(lines[2], runs[2].dir + "  stopped at iteration 2000 (resumable: run the grid again)");
+  EXPECT_EQ(lines[3], "3 runs: 1 finished 1 stopped 1 damaged");
 }
 
 TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {

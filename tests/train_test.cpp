@@ -206,7 +206,7 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   train(cfg, dir);
   const auto metrics = lines(read(fs::path(dir) / "metrics.csv"));
   ASSERT_EQ(metrics.size(), 5u);  // header + evaluations at 0 (untrained), 200, 400, 600
-  EXPECT_EQ(metrics[0], kMetricsHeader);
+  EXPECT_EQ(metrics[0], metrics_header(MetricsLayout::Current));
   EXPECT_EQ(metrics[1].substr(0, 2), "0,");
   EXPECT_EQ(metrics[2].substr(0, 4), "200,");
   EXPECT_EQ(metrics[4].substr(0, 4), "600,");
@@ -556,11 +556,11 @@ TEST(RunLog, ARunFromBeforeTheActionColumnsGoesOnInItsOwnLayout) {
   }
   auto rows = lines(read(fs::path(dir) / "metrics.csv"));
   ASSERT_EQ(rows.size(), 2u);
-  EXPECT_EQ(rows[0], kMetricsHeader);
+  EXPECT_EQ(rows[0], metrics_header(MetricsLayout::Current));
   EXPECT_EQ(rows[1], "4,0,0,0,0,0,0,0,0,0,0,0.25,0.5");
   // An older run's file: resumed, its new rows have the old columns only, and check_rows
   // accepts its header.
-  write(fs::path(dir) / "metrics.csv", std::string(kMetricsHeaderWithoutActions) + "\n");
+  write(fs::path(dir) / "metrics.csv", metrics_header(MetricsLayout::WithoutActions) + "\n");
   {
     RunLog log(dir, true);
     log.evaluation(row);

@@ -14,9 +14,19 @@ from typing import Any, Callable
 
 import numpy as np
 
+from . import _envs
 from .env import make, setting_text
 
-_INTEGER_COLUMNS = {"iteration", "episodes", "updates", "episode", "length"}
+# Counts are integers: metrics.csv's from its column table (cdacn._envs.metrics_columns, the
+# table the C++ writer prints from), episodes.csv's two by name.
+_INTEGER_COLUMNS = {c["name"] for c in _envs.metrics_columns() if c["integer"]} | {"episode",
+                                                                                  "length"}
+
+
+def metrics_columns() -> list[str]:
+    """metrics.csv's column names in file order: the keys of read_metrics' rows and of a
+    training callback's dicts (which also have wall_seconds, from timing.csv)."""
+    return [c["name"] for c in _envs.metrics_columns()]
 
 
 def _native():
@@ -160,4 +170,4 @@ def read_episodes(run_dir) -> list[dict]:
 
 
 __all__ = ["train", "resolved_config", "presets", "Policy", "TrainResult", "read_metrics",
-           "read_episodes"]
+           "read_episodes", "metrics_columns"]

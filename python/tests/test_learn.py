@@ -53,12 +53,24 @@ def test_callback_gets_the_metrics_rows(tiny_run):
     assert len(rows) == len(written)
     for got, row in zip(rows, written):
         assert got["iteration"] == row["iteration"] and got["updates"] == row["updates"]
-        for key in ("avg_reward", "avg_q", "epsilon", "critic_loss", "mean_abs_action",
-                    "saturated_fraction"):
-            assert got[key] == pytest.approx(row[key], rel=1e-9, abs=1e-12)
+        # Every column of the table, and only those (plus timing.csv's wall_seconds).
+        assert list(got) == cdacn.metrics_columns() + ["wall_seconds"]
+        assert list(row) == cdacn.metrics_columns()
+        for key in cdacn.metrics_columns():
+            assert got[key] == pytest.approx(row[key], rel=1e-9, abs=1e-12, nan_ok=True), key
         assert got["wall_seconds"] >= 0
     episodes = cdacn.read_episodes(out)
     assert episodes[0]["episode"] == 0 and episodes[0]["length"] == 200
+
+
+def test_metrics_columns_are_the_files_header(tiny_run):
+    out, _, _ = tiny_run
+    header = (out / "metrics.csv").read_text().splitlines()[0]
+    assert header.split(",") == cdacn.metrics_columns()
+    assert cdacn.metrics_columns()[:3] == ["iteration", "avg_reward", "avg_q"]
+    integers = {c["name"] for c in cdacn._envs.metrics_columns() if c["integer"]}
+    assert integers == {"iteration", "episodes", "updates"}
+    assert all(isinstance(r["updates"], int) for r in cdacn.read_metrics(out))
 
 
 def test_policy_acts_as_cdacn_eval(tiny_run, cdacn_binary):

@@ -1,15 +1,19 @@
 #include "grid/status.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "grid/backend.hpp"
+#include "report/grid.hpp"
 #include "train/config_file.hpp"
 #include "train/train_config.hpp"
 
@@ -23,6 +27,7 @@ struct Progress {
   std::int64_t iteration = -1;
   double avg_reward = 0;
   double rate = 0;  // iterations per second over the last two evaluations
+  std::string damaged;  // why metrics.csv cannot be read, if it cannot
 };
 
 std::vector<std::string> csv_lines(const fs::path& path) {
@@ -33,26 +38,42 @@ std::vector<std::string> csv_lines(const fs::path& path) {
   return lines;
 }
 
+// "iteration,wall_seconds" as two numbers; nullopt for a line that is not (one being written).
+std::optional<std::pair<double, double>> timing_row(const std::string& line) {
+  const auto comma = line.find(',');
+  if (comma == std::string::npos) return std::nullopt;
+  const auto number = [](const std::string& text) -> std::optional<double> {
+    char* end = nullptr;
+    const double v = std::strtod(text.c_str(), &end);
+    if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v)) return std::nullopt;
+    return v;
+  };
+  const auto i = number(line.substr(0, comma)), t = number(line.substr(comma + 1));
+  if (!i || !t) return std::nullopt;
+  return std::pair{*i, *t};
+}
+
+// The last evaluation, read by column name (report::read_metrics: the names come from
+// metrics.csv's column table), and the speed over the last two timing rows. A metrics.csv that
+// cannot be read makes the run "damaged" (its own line), not the whole status fail; a timing
+// line that is not two numbers only leaves the speed unknown.
 Progress progress_of(const fs::path& dir) {
   Progress p;
-  const auto metrics = csv_lines(dir / "metrics.csv");
-  if (metrics.size() >= 2) {
-    std::istringstream row(metrics.back());
-    std::string cell;
-    std::getline(row, cell, ',');
-    p.iteration = std::stoll(cell);
-    std::getline(row, cell, ',');
-    p.avg_reward = std::stod(cell);
+  if (fs::exists(dir / "metrics.csv")) {
+    try {
+      const report::Curve curve = report::read_metrics(dir / "metrics.csv");
+      if (!curve.iteration.empty()) {
+        p.iteration = curve.iteration.back();
+        p.avg_reward = curve.avg_reward.back();
+      }
+    } catch (const Error& e) {
+      p.damaged = e.what();
+    }
   }
   const auto timing = csv_lines(dir / "timing.csv");
   if (timing.size() >= 3) {
-    auto parse = [](const std::string& l) {
-      const auto c = l.find(',');
-      return std::pair{std::stod(l.substr(0, c)), std::stod(l.substr(c + 1))};
-    };
-    const auto [i1, t1] = parse(timing[timing.size() - 2]);
-    const auto [i2, t2] = parse(timing.back());
-    if (t2 > t1) p.rate = (i2 - i1) / (t2 - t1);
+    const auto a = timing_row(timing[timing.size() - 2]), b = timing_row(timing.back());
+    if (a && b && b->second > a->second) p.rate = (b->first - a->first) / (b->second - a->second);
   }
   return p;
 }
@@ -105,6 +126,8 @@ std::pair<std::string, std::string> run_status(const std::string& dir, const Run
   const fs::path d(dir);
   const Progress p = progress_of(d);
   std::ostringstream line;
+  if (!p.damaged.empty() && a.kind != RunActivity::Kind::Running)
+    return {"damaged", "damaged: " + p.damaged};
   if (fs::exists(d / "model.pt")) {
     line << "finished, avg reward " << p.avg_reward;
     return {"finished", line.str()};
@@ -161,7 +184,8 @@ void print_grid_status(const std::string& grid, std::ostream& out, std::ostream&
     out << runs[i] << "  " << text << "\n";
   }
   out << runs.size() << " runs:";
-  for (const char* k : {"finished", "running", "queued", "stopped", "failed", "not started"})
+  for (const char* k : {"finished", "running", "queued", "stopped", "failed", "damaged",
+                        "not started"})
     if (totals[k]) out << " " << totals[k] << " " << k;
   out << "\n";
 }

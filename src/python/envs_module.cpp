@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <variant>
 
 #include <pybind11/stl.h>
 
@@ -13,6 +14,7 @@
 #include "python/convert.hpp"
 #include "python/native_env.hpp"
 #include "python/vector_env.hpp"
+#include "train/metrics_columns.hpp"
 
 namespace cdacn::python {
 namespace {
@@ -208,6 +210,20 @@ PYBIND11_MODULE(_envs, m) {
   });
   m.def("spec", [](const std::string& name, const Overrides& settings) {
     return spec_dict(env::env_spec(name, settings));
+  });
+  // metrics.csv's column table (train/metrics_columns.hpp): the names, in file order, that a
+  // training callback's dict and read_metrics use.
+  m.def("metrics_columns", [] {
+    py::list out;
+    for (const train::MetricsColumn& c : train::metrics_columns()) {
+      py::dict d;
+      d["name"] = std::string(c.name);
+      d["meaning"] = std::string(c.meaning);
+      d["integer"] = std::holds_alternative<std::int64_t>(c.value(train::MetricsRow{}));
+      d["in_legacy_layout"] = c.in_legacy_layout;
+      out.append(d);
+    }
+    return out;
   });
   m.def("time_steps", &time_steps, py::arg("name"), py::arg("observation"), py::arg("steps"),
         py::arg("seed") = 0);

@@ -5,6 +5,7 @@
 // does. NativePolicy is a finished run's actor, pi(s), loaded with its checksum checked.
 #include <cmath>
 #include <cstring>
+#include <variant>
 #include <optional>
 
 #include <pybind11/stl.h>
@@ -14,28 +15,19 @@
 #include "core/error.hpp"
 #include "env/registry.hpp"
 #include "python/convert.hpp"
+#include "train/metrics_columns.hpp"
 #include "train/presets.hpp"
 #include "train/trainer.hpp"
 
 namespace cdacn::python {
 namespace {
 
-// The metrics.csv row as a dict with the file's column names (plus wall_seconds).
+// The metrics.csv row as a dict with the file's column names, from its column table
+// (train/metrics_columns.hpp), plus timing.csv's wall_seconds.
 py::dict row_dict(const train::MetricsRow& r) {
   py::dict d;
-  d["iteration"] = r.iteration;
-  d["avg_reward"] = r.eval.avg_reward;
-  d["avg_q"] = r.eval.avg_q;
-  d["eval_return"] = r.eval.avg_return;
-  d["epsilon"] = r.epsilon;
-  d["episodes"] = r.episodes;
-  d["train_return"] = r.train_return;
-  d["critic_loss"] = r.critic_loss;
-  d["actor_loss"] = r.actor_loss;
-  d["active_fraction"] = r.active_fraction;
-  d["updates"] = r.updates;
-  d["mean_abs_action"] = r.eval.mean_abs_action;
-  d["saturated_fraction"] = r.eval.saturated_fraction;
+  for (const train::MetricsColumn& c : train::metrics_columns())
+    std::visit([&](auto v) { d[py::str(std::string(c.name))] = v; }, c.value(r));
   d["wall_seconds"] = r.wall_seconds;
   return d;
 }

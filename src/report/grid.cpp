@@ -10,6 +10,7 @@
 
 #include "core/error.hpp"
 #include "core/text.hpp"
+#include "train/metrics_columns.hpp"
 
 namespace cdacn::report {
 
@@ -94,6 +95,79 @@ int rule_rank(agent::ActorRule rule) {
 
 }  // namespace
 
+namespace {
+
+// The positions of the columns the report reads, found by name in metrics.csv's header (both
+// layouts of train/metrics_columns.hpp, and any other order, have them).
+struct ReportColumns {
+  std::vector<std::string> header;
+  std::size_t iteration = 0, reward = 0, q = 0;
+  std::optional<std::size_t> saturated;  // absent from runs written before it existed
+};
+
+ReportColumns report_columns(const std::string& header_line, const std::string& name) {
+  ReportColumns c;
+  for (std::string_view f : split_fields(header_line)) c.header.emplace_back(f);
+  const auto column = [&](std::string_view wanted) {
+    const auto it = std::find(c.header.begin(), c.header.end(), wanted);
+    if (it == c.header.end())
+      throw Error(name + " line 1: the header has no column '" + std::string(wanted) + "'");
+    return static_cast<std::size_t>(it - c.header.begin());
+  };
+  namespace col = train::metrics_column;  // names from metrics.csv's column table
+  c.iteration = column(col::iteration);
+  c.reward = column(col::avg_reward);
+  c.q = column(col::avg_q);
+  const auto sat_at = std::find(c.header.begin(), c.header.end(), col::saturated_fraction);
+  if (sat_at != c.header.end()) c.saturated = static_cast<std::size_t>(sat_at - c.header.begin());
+  return c;
+}
+
+// One row into `curve`; an Error naming `where` and the column when a field is bad.
+void add_metrics_row(const ReportColumns& c, const std::string& row, const std::string& where,
+                     Curve& curve) {
+  const std::vector<std::string_view> fields = split_fields(row);
+  if (fields.size() != c.header.size())
+    throw Error(where + ": " + std::to_string(fields.size()) + " fields, the header has " +
+                std::to_string(c.header.size()));
+  const auto real = [&](std::size_t i) {
+    const std::string field = "column '" + c.header[i] + "'";
+    const auto v = parse_whole<double>(fields[i]);
+    if (!v && beyond_range<double>(fields[i]))
+      throw Error(where + " " + field + ": '" + std::string(fields[i]) +
+                  "' is out of the range of a double (not a number a double can hold)");
+    if (!v) throw Error(where + " " + field + ": '" + std::string(fields[i]) + "' is not a number");
+    if (!std::isfinite(*v))
+      throw Error(where + " " + field + ": '" + std::string(fields[i]) +
+                  "' is not finite (NaN and inf are not allowed)");
+    return *v;
+  };
+  const std::string_view iter_text = fields[c.iteration];
+  const std::string iter_field = " column '" + c.header[c.iteration] + "'";
+  const auto iteration = parse_whole<std::int64_t>(iter_text);
+  if (!iteration && beyond_range<std::int64_t>(iter_text))
+    throw Error(where + iter_field + ": " + std::string(iter_text) +
+                " is out of range (more than a 64-bit integer holds)");
+  if (!iteration)
+    throw Error(where + iter_field + ": '" + std::string(iter_text) + "' is not an integer");
+  if (!curve.iteration.empty() && *iteration <= curve.iteration.back())
+    throw Error(where + ": iteration " + std::to_string(*iteration) + " does not follow " +
+                std::to_string(curve.iteration.back()) + " (iterations must increase)");
+  const double reward = real(c.reward), q = real(c.q);
+  if (c.saturated) {
+    const double saturated = real(*c.saturated);
+    if (saturated < 0 || saturated > 1)
+      throw Error(where + " column '" + c.header[*c.saturated] + "': " +
+                  std::string(fields[*c.saturated]) + " is not a share (outside [0, 1])");
+    curve.saturated_fraction.push_back(saturated);
+  }
+  curve.iteration.push_back(*iteration);
+  curve.avg_reward.push_back(reward);
+  curve.avg_q.push_back(q);
+}
+
+}  // namespace
+
 Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
   const std::string name = "'" + csv.string() + "'";
   std::error_code ec;
@@ -106,66 +180,14 @@ Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
   std::size_t line_no = 0;
   if (!std::getline(in, line)) throw Error(name + " is empty (expected a header line)");
   ++line_no;
-  // Copied: `line` is reused for the rows.
-  std::vector<std::string> header;
-  for (std::string_view f : split_fields(line)) header.emplace_back(f);
-  const auto column = [&](std::string_view wanted) {
-    const auto it = std::find(header.begin(), header.end(), wanted);
-    if (it == header.end())
-      throw Error(name + " line 1: the header has no column '" + std::string(wanted) + "'");
-    return static_cast<std::size_t>(it - header.begin());
-  };
-  const std::size_t c_iter = column("iteration");
-  const std::size_t c_reward = column("avg_reward");
-  const std::size_t c_q = column("avg_q");
-  const auto sat_at = std::find(header.begin(), header.end(), "saturated_fraction");
-  const bool has_sat = sat_at != header.end();
-  const auto c_sat = static_cast<std::size_t>(sat_at - header.begin());
-
+  const ReportColumns columns = report_columns(line, name);
   Curve curve;
-  const auto add_row = [&](const std::string& row, const std::string& where) {
-    const std::vector<std::string_view> fields = split_fields(row);
-    if (fields.size() != header.size())
-      throw Error(where + ": " + std::to_string(fields.size()) + " fields, the header has " +
-                  std::to_string(header.size()));
-    const auto real = [&](std::size_t c) {
-      const std::string field = "column '" + header[c] + "'";
-      const auto v = parse_whole<double>(fields[c]);
-      if (!v && beyond_range<double>(fields[c]))
-        throw Error(where + " " + field + ": '" + std::string(fields[c]) +
-                    "' is out of the range of a double (not a number a double can hold)");
-      if (!v) throw Error(where + " " + field + ": '" + std::string(fields[c]) + "' is not a number");
-      if (!std::isfinite(*v))
-        throw Error(where + " " + field + ": '" + std::string(fields[c]) +
-                    "' is not finite (NaN and inf are not allowed)");
-      return *v;
-    };
-    const auto iteration = parse_whole<std::int64_t>(fields[c_iter]);
-    if (!iteration && beyond_range<std::int64_t>(fields[c_iter]))
-      throw Error(where + " column 'iteration': " + std::string(fields[c_iter]) +
-                  " is out of range (more than a 64-bit integer holds)");
-    if (!iteration)
-      throw Error(where + " column 'iteration': '" + std::string(fields[c_iter]) +
-                  "' is not an integer");
-    if (!curve.iteration.empty() && *iteration <= curve.iteration.back())
-      throw Error(where + ": iteration " + std::to_string(*iteration) + " does not follow " +
-                  std::to_string(curve.iteration.back()) + " (iterations must increase)");
-    const double reward = real(c_reward), q = real(c_q);
-    const double saturated = has_sat ? real(c_sat) : 0;
-    if (saturated < 0 || saturated > 1)
-      throw Error(where + " column 'saturated_fraction': " + std::string(fields[c_sat]) +
-                  " is not a share (outside [0, 1])");
-    if (has_sat) curve.saturated_fraction.push_back(saturated);
-    curve.iteration.push_back(*iteration);
-    curve.avg_reward.push_back(reward);
-    curve.avg_q.push_back(q);
-  };
   while (std::getline(in, line)) {
     ++line_no;
     if (trim(line).empty()) continue;
     const std::string where = name + " line " + std::to_string(line_no);
     try {
-      add_row(line, where);
+      add_metrics_row(columns, line, where, curve);
     } catch (const Error& e) {
       // A last line without its newline is one the trainer may be writing right now (a live
       // grid): leave it out rather than fail; a bad line anywhere else is an error.

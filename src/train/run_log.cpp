@@ -20,22 +20,8 @@ std::string first_line(const fs::path& f) {
 }
 }  // namespace
 
-const char* const kMetricsHeaderWithoutActions =
-    "iteration,avg_reward,avg_q,eval_return,epsilon,episodes,train_return,critic_loss,"
-    "actor_loss,active_fraction,updates";
-const char* const kMetricsHeader =
-    "iteration,avg_reward,avg_q,eval_return,epsilon,episodes,train_return,critic_loss,"
-    "actor_loss,active_fraction,updates,mean_abs_action,saturated_fraction";
 const char* const kTimingHeader = "iteration,wall_seconds";
 const char* const kEpisodesHeader = "episode,iteration,return,length";
-
-
-std::string format_log_number(double v) {
-  std::ostringstream os;
-  os.precision(10);
-  os << v;
-  return os.str();
-}
 
 void RowAccumulator::add(const agent::UpdateStats& s) {
   critic += s.critic_loss;
@@ -68,14 +54,12 @@ RunLog::RunLog(const fs::path& run_dir, bool continuing)
       episodes_(dir_ / kLogNames[1], !continuing),
       timing_(dir_ / kLogNames[2], !continuing) {
   if (continuing) {
-    const std::string header = first_line(dir_ / kLogNames[0]);
-    if (header == kMetricsHeaderWithoutActions)
-      action_columns_ = false;
-    else if (header != kMetricsHeader)
-      throw Error((dir_ / kLogNames[0]).string() + " line 1: not a metrics.csv header");
+    const auto layout = metrics_layout_of(first_line(dir_ / kLogNames[0]));
+    if (!layout) throw Error((dir_ / kLogNames[0]).string() + " line 1: not a metrics.csv header");
+    layout_ = *layout;
     return;
   }
-  metrics_.write(std::string(kMetricsHeader) + '\n');
+  metrics_.write(metrics_header(layout_) + '\n');
   episodes_.write(std::string(kEpisodesHeader) + '\n');
   timing_.write(std::string(kTimingHeader) + '\n');
 }
@@ -90,16 +74,9 @@ void RunLog::episode(std::int64_t index, std::int64_t iteration, double episode_
 
 void RunLog::evaluation(const MetricsRow& r) {
   const auto f = format_log_number;
-  std::ostringstream row, time;
-  row << r.iteration << ',' << f(r.eval.avg_reward) << ',' << f(r.eval.avg_q) << ','
-      << f(r.eval.avg_return) << ',' << f(r.epsilon) << ',' << r.episodes << ','
-      << f(r.train_return) << ',' << f(r.critic_loss) << ',' << f(r.actor_loss) << ','
-      << f(r.active_fraction) << ',' << r.updates;
-  if (action_columns_)
-    row << ',' << f(r.eval.mean_abs_action) << ',' << f(r.eval.saturated_fraction);
-  row << '\n';
+  std::ostringstream time;
   time << r.iteration << ',' << f(r.wall_seconds) << '\n';
-  metrics_.write(row.str());
+  metrics_.write(metrics_row_text(r, layout_));
   timing_.write(time.str());
   for (AppendFile* log : {&metrics_, &episodes_, &timing_}) log->sync();
 }
@@ -119,10 +96,8 @@ void RunLog::check_rows(const fs::path& run_dir,
   for (const auto& [name, bytes] : sizes) {
     const bool is_episodes = name == kLogNames[1];
     const bool is_metrics = name == kLogNames[0];
-    const char* header = is_metrics           ? kMetricsHeader
-                         : is_episodes        ? kEpisodesHeader
-                         : name == kLogNames[2] ? kTimingHeader : nullptr;
-    if (!header) throw Error("'" + name + "' is not one of the run's logs");
+    if (!is_metrics && !is_episodes && name != kLogNames[2])
+      throw Error("'" + name + "' is not one of the run's logs");
     // Header, the row of iteration 0 and one per later evaluation; or one per episode.
     const std::int64_t rows = is_episodes ? 1 + episodes : 2 + evaluations;
     const fs::path f = run_dir / name;
@@ -134,11 +109,10 @@ void RunLog::check_rows(const fs::path& run_dir,
     if (!is.read(prefix.data(), static_cast<std::streamsize>(bytes)))
       throw Error("cannot read " + f.string());
     const auto lines = std::count(prefix.begin(), prefix.end(), '\n');
-    const auto starts_with = [&](const char* h) {
-      return prefix.rfind(std::string(h) + '\n', 0) == 0;
-    };
-    const bool header_ok =
-        starts_with(header) || (is_metrics && starts_with(kMetricsHeaderWithoutActions));
+    const std::string first = prefix.substr(0, prefix.find('\n'));
+    const bool header_ok = is_metrics    ? metrics_layout_of(first).has_value()
+                           : is_episodes ? first == kEpisodesHeader
+                                         : first == kTimingHeader;
     if (lines != rows || prefix.back() != '\n' || !header_ok)
       throw Error(name + " does not hold the " + std::to_string(rows) +
                   " lines the checkpoint's counters imply (the log or the checkpoint was edited)");

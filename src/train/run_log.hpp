@@ -13,33 +13,9 @@
 
 #include "agent/learner.hpp"
 #include "core/file_io.hpp"
+#include "train/metrics_columns.hpp"
 
 namespace cdacn::train {
-
-struct EvalResult {
-  double avg_reward = 0;  // per step
-  double avg_q = 0;       // Q(s, pi(s)) over the visited states
-  std::int64_t episodes = 0;  // episodes finished during the evaluation
-  double avg_return = 0;      // mean return of those episodes (NaN if none finished)
-  // The greedy actions' size, to tell a learning actor from one stuck at its tanh bound: the
-  // mean |a| over every component of every action, and the share of components at
-  // |a| >= kSaturatedAction.
-  double mean_abs_action = 0;
-  double saturated_fraction = 0;
-};
-
-inline constexpr double kSaturatedAction = 0.99;
-
-struct MetricsRow {
-  std::int64_t iteration = 0;
-  EvalResult eval;
-  double epsilon = 0;
-  std::int64_t episodes = 0;        // training episodes finished so far
-  double train_return = 0;          // mean return of the training episodes since the last row
-  double critic_loss = 0, actor_loss = 0, active_fraction = 0;  // means since the last row
-  std::int64_t updates = 0;
-  double wall_seconds = 0;
-};
 
 // What a metrics row averages: the learner's statistics and the training episodes' returns
 // since the previous row. Actor statistics are means over the updates that updated the actor
@@ -57,10 +33,8 @@ struct RowAccumulator {
 // The logs' file names, the only files a checkpoint may cut back.
 inline constexpr const char* kLogNames[] = {"metrics.csv", "episodes.csv", "timing.csv"};
 
-extern const char* const kMetricsHeader;
-// metrics.csv as runs wrote it before the action columns (mean_abs_action, saturated_fraction):
-// a resumed older run goes on writing this layout, so its file stays one table.
-extern const char* const kMetricsHeaderWithoutActions;
+// metrics.csv's header comes from its column table (metrics_columns.hpp); a resumed older run
+// goes on writing the layout its header names, so its file stays one table.
 extern const char* const kTimingHeader;
 extern const char* const kEpisodesHeader;
 
@@ -89,10 +63,7 @@ class RunLog {
  private:
   std::filesystem::path dir_;
   AppendFile metrics_, episodes_, timing_;
-  bool action_columns_ = true;
+  MetricsLayout layout_ = MetricsLayout::Current;
 };
-
-// The number as the logs print it (10 significant digits; "nan" for NaN).
-std::string format_log_number(double v);
 
 }  // namespace cdacn::train

@@ -1,0 +1,88 @@
+#include "train/metrics_columns.hpp"
+
+#include <array>
+#include <sstream>
+
+namespace cdacn::train {
+
+namespace {
+
+// Declarative table (docs/design.md, "Long tables"): file order is row order.
+constexpr std::array<MetricsColumn, 13> kColumns{{
+    {metrics_column::iteration, "the iteration of the evaluation (0 is the untrained policy)",
+     [](const MetricsRow& r) -> LogValue { return r.iteration; }, true},
+    {metrics_column::avg_reward, "reward per step over the evaluation's greedy steps",
+     [](const MetricsRow& r) -> LogValue { return r.eval.avg_reward; }, true},
+    {metrics_column::avg_q, "Q(s, pi(s)) averaged over the evaluation's states",
+     [](const MetricsRow& r) -> LogValue { return r.eval.avg_q; }, true},
+    {"eval_return", "mean return of the evaluation episodes that ended (nan if none did)",
+     [](const MetricsRow& r) -> LogValue { return r.eval.avg_return; }, true},
+    {"epsilon", "the exploration probability at this iteration",
+     [](const MetricsRow& r) -> LogValue { return r.epsilon; }, true},
+    {"episodes", "training episodes finished so far",
+     [](const MetricsRow& r) -> LogValue { return r.episodes; }, true},
+    {"train_return", "mean return of the training episodes since the previous row (nan if none)",
+     [](const MetricsRow& r) -> LogValue { return r.train_return; }, true},
+    {"critic_loss", "mean critic loss since the previous row",
+     [](const MetricsRow& r) -> LogValue { return r.critic_loss; }, true},
+    {"actor_loss", "mean actor loss since the previous row (over the actor's updates)",
+     [](const MetricsRow& r) -> LogValue { return r.actor_loss; }, true},
+    {"active_fraction", "mean share of samples whose deltaA is non-zero since the previous row",
+     [](const MetricsRow& r) -> LogValue { return r.active_fraction; }, true},
+    {"updates", "learner updates so far",
+     [](const MetricsRow& r) -> LogValue { return r.updates; }, true},
+    {"mean_abs_action", "mean |a| over every component of the evaluation's greedy actions",
+     [](const MetricsRow& r) -> LogValue { return r.eval.mean_abs_action; }, false},
+    {metrics_column::saturated_fraction, "share of greedy action components with |a| >= 0.99",
+     [](const MetricsRow& r) -> LogValue { return r.eval.saturated_fraction; }, false},
+}};
+
+bool in_layout(const MetricsColumn& c, MetricsLayout layout) {
+  return layout == MetricsLayout::Current || c.in_legacy_layout;
+}
+
+}  // namespace
+
+std::span<const MetricsColumn> metrics_columns() { return kColumns; }
+
+std::string format_log_number(double v) {
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+
+std::string metrics_header(MetricsLayout layout) {
+  std::string line;
+  for (const MetricsColumn& c : kColumns) {
+    if (!in_layout(c, layout)) continue;
+    if (!line.empty()) line += ',';
+    line += c.name;
+  }
+  return line;
+}
+
+std::optional<MetricsLayout> metrics_layout_of(std::string_view header) {
+  for (MetricsLayout layout : {MetricsLayout::Current, MetricsLayout::WithoutActions})
+    if (header == metrics_header(layout)) return layout;
+  return std::nullopt;
+}
+
+std::string metrics_row_text(const MetricsRow& row, MetricsLayout layout) {
+  std::string line;
+  bool first = true;
+  for (const MetricsColumn& c : kColumns) {
+    if (!in_layout(c, layout)) continue;
+    if (!first) line += ',';
+    first = false;
+    const LogValue v = c.value(row);
+    if (const auto* n = std::get_if<std::int64_t>(&v))
+      line += std::to_string(*n);
+    else
+      line += format_log_number(std::get<double>(v));
+  }
+  line += '\n';
+  return line;
+}
+
+}  // namespace cdacn::train
