@@ -74,7 +74,13 @@ if(CDACN_BUILD_TESTS)
   find_package(GTest REQUIRED)          # libgtest-dev
   include(GoogleTest)
   # One executable per tests/<name>_test.cpp, so a broken area does not hide the others.
-  file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*_test.cpp)
+  # tests/ mirrors src/ (tests/<layer>/<name>_test.cpp); tests/support holds the shared helpers.
+  file(GLOB CDACN_TEST_SOURCES CONFIGURE_DEPENDS tests/*/*_test.cpp)
+  file(GLOB CDACN_STRAY_TESTS CONFIGURE_DEPENDS tests/*_test.cpp)
+  if(CDACN_STRAY_TESTS)
+    message(FATAL_ERROR "${CDACN_STRAY_TESTS}: a test lives in the tests/ folder of its src/ layer "
+      "(tests/<layer>/<name>_test.cpp), or it is not built")
+  endif()
   # Tests of the learning system link LibTorch; the others only the core library.
   set(CDACN_TORCH_TESTS slurm_test fused_learner_test actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
     teacher_training_test
@@ -85,6 +91,7 @@ if(CDACN_BUILD_TESTS)
   foreach(src ${CDACN_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/support)
     if(name IN_LIST CDACN_TORCH_TESTS)
       target_link_libraries(${name} PRIVATE cdacn_engine GTest::gtest GTest::gtest_main)
     else()

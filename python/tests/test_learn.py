@@ -14,7 +14,7 @@ import pytest
 
 import cdacn
 
-# A tiny pendulum run (tests/train_test.cpp's `tiny`): 600 iterations, evaluations every 200.
+# A tiny pendulum run (tests/train/train_test.cpp's `tiny`): 600 iterations, evaluations every 200.
 TINY = {"run.iterations": 600, "run.eval_every": 200, "run.eval_steps": 50, "agent.warmup": 64,
         "agent.batch_size": 32, "agent.eps_decay": 400, "agent.target_period": 100,
         "run.threads": 1}

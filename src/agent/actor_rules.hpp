@@ -45,7 +45,7 @@ torch::Tensor actor_direction(ActorRule rule, const RuleInputs& in, const RuleGu
 
 // What a rule reads besides Q(s, a), deltaC, a and pi. Both update backends fill RuleInputs by
 // these two functions alone, and the bench's FLOP count counts the critic's passes by them
-// (tests/update_backend_test.cpp holds them to each other).
+// (tests/agent/update_backend_test.cpp holds them to each other).
 // Whether the rule evaluates the critic at a = pi(s) (q_pi): S and H compare Q(s, pi) with
 // Q(s, a), and G and H differentiate Q there; TD reads deltaC only.
 bool needs_q_at_pi(ActorRule rule);

@@ -17,7 +17,7 @@
 //   torso_gradients            the torso update's cases         LibTorchLearner::step
 //   adam_steps                 steps 6 and 7's Adam steps       LibTorchLearner::step
 // The sums run in another order, so results agree to rounding, not bit for bit
-// (tests/fused_learner_test.cpp bounds the difference after K updates). Runs are still
+// (tests/agent/fused_learner_test.cpp bounds the difference after K updates). Runs are still
 // deterministic per seed.
 //
 // Where it applies (unsupported_reason() says why not): state observations, fp32, one critic

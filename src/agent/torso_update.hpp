@@ -3,7 +3,7 @@
 // it" (docs/design.md, "Two Adam updates of the shared torso"). Everything that depends on it
 // asks these functions: the learner's optimisers (agent/learner.cpp), both update backends, the
 // run's variant name ("-summed", train/train_config.cpp), the bench's FLOP count and per-layer
-// timing, and the PyTorch reference's --torso-update (bench/). tests/update_backend_test.cpp
+// timing, and the PyTorch reference's --torso-update (bench/). tests/agent/update_backend_test.cpp
 // holds each of those users to them.
 #include <string>
 #include <string_view>

@@ -2,7 +2,7 @@
 // The layer shapes of the actor-critic networks (thesis Figures 4 and 5, docs/design.md),
 // computed from a NetConfig without building a module: one place that knows the sizes, so the
 // bench's FLOP count (docs/benchmarks.md) is read from it rather than copied by hand.
-// tests/bench_test.cpp checks every shape against a built nn::ActorCritic.
+// tests/bench/bench_test.cpp checks every shape against a built nn::ActorCritic.
 #include <cstdint>
 #include <string>
 #include <string_view>

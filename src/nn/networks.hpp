@@ -39,7 +39,7 @@ struct NetConfig {
   // Pixel input reordered to channels-last (NHWC) before the first conv, so oneDNN runs every
   // conv, forward and backward, without reordering (faster; docs/benchmarks.md). The same
   // maths; the sums are taken in another order, so results differ from NCHW in the last bits
-  // of fp32 (tests/learner_test.cpp `ChannelsLastIsTheSameMathsAsNchw` bounds the difference).
+  // of fp32 (tests/agent/learner_test.cpp `ChannelsLastIsTheSameMathsAsNchw` bounds the difference).
   bool channels_last = true;
 
   int critics() const { return twin_critics ? 2 : 1; }

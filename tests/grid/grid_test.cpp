@@ -34,7 +34,6 @@ namespace fs = std::filesystem;
 using namespace cdacn::grid;
 using agent::ActorRule;
 
-std::string temp_dir() { return cdacn::testing::make_temp_dir("cdacn-grid"); }
 std::string read(const fs::path& p) { return cdacn::testing::read_file(p); }
 
 TEST(GridPlan, TheThesisGridIsSixteenRunsPerSeed) {
@@ -179,7 +178,8 @@ TEST(GridStatus, ReadsMetricsByNameAndSurvivesBadLines) {
 }
 
 TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-grid");
+  const std::string root = tmp.path().string();
   GridSpec spec;
   spec.envs = {"pendulum"};
   spec.observation = Observation::State;
@@ -203,7 +203,6 @@ TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {
   EXPECT_EQ(runs[1].status, RunStatus::Finished);
   spec.overrides = {{"agent.gamma", "0.9"}};
   EXPECT_THROW(plan_grid(spec, root), Error);  // would mix two configurations
-  fs::remove_all(root);
 }
 
 // A config recorded before run.learner existed, as it was written then (without the key).
@@ -220,7 +219,8 @@ TEST(GridPlan, ARunFromBeforeTheLearnerKeyResumesWhereAutoMeansLibTorch) {
   // Such a run reads as run.learner = libtorch (what ran then). From pixels the grid's `auto`
   // is LibTorch as well, so the grid resumes it; from state `auto` is the fused learner, which
   // rounds differently, so mixing the two is refused.
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-grid");
+  const std::string root = tmp.path().string();
   GridSpec spec;
   spec.envs = {"bounce"};
   spec.observation = Observation::Pixels;
@@ -237,7 +237,6 @@ TEST(GridPlan, ARunFromBeforeTheLearnerKeyResumesWhereAutoMeansLibTorch) {
     EXPECT_EQ(plan_grid(spec, root)[0].status, RunStatus::Interrupted);
   spec.overrides = {{"run.learner", "libtorch"}};
   EXPECT_EQ(plan_grid(spec, root)[0].status, RunStatus::Interrupted);
-  fs::remove_all(root);
 }
 
 TEST(GridPlan, ConfigsRoundTripThroughTheFileTheChildReads) {
@@ -246,13 +245,12 @@ TEST(GridPlan, ConfigsRoundTripThroughTheFileTheChildReads) {
   GridSpec spec;
   spec.envs = {"acrobot", "bounce", "pendulum"};
   spec.baselines = {"ddpg", "td3"};
+  const cdacn::testing::TempDir tmp("cdacn-grid");
   for (const auto& r : plan_grid(spec, "g")) {
-    const fs::path f = fs::temp_directory_path() / "cdacn-grid-roundtrip.toml";
-    std::ofstream(f) << r.config.to_toml();
+    const std::string f = tmp.write("roundtrip.toml", r.config.to_toml());
     TrainConfig back = preset("quick");
-    load_toml(back, f.string());
+    load_toml(back, f);
     EXPECT_EQ(back.to_toml(), r.config.to_toml()) << r.dir;
-    fs::remove(f);
   }
 }
 
@@ -270,7 +268,8 @@ cdacn::testing::Process run_grid(const std::string& root, std::vector<std::strin
 // An unknown name is one line naming the flag and every known value, before anything is
 // planned or written.
 TEST(GridCli, UnknownNamesAreOneLineNamingTheFlagAndTheKnownValues) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-grid");
+  const std::string root = tmp.path().string();
   const std::string out = root + "/g";
   const struct {
     std::vector<std::string> args;
@@ -289,13 +288,13 @@ TEST(GridCli, UnknownNamesAreOneLineNamingTheFlagAndTheKnownValues) {
     EXPECT_EQ(r.err, "cdacn: error: " + c.message + "\n");
     EXPECT_FALSE(fs::exists(out));
   }
-  fs::remove_all(root);
 }
 
 // Without --rules, --arch or --observation the command plans GridSpec's defaults: the thesis's
 // 16 runs per seed, from pixels.
 TEST(GridCli, TheDefaultsAreTheSpecsDefaults) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-grid");
+  const std::string root = tmp.path().string();
   const auto r = run_grid(root, {"--out", root + "/g", "--dry-run"});
   ASSERT_EQ(r.status, 0) << r.err;
   const auto listed = cdacn::testing::lines_of(r.out);
@@ -307,7 +306,6 @@ TEST(GridCli, TheDefaultsAreTheSpecsDefaults) {
   EXPECT_NE(r.err.find("cdacn grid: 16 runs in " + root + "/g (0 finished, 0 to resume, 16 new)"),
             std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(root + "/g"));  // a dry run writes nothing
-  fs::remove_all(root);
 }
 
 const char* const kTinyGrid =
@@ -316,7 +314,8 @@ const char* const kTinyGrid =
     "--set agent.warmup=100 --set agent.eps_decay=1000 --set run.checkpoint_every=200 --out ";
 
 TEST(GridCli, StoppedAndRestartedGridEqualsOneStraightThrough) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-grid");
+  const std::string root = tmp.path().string();
   ASSERT_EQ(run_cli(std::string(kTinyGrid) + root + "/straight"), 0);
 
   // Every run of the grid waits after iteration 700 (CDACN_PAUSE_AT) until a signal arrives,
@@ -359,7 +358,6 @@ TEST(GridCli, StoppedAndRestartedGridEqualsOneStraightThrough) {
     }
   EXPECT_EQ(run_cli("grid --out " + root + " --rules X"), 2);
   EXPECT_EQ(run_cli("grid --out " + root + " --seeds 0"), 2);
-  fs::remove_all(root);
 }
 
 // A grid killed with SIGKILL cannot forward anything, yet its runs must not go on beside the
@@ -371,7 +369,8 @@ TEST(GridCli, AKilledGridTakesItsRunsWithItAndNoSecondGridWritesBesideThem) {
       "grid --envs pendulum --observation state --rules G --arch consolidated --seeds 1 "
       "--set run.iterations=1500 --set run.eval_every=250 --set run.eval_steps=50 "
       "--set agent.warmup=100 --set agent.eps_decay=1000 --set run.checkpoint_every=200 --out ";
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-grid");
+  const std::string root = tmp.path().string();
   ASSERT_EQ(run_cli(one_run + root + "/straight"), 0);
   const std::string marker = root + "/paused";
   const pid_t grid = fork();
@@ -424,7 +423,6 @@ TEST(GridCli, AKilledGridTakesItsRunsWithItAndNoSecondGridWritesBesideThem) {
   const fs::path rel = "pendulum-state/C-DACN-G/seed0";
   EXPECT_EQ(read(fs::path(root) / "straight" / rel / "metrics.csv"), read(fs::path(run) / "metrics.csv"));
   EXPECT_EQ(read(fs::path(root) / "straight" / rel / "episodes.csv"), read(fs::path(run) / "episodes.csv"));
-  fs::remove_all(root);
 }
 
 }  // namespace

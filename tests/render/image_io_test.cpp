@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/error.hpp"
+#include "test_util.hpp"
 
 namespace fs = std::filesystem;
 using cdacn::Error;
@@ -26,19 +27,7 @@ using cdacn::render::write_png;
 
 namespace {
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "cdacn_image_io_XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using cdacn::testing::TempDir;  // removed however the test ends
 
 void set(RgbImage& img, int x, int y, Rgb c) {
   auto* p = &img.data[(static_cast<std::size_t>(y) * img.width + x) * 3];

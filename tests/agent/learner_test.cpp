@@ -424,7 +424,7 @@ struct TorsoGradients {
 // One update of a consolidated network (routing both) in `mode`, with every gradient taken
 // one loss at a time beforehand, at the same parameters.
 // LibTorch's path by default: these tests read its .grad; the fused learner (which sets none)
-// has its own test below and tests/fused_learner_test.cpp.
+// has its own test below and tests/agent/fused_learner_test.cpp.
 TorsoGradients one_update(TorsoUpdate mode, double actor_lr = 1e-4, double critic_lr = 1e-3,
                           Implementation impl = Implementation::LibTorch) {
   torch::manual_seed(13);

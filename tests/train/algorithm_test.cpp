@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "test_util.hpp"
+#include "train_util.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
@@ -23,16 +24,9 @@ using cdacn::testing::read_file;
 
 // A short pendulum run of the thesis's agent: updates from iteration 32 on.
 TrainConfig short_run() {
-  TrainConfig c = preset("quick");
-  c.run.iterations = 300;
-  c.run.eval_every = 100;
-  c.run.eval_steps = 20;
-  c.replay.warmup = 32;
-  c.replay.batch_size = 16;
-  c.exploration.eps_decay = 200;
-  c.learner.target_period = 64;
-  c.run.checkpoint_every = 0;
-  return c;
+  return cdacn::testing::short_run({.iterations = 300, .eval_every = 100, .eval_steps = 20,
+                                    .warmup = 32, .batch_size = 16, .eps_decay = 200,
+                                    .target_period = 64, .checkpoint_every = 0});
 }
 
 bool same_parameters(nn::ActorCritic& a, nn::ActorCritic& b) {
@@ -43,7 +37,8 @@ bool same_parameters(nn::ActorCritic& a, nn::ActorCritic& b) {
 }
 
 TEST(Algorithm2, TargetCopyHappensAfterIterationsCTwoCAndNoOthers) {
-  const fs::path root = cdacn::testing::make_temp_dir("cdacn-alg");
+  const cdacn::testing::TempDir tmp("cdacn-alg");
+  const fs::path root = tmp.path();
   const TrainConfig c = short_run();
   std::vector<std::int64_t> synced;
   TrainHooks hooks;
@@ -54,7 +49,6 @@ TEST(Algorithm2, TargetCopyHappensAfterIterationsCTwoCAndNoOthers) {
   };
   ASSERT_TRUE(train(c, (root / "run").string(), hooks).finished);
   EXPECT_EQ(synced, (std::vector<std::int64_t>{64, 128, 192, 256}));
-  fs::remove_all(root);
 }
 
 struct Executed {
@@ -66,7 +60,8 @@ struct Executed {
 // Every minibatch row is a transition that was executed: its action is the one sent to the
 // environment (epsilon-random or pi), with that step's reward and terminal flag.
 TEST(Algorithm2, ReplayStoresAndTheUpdateUsesTheExecutedAction) {
-  const fs::path root = cdacn::testing::make_temp_dir("cdacn-alg");
+  const cdacn::testing::TempDir tmp("cdacn-alg");
+  const fs::path root = tmp.path();
   TrainConfig c = short_run();
   c.exploration.eps_start = 0.5;  // both exploratory and greedy actions
   c.exploration.eps_end = 0.5;
@@ -92,7 +87,6 @@ TEST(Algorithm2, ReplayStoresAndTheUpdateUsesTheExecutedAction) {
   ASSERT_TRUE(train(c, (root / "run").string(), hooks).finished);
   EXPECT_GT(rows, 4000);
   EXPECT_EQ(unmatched, 0);
-  fs::remove_all(root);
 }
 
 // Bounce with one green block that ends the episode when broken, a paddle nearly as wide as the box
@@ -100,7 +94,8 @@ TEST(Algorithm2, ReplayStoresAndTheUpdateUsesTheExecutedAction) {
 // truncated. Replay keeps terminated = 1 only for the former, and the critic's target is the
 // bare reward exactly there.
 TEST(Algorithm2, TerminationEndsBootstrappingAndTruncationDoesNot) {
-  const fs::path root = cdacn::testing::make_temp_dir("cdacn-alg");
+  const cdacn::testing::TempDir tmp("cdacn-alg");
+  const fs::path root = tmp.path();
   TrainConfig c = short_run();
   c.run.env = "bounce";
   c.run.iterations = 800;
@@ -142,11 +137,11 @@ TEST(Algorithm2, TerminationEndsBootstrappingAndTruncationDoesNot) {
   ASSERT_GT(truncated_steps, 0) << "no episode was truncated: the test's setup is wrong";
   EXPECT_GT(terminal_rows, 0);
   EXPECT_GT(truncated_rows, 0);
-  fs::remove_all(root);
 }
 
 TEST(Algorithm2, EvaluationLengthDoesNotDisturbTraining) {
-  const fs::path root = cdacn::testing::make_temp_dir("cdacn-alg");
+  const cdacn::testing::TempDir tmp("cdacn-alg");
+  const fs::path root = tmp.path();
   TrainConfig a = short_run(), b = short_run();
   b.run.eval_steps = 7;
   ASSERT_TRUE(train(a, (root / "a").string()).finished);
@@ -154,7 +149,6 @@ TEST(Algorithm2, EvaluationLengthDoesNotDisturbTraining) {
   EXPECT_EQ(read_file(root / "a/episodes.csv"), read_file(root / "b/episodes.csv"));
   EXPECT_GE(lines_of(read_file(root / "a/episodes.csv")).size(), 2u);
   EXPECT_NE(read_file(root / "a/metrics.csv"), read_file(root / "b/metrics.csv"));
-  fs::remove_all(root);
 }
 
 std::vector<std::string> fields(const std::string& row) {
@@ -172,7 +166,8 @@ std::vector<std::string> fields(const std::string& row) {
 // the policy never changes, and the iteration-0 evaluation (which starts from the same state as
 // the first one) gives exactly the same figures as the evaluation at iteration 100.
 TEST(Algorithm2, TheFirstMetricsRowEvaluatesTheUntrainedPolicy) {
-  const fs::path root = cdacn::testing::make_temp_dir("cdacn-alg");
+  const cdacn::testing::TempDir tmp("cdacn-alg");
+  const fs::path root = tmp.path();
   TrainConfig c = short_run();
   c.replay.warmup = 1'000;  // never reached: no update
   ASSERT_TRUE(train(c, (root / "frozen").string()).finished);
@@ -191,7 +186,6 @@ TEST(Algorithm2, TheFirstMetricsRowEvaluatesTheUntrainedPolicy) {
   const auto learned = lines_of(read_file(root / "learning/metrics.csv"));
   EXPECT_EQ(fields(learned[1])[2], first[2]);  // the same untrained network (same seed)
   EXPECT_NE(fields(learned[2])[2], first[2]);
-  fs::remove_all(root);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 
 #include "core/error.hpp"
 #include "test_util.hpp"
+#include "train_util.hpp"
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
 #include "train/presets.hpp"
@@ -21,7 +22,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string temp_dir() { return cdacn::testing::make_temp_dir("cdacn-teacher"); }
 std::string read(const fs::path& p) { return cdacn::testing::read_file(p); }
 
 std::vector<std::string> last_row(const fs::path& csv) {
@@ -59,19 +59,16 @@ std::string write_demos(const std::string& dir, double torque = 0.5,
 }
 
 TrainConfig small(const std::string& demos) {
-  TrainConfig c = preset("quick");
-  c.run.iterations = 300;
-  c.run.eval_every = 100;
-  c.run.eval_steps = 50;
-  c.replay.warmup = 400;
-  c.exploration.eps_decay = 300;
-  c.run.checkpoint_every = 0;
+  TrainConfig c = cdacn::testing::short_run({.iterations = 300, .eval_every = 100,
+                                             .eval_steps = 50, .warmup = 400, .eps_decay = 300,
+                                             .checkpoint_every = 0});
   c.set("run.demonstrations", demos);
   return c;
 }
 
 TEST(TeacherTraining, PrefilledReplayLetsLearningStartAtOnce) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-teacher");
+  const std::string root = tmp.path().string();
   const std::string demos = write_demos(root);
   TrainConfig with = small(demos);
   ASSERT_TRUE(train(with, root + "/with").finished);
@@ -81,7 +78,6 @@ TEST(TeacherTraining, PrefilledReplayLetsLearningStartAtOnce) {
   without.replay.warmup = 100;
   ASSERT_TRUE(train(without, root + "/without").finished);
   EXPECT_EQ(last_row(root + "/without/metrics.csv")[10], "201");  // iterations 100..300
-  fs::remove_all(root);
 }
 
 // The demonstrations are replayed in an env of their own: the training env's episodes (their
@@ -90,7 +86,8 @@ TEST(TeacherTraining, PrefilledReplayLetsLearningStartAtOnce) {
 // same updates draw the same random numbers) have the same training episodes, byte for byte,
 // while what they learn differs.
 TEST(TeacherTraining, ReplayedDemonstrationsLeaveTheTrainingEnvUntouched) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-teacher");
+  const std::string root = tmp.path().string();
   TrainConfig a = small(write_demos(root, 0.5, {7u, 8u}, "a.jsonl"));
   TrainConfig b = small(write_demos(root, -0.5, {17u, 18u}, "b.jsonl"));
   for (TrainConfig* c : {&a, &b}) {
@@ -103,11 +100,11 @@ TEST(TeacherTraining, ReplayedDemonstrationsLeaveTheTrainingEnvUntouched) {
   EXPECT_EQ(std::count(episodes.begin(), episodes.end(), '\n'), 4);  // header + 3
   EXPECT_EQ(episodes, read(root + "/b/episodes.csv"));
   EXPECT_NE(read(root + "/a/metrics.csv"), read(root + "/b/metrics.csv"));
-  fs::remove_all(root);
 }
 
 TEST(TeacherTraining, MixingIsDeterministicChangesLearningAndResumesExactly) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-teacher");
+  const std::string root = tmp.path().string();
   const std::string demos = write_demos(root);
   TrainConfig mix = small(demos);
   mix.replay.demo_fraction = 0.25;
@@ -129,11 +126,11 @@ TEST(TeacherTraining, MixingIsDeterministicChangesLearningAndResumesExactly) {
   const std::string before = read(root + "/changed/metrics.csv");
   EXPECT_THROW(resume(root + "/changed"), Error);
   EXPECT_EQ(read(root + "/changed/metrics.csv"), before);
-  fs::remove_all(root);
 }
 
 TEST(TeacherTraining, BadDemonstrationSettingsAreErrors) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-teacher");
+  const std::string root = tmp.path().string();
   const std::string demos = write_demos(root);
   TrainConfig other_env = small(demos);
   other_env.run.env = "acrobot";
@@ -148,7 +145,6 @@ TEST(TeacherTraining, BadDemonstrationSettingsAreErrors) {
   // The path is stored absolute in config.toml, so a resume from elsewhere finds it.
   EXPECT_TRUE(fs::path(small(demos).run.demonstrations).is_absolute());
   EXPECT_NE(small(demos).to_toml().find("demonstrations = \"" + demos + "\""), std::string::npos);
-  fs::remove_all(root);
 }
 
 }  // namespace

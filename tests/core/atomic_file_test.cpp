@@ -143,7 +143,7 @@ TEST(AtomicFile, TemporaryThatCannotBeCreatedKeepsTheOldTarget) {
 
 // A device that fails every write (/dev/full) behind a file descriptor: the first failed
 // write is remembered and commit() reports it with the system's reason. (A real full disk is
-// tests/file_io_test.cpp, FullDisk.)
+// tests/core/file_io_test.cpp, FullDisk.)
 TEST(AtomicFile, FailedWritesAreReportedAtCommitWithTheReason) {
   if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
   const int fd = ::open("/dev/full", O_WRONLY);

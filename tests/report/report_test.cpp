@@ -37,19 +37,7 @@ using cdacn::Error;
 
 namespace {
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "cdacn_report_XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using cdacn::testing::TempDir;  // removed however the test ends
 
 void write(const fs::path& p, const std::string& text) {
   fs::create_directories(p.parent_path());

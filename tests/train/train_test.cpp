@@ -16,6 +16,8 @@
 
 #include "core/error.hpp"
 #include "env/registry.hpp"
+#include "test_util.hpp"
+#include "train_util.hpp"
 #include "train/config_file.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
@@ -27,12 +29,6 @@ namespace cdacn::train {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string temp_dir() {
-  std::string tmpl = (fs::temp_directory_path() / "cdacn-train-XXXXXX").string();
-  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-  return tmpl;
-}
 
 std::string read(const fs::path& p) {
   std::ifstream is(p);
@@ -59,16 +55,11 @@ std::vector<std::string> csv_fields(const std::string& row) {
 
 // A tiny pendulum run: 600 iterations, evaluations every 200.
 TrainConfig tiny(const std::string& rule = "G", bool consolidated = true) {
-  TrainConfig c = preset("quick");
+  TrainConfig c = cdacn::testing::short_run({.iterations = 600, .eval_every = 200,
+                                             .eval_steps = 50, .warmup = 64, .batch_size = 32,
+                                             .eps_decay = 400, .target_period = 100});
   c.learner.rule = agent::parse_actor_rule(rule);
   c.net.consolidated = consolidated;
-  c.run.iterations = 600;
-  c.run.eval_every = 200;
-  c.run.eval_steps = 50;
-  c.replay.warmup = 64;
-  c.replay.batch_size = 32;
-  c.exploration.eps_decay = 400;
-  c.learner.target_period = 100;
   return c;
 }
 
@@ -170,7 +161,8 @@ TEST(TrainConfig, WarmupBelowBatchIsRejected) {
 }
 
 TEST(TrainConfig, TomlRoundTripAndErrors) {
-  const std::string dir = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string dir = tmp.path().string();
   TrainConfig a = tiny("S", false);
   a.env_settings = {{"max_episode_steps", "150"}};
   write(fs::path(dir) / "a.toml", a.to_toml());
@@ -197,11 +189,11 @@ TEST(TrainConfig, TomlRoundTripAndErrors) {
   expect_error("[agent]\nrule = [1, 2]\n", "expected a number, string or boolean");
   TrainConfig c;
   EXPECT_THROW(load_toml(c, dir + "/missing.toml"), Error);
-  fs::remove_all(dir);
 }
 
 TEST(Train, WritesConfigMetricsEpisodesAndModel) {
-  const std::string dir = temp_dir() + "/run";
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string dir = tmp.path().string() + "/run";
   const TrainConfig cfg = tiny();
   train(cfg, dir);
   const auto metrics = lines(read(fs::path(dir) / "metrics.csv"));
@@ -246,11 +238,11 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   EXPECT_THROW(load_run(dir), Error);
   fs::remove(fs::path(dir) / "model.pt");
   EXPECT_THROW(load_run(dir), Error);
-  fs::remove_all(fs::path(dir).parent_path());
 }
 
 TEST(Train, TrainReturnIsNanWhenNoEpisodeEndedSinceTheLastRow) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string root = tmp.path().string();
   TrainConfig c = tiny();
   c.run.iterations = 200;  // one 200-step pendulum episode
   c.run.eval_every = 100;
@@ -261,11 +253,11 @@ TEST(Train, TrainReturnIsNanWhenNoEpisodeEndedSinceTheLastRow) {
   EXPECT_EQ(csv_fields(rows[1])[6], "nan");
   EXPECT_EQ(csv_fields(rows[2])[6], "nan");
   EXPECT_LT(std::stod(csv_fields(rows[3])[6]), 0.0);  // the finished episode's (negative) return
-  fs::remove_all(root);
 }
 
 TEST(Train, SameSeedSameMetricsDifferentSeedDifferent) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string root = tmp.path().string();
   TrainConfig cfg = tiny("H");
   train(cfg, root + "/a");
   train(cfg, root + "/b");
@@ -275,11 +267,11 @@ TEST(Train, SameSeedSameMetricsDifferentSeedDifferent) {
   EXPECT_EQ(a, read(root + "/b/metrics.csv"));
   EXPECT_NE(a, read(root + "/c/metrics.csv"));
   EXPECT_EQ(read(root + "/a/episodes.csv"), read(root + "/b/episodes.csv"));
-  fs::remove_all(root);
 }
 
 TEST(Train, RefusesToOverwriteAndWritesNothingForABadConfig) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string root = tmp.path().string();
   write(root + "/keep.txt", "earlier result");
   EXPECT_THROW(train(tiny(), root), Error);
   EXPECT_EQ(read(root + "/keep.txt"), "earlier result");
@@ -288,11 +280,11 @@ TEST(Train, RefusesToOverwriteAndWritesNothingForABadConfig) {
   bad.replay.warmup = 1;
   EXPECT_THROW(train(bad, root + "/new"), Error);
   EXPECT_FALSE(fs::exists(root + "/new"));
-  fs::remove_all(root);
 }
 
 TEST(Train, AllEightVariantsRun) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string root = tmp.path().string();
   for (const char* rule : {"S", "TD", "G", "H"})
     for (bool consolidated : {true, false}) {
       TrainConfig c = tiny(rule, consolidated);
@@ -303,11 +295,11 @@ TEST(Train, AllEightVariantsRun) {
       ASSERT_NO_THROW(train(c, out)) << c.variant().to_string();
       EXPECT_EQ(lines(read(out + "/metrics.csv")).size(), 3u) << c.variant().to_string();
     }
-  fs::remove_all(root);
 }
 
 TEST(Train, PixelObservationsRunThroughTheConvTorso) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string root = tmp.path().string();
   TrainConfig c = tiny();
   c.run.observation = Observation::Pixels;
   c.run.iterations = 40;
@@ -319,7 +311,6 @@ TEST(Train, PixelObservationsRunThroughTheConvTorso) {
   train(c, root + "/px");
   const auto metrics = lines(read(root + "/px/metrics.csv"));
   EXPECT_EQ(metrics.size(), 4u);
-  fs::remove_all(root);
 }
 
 // The tiny config's learner for pendulum (3 observations, 1 action), networks from seed 0.
@@ -425,7 +416,8 @@ Ran run_cli(const std::string& args, const std::string& dir) {
 }
 
 TEST(TrainCli, BadConfigsAreOneLineErrorsAndCreateNothing) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string root = tmp.path().string();
   write(root + "/bad.toml", "[agent]\nrule = \"Q\"\n");
   for (const std::string& args : std::vector<std::string>{
            "--set agent.rule=X", "--set agent.actor_lr=0", "--set agent.batch_size=ten",
@@ -437,13 +429,13 @@ TEST(TrainCli, BadConfigsAreOneLineErrorsAndCreateNothing) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": " << r.err;
     EXPECT_FALSE(fs::exists(root + "/out")) << args;
   }
-  fs::remove_all(root);
 }
 
 // Errors that need the output directory or the demonstrations file come before the banner
 // and before --out is created.
 TEST(TrainCli, OutputAndDemonstrationErrorsComeBeforeAnythingIsPrintedOrMade) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string root = tmp.path().string();
   fs::create_directories(root + "/full");
   write(root + "/full/x", "earlier result");
   write(root + "/demos.jsonl", "{\"not\": \"a teacher file\"}\n");
@@ -458,11 +450,11 @@ TEST(TrainCli, OutputAndDemonstrationErrorsComeBeforeAnythingIsPrintedOrMade) {
     EXPECT_FALSE(fs::exists(root + "/out")) << args;
   }
   EXPECT_EQ(read(root + "/full/x"), "earlier result");
-  fs::remove_all(root);
 }
 
 TEST(TrainCli, TrainThenEvalPrintsBothFigures) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string root = tmp.path().string();
   const std::string quick_args =
       "--set run.iterations=300 --set run.eval_every=150 --set run.eval_steps=20 "
       "--set agent.warmup=64 --out " + root + "/run";
@@ -482,7 +474,6 @@ TEST(TrainCli, TrainThenEvalPrintsBothFigures) {
   EXPECT_LE(j["avg_reward"].get<double>(), 0.0);  // pendulum rewards are never positive
   r = run_cli("eval --run " + root + "/nowhere", root);
   EXPECT_EQ(r.status, 2);
-  fs::remove_all(root);
 }
 
 }  // namespace
@@ -545,7 +536,8 @@ TEST(TrainConfig, EachKeySetsTheFieldItsModuleReads) {
 }
 
 TEST(RunLog, ARunFromBeforeTheActionColumnsGoesOnInItsOwnLayout) {
-  const std::string dir = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string dir = tmp.path().string();
   MetricsRow row;
   row.iteration = 4;
   row.eval.mean_abs_action = 0.25;
@@ -574,11 +566,11 @@ TEST(RunLog, ARunFromBeforeTheActionColumnsGoesOnInItsOwnLayout) {
   write(fs::path(dir) / "metrics.csv", "iteration,reward\n");
   EXPECT_THROW(RunLog(dir, true), Error);
   EXPECT_THROW(RunLog::check_rows(dir, {{"metrics.csv", 17}}, -1, 0), Error);
-  fs::remove_all(dir);
 }
 
 TEST(RunLog, CutBackTouchesOnlyTheRunsLogs) {
-  const std::string dir = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-train");
+  const std::string dir = tmp.path().string();
   { RunLog log(dir, false); }
   const auto header = fs::file_size(fs::path(dir) / "metrics.csv");
   {
@@ -597,7 +589,6 @@ TEST(RunLog, CutBackTouchesOnlyTheRunsLogs) {
   EXPECT_THROW(RunLog::cut_back(dir, {{"../metrics.csv", 0}}), Error);
   EXPECT_EQ(read(fs::path(dir) / "other.txt"), "keep me");
   EXPECT_THROW(RunLog::cut_back(dir, {{"episodes.csv", 1'000'000}}), Error);  // longer than it is
-  fs::remove_all(dir);
 }
 
 TEST(LoopState, ProgressJsonRoundTripsEveryField) {

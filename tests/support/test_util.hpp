@@ -41,7 +41,9 @@ inline std::string read_file(const std::filesystem::path& p) {
   return ss.str();
 }
 
-// A temporary directory removed with everything in it when the object goes.
+// A temporary directory removed with everything in it when the object goes, however the test
+// ends (a failed ASSERT returns early; the destructor still runs). Every test that writes files
+// makes one of these: tests write only inside folders they made.
 class TempDir {
  public:
   explicit TempDir(const std::string& prefix = "cdacn-test") : path_(make_temp_dir(prefix)) {}
@@ -50,10 +52,17 @@ class TempDir {
   TempDir& operator=(const TempDir&) = delete;
   std::string file(const std::string& name) const { return (path_ / name).string(); }
   std::string write(const std::string& name, const std::string& text) const {
-    std::ofstream(file(name)) << text;
+    std::ofstream(file(name), std::ios::binary) << text;
     return file(name);
   }
   const std::filesystem::path& path() const { return path_; }
+  // The names of what it holds, in directory order.
+  std::vector<std::string> names() const {
+    std::vector<std::string> out;
+    for (const auto& e : std::filesystem::directory_iterator(path_))
+      out.push_back(e.path().filename().string());
+    return out;
+  }
 
  private:
   std::filesystem::path path_;

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -23,6 +24,7 @@
 #include "core/hash.hpp"
 #include "core/run_lock.hpp"
 #include "test_util.hpp"
+#include "train_util.hpp"
 #include "train/checkpoint.hpp"
 #include "train/config_file.hpp"
 #include "train/presets.hpp"
@@ -34,23 +36,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string temp_dir() { return cdacn::testing::make_temp_dir("cdacn-ckpt"); }
 std::string read(const fs::path& p) { return cdacn::testing::read_file(p); }
 
 // 900 pendulum iterations: episodes of 200 steps, evaluations every 150, so a stop at 430 is
 // mid-episode and mid-interval.
 TrainConfig small(const std::string& preset_name = "quick") {
-  TrainConfig c = preset(preset_name);
-  c.run.iterations = 900;
-  c.run.eval_every = 150;
-  c.run.eval_steps = 60;
-  c.replay.warmup = 100;
-  c.replay.batch_size = 32;
-  c.exploration.random_steps = std::min<std::int64_t>(c.exploration.random_steps, 100);
-  c.exploration.eps_decay = 600;
-  if (c.learner.target_period > 0) c.learner.target_period = 64;
-  c.run.checkpoint_every = 0;
-  return c;
+  return cdacn::testing::short_run({.iterations = 900, .eval_every = 150, .eval_steps = 60,
+                                    .warmup = 100, .batch_size = 32, .eps_decay = 600,
+                                    .target_period = 64, .random_steps_cap = 100,
+                                    .checkpoint_every = 0},
+                                   preset_name);
 }
 
 TrainHooks stop_at(std::int64_t iteration) {
@@ -77,7 +72,8 @@ void reseal(const fs::path& checkpoint, const std::string& name) {
 class Resume : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(Resume, StoppedAndResumedEqualsStraightThrough) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   const TrainConfig c = small(GetParam());
   ASSERT_TRUE(train(c, root + "/straight").finished);
 
@@ -95,7 +91,6 @@ TEST_P(Resume, StoppedAndResumedEqualsStraightThrough) {
   EXPECT_TRUE(fs::exists(root + "/resumed/model.pt"));
   EXPECT_FALSE(fs::exists(root + "/resumed/checkpoint"));  // removed once finished
   EXPECT_TRUE(resume(root + "/resumed").already_finished);
-  fs::remove_all(root);
 }
 
 // The thesis learner (epsilon, hard copies) and TD3 (OU-free Gaussian noise, twin critics,
@@ -103,7 +98,8 @@ TEST_P(Resume, StoppedAndResumedEqualsStraightThrough) {
 INSTANTIATE_TEST_SUITE_P(Presets, Resume, ::testing::Values("quick", "td3", "ddpg"));
 
 TEST(Resume, PixelRunResumesExactly) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   TrainConfig c = preset("acrobot-pixels");
   c.run.iterations = 120;
   c.run.eval_every = 40;
@@ -119,18 +115,16 @@ TEST(Resume, PixelRunResumesExactly) {
   EXPECT_FALSE(train(c, root + "/resumed", stop_at(73)).finished);
   ASSERT_TRUE(resume(root + "/resumed").finished);
   expect_same_results(root + "/straight", root + "/resumed");
-  fs::remove_all(root);
 }
 
 class BadCheckpoint : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = temp_dir();
+    root_ = tmp_.path().string();
     run_ = root_ + "/run";
     ASSERT_FALSE(train(small(), run_, stop_at(300)).finished);
     metrics_ = read(fs::path(run_) / "metrics.csv");
   }
-  void TearDown() override { fs::remove_all(root_); }
 
   // Resuming fails with a message containing `fragment`, and metrics.csv is untouched.
   void expect_refused(const std::string& fragment) {
@@ -145,6 +139,7 @@ class BadCheckpoint : public ::testing::Test {
   }
   fs::path ckpt(const std::string& name) const { return fs::path(run_) / "checkpoint" / name; }
 
+  const cdacn::testing::TempDir tmp_{"cdacn-ckpt"};  // removed however the test ends
   std::string root_, run_, metrics_;
 };
 
@@ -251,7 +246,8 @@ TEST_F(BadCheckpoint, AVersionOneManifestStillResumesCheckedBySize) {
 }
 
 TEST(Resume, AVersionOneCheckpointResumesExactly) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   ASSERT_TRUE(train(small(), root + "/straight").finished);
   const fs::path run = root + "/old";
   ASSERT_FALSE(train(small(), run.string(), stop_at(430)).finished);
@@ -262,7 +258,6 @@ TEST(Resume, AVersionOneCheckpointResumesExactly) {
       {"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
   ASSERT_TRUE(resume(run.string()).finished);
   expect_same_results(root + "/straight", run);
-  fs::remove_all(root);
 }
 
 TEST_F(BadCheckpoint, MissingManifest) {
@@ -311,7 +306,8 @@ void erase_from_progress(const fs::path& checkpoint, const std::string& key) {
 // A run made before agent.torso_update existed (its config.toml and checkpoint lack the key)
 // could only have been "summed": it resumes as "summed", exactly.
 TEST(Resume, ARunFromBeforeTheTorsoUpdateKeyResumesAsSummed) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   TrainConfig c = small();
   c.learner.torso_update = agent::TorsoUpdate::Summed;
   ASSERT_TRUE(train(c, root + "/straight").finished);
@@ -330,7 +326,6 @@ TEST(Resume, ARunFromBeforeTheTorsoUpdateKeyResumesAsSummed) {
   // A default run is "two-adam", so its results differ.
   ASSERT_TRUE(train(small(), root + "/two-adam").finished);
   EXPECT_NE(read(root + "/two-adam/metrics.csv"), read(run / "metrics.csv"));
-  fs::remove_all(root);
 }
 
 // Never a silent change of mode: a checkpoint that can only be "summed" does not resume a run
@@ -351,14 +346,15 @@ TEST_F(BadCheckpoint, CheckpointOfAnotherEnvironment) {
 }
 
 TEST(Resume, MissingOrNonRunDirectory) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   EXPECT_THROW(resume(root + "/nowhere"), Error);
   EXPECT_THROW(resume(root), Error);  // exists, no config.toml
-  fs::remove_all(root);
 }
 
 TEST(Checkpoint, SwapKeepsTheOldOneUntilTheNewOneIsComplete) {
-  const fs::path root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const fs::path root = tmp.path();
   EXPECT_FALSE(find_checkpoint(root).has_value());
   const auto fill_with = [](const std::string& text) {
     return [text](const fs::path& d) {
@@ -386,7 +382,6 @@ TEST(Checkpoint, SwapKeepsTheOldOneUntilTheNewOneIsComplete) {
   EXPECT_EQ(read(*find_checkpoint(root) / "state.pt"), "one");
   remove_checkpoints(root);
   EXPECT_FALSE(find_checkpoint(root).has_value());
-  fs::remove_all(root);
 }
 
 // The real binary: SIGKILL in the middle (the last periodic checkpoint is used) and SIGTERM
@@ -421,7 +416,8 @@ int run_cli(const std::string& args) {
 }
 
 TEST(ResumeCli, KilledOrTerminatedRunsResumeToTheSameResult) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   ASSERT_EQ(run_cli("train " + quick_args(root + "/straight")), 0);
 
   const pid_t killed = spawn(quick_args(root + "/killed"), root + "/killed.log");
@@ -452,7 +448,6 @@ TEST(ResumeCli, KilledOrTerminatedRunsResumeToTheSameResult) {
 
   EXPECT_EQ(run_cli("train --resume " + root + "/nowhere"), 2);
   EXPECT_EQ(run_cli("train --resume " + root + "/term --preset td3"), 2);  // exclusive
-  fs::remove_all(root);
 }
 
 // ---- A full disk (docs/training.md, "What a checkpoint guarantees") ----
@@ -479,10 +474,11 @@ TrainHooks fill_when(cdacn::testing::SmallDisk& disk, std::int64_t at) {
 class FullDisk : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    straight_root_ = temp_dir();
+    straight_tmp_ = std::make_unique<cdacn::testing::TempDir>("cdacn-ckpt");
+    straight_root_ = straight_tmp_->path().string();
     ASSERT_TRUE(train(on_disk(), straight_root_ + "/straight").finished);
   }
-  static void TearDownTestSuite() { fs::remove_all(straight_root_); }
+  static void TearDownTestSuite() { straight_tmp_.reset(); }
 
   // Trains on a disk that fills at `at`; expects an Error naming `fragment` and the reason;
   // frees the space, resumes and compares with the straight run.
@@ -505,8 +501,10 @@ class FullDisk : public ::testing::Test {
     EXPECT_NO_THROW(load_run(run));
   }
 
+  static std::unique_ptr<cdacn::testing::TempDir> straight_tmp_;
   static std::string straight_root_;
 };
+std::unique_ptr<cdacn::testing::TempDir> FullDisk::straight_tmp_;
 std::string FullDisk::straight_root_;
 
 TEST_F(FullDisk, WhileWritingConfig) {
@@ -558,7 +556,8 @@ TEST_F(FullDisk, WhileWritingTheModel) {
 
 // ---- One writer per run (core/run_lock.hpp) ----
 TEST(RunLock, ASecondTrainOnAHeldDirectoryIsRefusedBeforeItLooks) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   const std::string run = root + "/run";
   fs::create_directories(run);
   {
@@ -574,13 +573,13 @@ TEST(RunLock, ASecondTrainOnAHeldDirectoryIsRefusedBeforeItLooks) {
     EXPECT_NE(cdacn::testing::error_of([&] { resume(run); }).find("in use"), std::string::npos);
   }
   ASSERT_TRUE(resume(run).finished);
-  fs::remove_all(root);
 }
 
 // The real binary: a resume while another resume of the same run is paused mid-run is refused
 // with the holder's pid, and the run's logs hold each row once.
 TEST(ResumeCli, TwoResumesOfOneRunAtOnce) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   ASSERT_EQ(run_cli("train " + quick_args(root + "/straight")), 0);
   const std::string run = root + "/run";
   const std::string marker1 = root + "/first.paused";
@@ -608,7 +607,6 @@ TEST(ResumeCli, TwoResumesOfOneRunAtOnce) {
   waitpid(a, &st, 0);
   EXPECT_EQ(run_cli("train --resume " + run), 0);
   expect_same_results(root + "/straight", run);
-  fs::remove_all(root);
 }
 
 // SIGTERM on a full disk: the checkpoint cannot be written, which is said in one line with
@@ -616,7 +614,8 @@ TEST(ResumeCli, TwoResumesOfOneRunAtOnce) {
 TEST(ResumeCli, StoppedOnAFullDisk) {
   cdacn::testing::SmallDisk disk(64 << 20);
   if (!disk.mounted()) GTEST_SKIP() << disk.skip_reason();
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   ASSERT_EQ(run_cli("train " + quick_args(root + "/straight")), 0);
   const std::string run = disk.file("run");
   const std::string marker = root + "/paused";
@@ -636,13 +635,13 @@ TEST(ResumeCli, StoppedOnAFullDisk) {
   disk.free_up();
   EXPECT_EQ(run_cli("train --resume " + run), 0);
   expect_same_results(root + "/straight", run);
-  fs::remove_all(root);
 }
 
 // A model.pt that is not the one written is never loaded by eval (or video, which loads the
 // same way): one line, exit 2.
 TEST(ResumeCli, EvalRefusesAFlippedModel) {
-  const std::string root = temp_dir();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
   ASSERT_TRUE(train(small(), root + "/run").finished);
   const fs::path model = fs::path(root) / "run" / "model.pt";
   ASSERT_TRUE(fs::exists(checksum_sidecar(model)));
@@ -662,7 +661,6 @@ TEST(ResumeCli, EvalRefusesAFlippedModel) {
   fs::remove(checksum_sidecar(model));
   EXPECT_NE(cdacn::testing::error_of([&] { load_run(root + "/run"); }).find("has no checksum file"),
             std::string::npos);
-  fs::remove_all(root);
 }
 
 }  // namespace
