@@ -15,6 +15,7 @@ PACKAGES=(
   libssl-dev            # SHA-256 checksums of checkpoints and models (OpenSSL)
   libeigen3-dev         # the fused state learner's matrix products (src/nn/dense.cpp)
   libgtest-dev          # tests
+  clang-format          # the format check (scripts/check-format.sh, a test)
   libbenchmark-dev      # micro-benchmarks
   gnuplot-nox           # cdacn report: figures (PNG)
   python3-torch         # cdacn bench: the PyTorch-Python reference (bench/reference.py)

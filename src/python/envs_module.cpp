@@ -191,6 +191,21 @@ double time_steps(const std::string& name, const std::string& observation, std::
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// metrics.csv's column table (train/metrics_columns.hpp): the names, in file order, that a
+// training callback's dict and read_metrics use, with their meaning and kind.
+py::list metrics_column_list() {
+  py::list out;
+  for (const train::MetricsColumn& c : train::metrics_columns()) {
+    py::dict d;
+    d["name"] = std::string(c.name);
+    d["meaning"] = std::string(c.meaning);
+    d["integer"] = std::holds_alternative<std::int64_t>(c.value(train::MetricsRow{}));
+    d["in_legacy_layout"] = c.in_legacy_layout;
+    out.append(d);
+  }
+  return out;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_envs, m) {
@@ -211,20 +226,7 @@ PYBIND11_MODULE(_envs, m) {
   m.def("spec", [](const std::string& name, const Overrides& settings) {
     return spec_dict(env::env_spec(name, settings));
   });
-  // metrics.csv's column table (train/metrics_columns.hpp): the names, in file order, that a
-  // training callback's dict and read_metrics use.
-  m.def("metrics_columns", [] {
-    py::list out;
-    for (const train::MetricsColumn& c : train::metrics_columns()) {
-      py::dict d;
-      d["name"] = std::string(c.name);
-      d["meaning"] = std::string(c.meaning);
-      d["integer"] = std::holds_alternative<std::int64_t>(c.value(train::MetricsRow{}));
-      d["in_legacy_layout"] = c.in_legacy_layout;
-      out.append(d);
-    }
-    return out;
-  });
+  m.def("metrics_columns", &metrics_column_list);
   m.def("time_steps", &time_steps, py::arg("name"), py::arg("observation"), py::arg("steps"),
         py::arg("seed") = 0);
 
