@@ -88,8 +88,7 @@ const bool registered = [] {
     benchmark::RegisterBenchmark(("EnvStep/" + info.name).c_str(), BM_EnvStep, info.name);
     benchmark::RegisterBenchmark(("EnvStepPixels/" + info.name).c_str(), BM_EnvStepPixels,
                                  info.name);
-    benchmark::RegisterBenchmark(("EnvRenderRgb/" + info.name).c_str(), BM_EnvRenderRgb,
-                                 info.name)
+    benchmark::RegisterBenchmark(("EnvRenderRgb/" + info.name).c_str(), BM_EnvRenderRgb, info.name)
         ->Unit(benchmark::kMicrosecond);
   }
   return true;

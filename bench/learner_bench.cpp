@@ -36,8 +36,7 @@ void BM_Act(benchmark::State& state, const std::string& observation, const std::
   cdacn::train::configure_compute(c);
   const auto spec = cdacn::env::env_spec(c.run.env, c.env_settings);
   const std::int64_t obs_dim = static_cast<std::int64_t>(spec.observation.size());
-  cdacn::agent::Learner learner(c.net_config(obs_dim, spec.action_dim),
-                                c.learner_config());
+  cdacn::agent::Learner learner(c.net_config(obs_dim, spec.action_dim), c.learner_config());
   const auto x = c.pixels() ? torch::randint(0, 256, {1, c.net.frames, 84, 84}, torch::kUInt8)
                             : torch::randn({1, obs_dim});
   const auto act = [&] {
@@ -53,10 +52,10 @@ const bool registered = [] {
   for (const char* obs : {"pixels", "state"})
     for (const char* variant : {"C-DACN-G", "DACN-G"})
       for (bool all : {false, true})
-        benchmark::RegisterBenchmark((std::string("Act/") + obs + "/" + variant + "/" +
-                                      (all ? "all-torsos" : "actor-path"))
-                                         .c_str(),
-                                     BM_Act, std::string(obs), std::string(variant), all)
+        benchmark::RegisterBenchmark(
+            (std::string("Act/") + obs + "/" + variant + "/" + (all ? "all-torsos" : "actor-path"))
+                .c_str(),
+            BM_Act, std::string(obs), std::string(variant), all)
             ->ArgName("threads")
             ->Arg(1)
             ->Arg(2)
@@ -64,9 +63,8 @@ const bool registered = [] {
             ->Unit(benchmark::kMicrosecond);
   for (const char* obs : {"pixels", "state"})
     for (const char* variant : {"C-DACN-G", "DACN-G"})
-      benchmark::RegisterBenchmark(
-          (std::string("LearnerIteration/") + obs + "/" + variant).c_str(), BM_LearnerIteration,
-          std::string(obs), std::string(variant))
+      benchmark::RegisterBenchmark((std::string("LearnerIteration/") + obs + "/" + variant).c_str(),
+                                   BM_LearnerIteration, std::string(obs), std::string(variant))
           ->ArgName("threads")
           ->Arg(1)
           ->Arg(2)

@@ -17,9 +17,9 @@ torch::Tensor delta_td(const torch::Tensor& delta_c, const torch::Tensor& a,
                        const torch::Tensor& pi, double min_norm) {
   const torch::Tensor d = a - pi;
   const torch::Tensor norm = d.norm(2, /*dim=*/1, /*keepdim=*/true);
-  const torch::Tensor gain = torch::where((delta_c > 0) & (norm > min_norm),
-                                          delta_c / torch::clamp_min(norm, min_norm),
-                                          torch::zeros_like(delta_c));
+  const torch::Tensor gain =
+      torch::where((delta_c > 0) & (norm > min_norm), delta_c / torch::clamp_min(norm, min_norm),
+                   torch::zeros_like(delta_c));
   return gain * d;
 }
 

@@ -8,16 +8,16 @@
 namespace cdacn::agent {
 
 const Names<Exploration>& exploration_names() {
-  static const Names<Exploration> names("exploration",
-                                        {{"epsilon", Exploration::Epsilon},
-                                         {"gaussian", Exploration::Gaussian},
-                                         {"ou", Exploration::OrnsteinUhlenbeck}});
+  static const Names<Exploration> names("exploration", {{"epsilon", Exploration::Epsilon},
+                                                        {"gaussian", Exploration::Gaussian},
+                                                        {"ou", Exploration::OrnsteinUhlenbeck}});
   return names;
 }
 
 double ExplorationConfig::epsilon(std::int64_t t) const {
   if (t >= eps_decay) return eps_end;
-  return eps_start + (eps_end - eps_start) * static_cast<double>(t) / static_cast<double>(eps_decay);
+  return eps_start +
+         (eps_end - eps_start) * static_cast<double>(t) / static_cast<double>(eps_decay);
 }
 
 OrnsteinUhlenbeck::OrnsteinUhlenbeck(std::size_t dim, double theta, double sigma, double dt)
@@ -44,9 +44,12 @@ Explorer::Explorer(const ExplorationConfig& cfg, std::size_t action_dim)
     : cfg_(cfg), ou_(action_dim, cfg.ou_theta, cfg.sigma, cfg.ou_dt) {}
 
 bool Explorer::needs_policy(std::int64_t t, double epsilon, Rng& rng) {
-  if (t < cfg_.random_steps) random_ = true;
-  else if (cfg_.kind == Exploration::Epsilon) random_ = rng.uniform() < epsilon;
-  else random_ = false;
+  if (t < cfg_.random_steps)
+    random_ = true;
+  else if (cfg_.kind == Exploration::Epsilon)
+    random_ = rng.uniform() < epsilon;
+  else
+    random_ = false;
   return !random_;
 }
 
@@ -57,9 +60,7 @@ void Explorer::act(std::span<const double> greedy, Rng& rng, std::span<double> a
   }
   if (greedy.size() != action.size()) throw Error("explorer: greedy action has the wrong size");
   switch (cfg_.kind) {
-    case Exploration::Epsilon:
-      std::copy(greedy.begin(), greedy.end(), action.begin());
-      return;
+    case Exploration::Epsilon: std::copy(greedy.begin(), greedy.end(), action.begin()); return;
     case Exploration::Gaussian:
       for (std::size_t i = 0; i < action.size(); ++i)
         action[i] = std::clamp(greedy[i] + cfg_.sigma * rng.normal(), -1.0, 1.0);

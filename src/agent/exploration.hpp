@@ -35,7 +35,7 @@ class OrnsteinUhlenbeck {
   const std::vector<double>& sample(Rng& rng);  // advances one step, returns x
   void reset() { x_.assign(x_.size(), 0.0); }   // at each episode start
   const std::vector<double>& state() const { return x_; }
-  void set_state(std::span<const double> x);     // for checkpoints; Error on a wrong length
+  void set_state(std::span<const double> x);  // for checkpoints; Error on a wrong length
 
  private:
   double theta_, sigma_, dt_;
@@ -49,7 +49,7 @@ struct ExplorationConfig {
   double eps_start = 1.0;
   double eps_end = 0.0;
   std::int64_t eps_decay = 100'000;
-  double sigma = 0.1;     // gaussian std or OU sigma
+  double sigma = 0.1;  // gaussian std or OU sigma
   double ou_theta = 0.15;
   double ou_dt = 1.0;
   std::int64_t random_steps = 0;

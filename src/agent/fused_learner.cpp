@@ -111,9 +111,7 @@ void FusedLearner::size_buffers(std::int64_t rows) {
 }
 
 void FusedLearner::load_batch(const TrainBatch& b) {
-  const auto as_float = [](const torch::Tensor& t) {
-    return t.to(torch::kFloat32).contiguous();
-  };
+  const auto as_float = [](const torch::Tensor& t) { return t.to(torch::kFloat32).contiguous(); };
   const torch::Tensor obs = as_float(b.obs), action = as_float(b.action),
                       reward = as_float(b.reward), next_obs = as_float(b.next_obs),
                       terminated = as_float(b.terminated);
@@ -132,17 +130,17 @@ void FusedLearner::load_batch(const TrainBatch& b) {
 
 UpdateStats FusedLearner::update(const TrainBatch& b, bool with_actor) {
   load_batch(b);
-  critic_target();                          // step 4, eq. (1)
-  UpdateStats stats = critic_forward();     // step 5
+  critic_target();                       // step 4, eq. (1)
+  UpdateStats stats = critic_forward();  // step 5
   stats.actor_updated = with_actor;
-  critic_backward();                        // d L_C, as far as the torso
+  critic_backward();  // d L_C, as far as the torso
   if (with_actor) {
     const torch::Tensor delta_a = actor_direction();  // eq. (2)-(5)
     actor_loss_gradient(data(delta_a), stats);        // step 6's loss
     actor_backward();                                 // d L_A, as far as the torso
   }
   torso_gradients(with_actor);
-  adam_steps(with_actor);                   // steps 6 and 7
+  adam_steps(with_actor);  // steps 6 and 7
   return stats;
 }
 
@@ -152,10 +150,9 @@ void FusedLearner::critic_target() {
   const Layers& l = target_layers_;
   const float* s2 = next_obs_.data();
   const float* f = fused::torso_forward(l.torso, s2, rows_, slope_, target_torso_);
-  const float* fc = consolidated_
-                        ? f
-                        : fused::torso_forward(l.critic_torso, s2, rows_, slope_,
-                                               target_critic_torso_);
+  const float* fc =
+      consolidated_ ? f
+                    : fused::torso_forward(l.critic_torso, s2, rows_, slope_, target_critic_torso_);
   const float* next_a = fused::actor_forward(l, f, rows_, slope_, target_actor_);
   const float* next_q =
       fused::critic_forward(l, fc, next_a, rows_, features_, actions_, slope_, target_critic_);
@@ -173,8 +170,8 @@ UpdateStats FusedLearner::critic_forward() {
   f_actor_ = fused::torso_forward(l.torso, s, rows_, slope_, torso_);
   f_critic_ = consolidated_ ? f_actor_
                             : fused::torso_forward(l.critic_torso, s, rows_, slope_, critic_torso_);
-  const float* q_a = fused::critic_forward(l, f_critic_, action_.data(), rows_, features_,
-                                           actions_, slope_, critic_head_);
+  const float* q_a = fused::critic_forward(l, f_critic_, action_.data(), rows_, features_, actions_,
+                                           slope_, critic_head_);
   UpdateStats stats;
   double sum_sq = 0, sum_q = 0;
   for (std::int64_t i = 0; i < rows_; ++i) {
@@ -198,8 +195,7 @@ void FusedLearner::critic_backward() {
   for (std::int64_t i = 0; i < rows_; ++i) d_out_[i] = -((2.0f * delta_c_[i]) * inv_rows_);
   dense::backward_weight(d_out_.data(), critic_head_.h[0].data(), rows_, 1, hidden_,
                          grad_critic_.weight[c2].data(), grad_critic_.bias[c2].data());
-  dense::backward_input(d_out_.data(), rows_, 1, data(l.critic2.weight), hidden_,
-                        d_hidden_.data());
+  dense::backward_input(d_out_.data(), rows_, 1, data(l.critic2.weight), hidden_, d_hidden_.data());
   fused::leaky_backward(critic_head_.z[0].data(), critic_head_.z[0].size(), slope_,
                         d_hidden_.data());
   dense::backward_weight(d_hidden_.data(), critic_head_.input.data(), rows_, hidden_, in,
@@ -228,9 +224,9 @@ torch::Tensor FusedLearner::actor_direction() {
   in.q_a = wrap(critic_head_.h[1].data(), 1);
   in.delta_c = wrap(delta_c_.data(), 1);
   if (evaluates_q_at_pi())
-    in.q_pi = wrap(fused::critic_forward(l, f_critic_, pi, rows, features_, actions_, slope_,
-                                         critic_at_pi_),
-                   1);
+    in.q_pi = wrap(
+        fused::critic_forward(l, f_critic_, pi, rows, features_, actions_, slope_, critic_at_pi_),
+        1);
   if (takes_action_gradient()) {
     action_gradient();
     in.dq_da = wrap(dq_da_.data(), actions_);
@@ -287,8 +283,7 @@ void FusedLearner::actor_backward() {
                          grad_actor_.weight[a2].data(), grad_actor_.bias[a2].data());
   dense::backward_input(d_out_.data(), rows_, actions_, data(l.actor2.weight), hidden_,
                         d_hidden_.data());
-  fused::leaky_backward(actor_head_.z[0].data(), actor_head_.z[0].size(), slope_,
-                        d_hidden_.data());
+  fused::leaky_backward(actor_head_.z[0].data(), actor_head_.z[0].size(), slope_, d_hidden_.data());
   dense::backward_weight(d_hidden_.data(), f_actor_, rows_, hidden_, features_,
                          grad_actor_.weight[a1].data(), grad_actor_.bias[a1].data());
   if (actor_reaches_torso_)
@@ -337,8 +332,8 @@ void FusedLearner::torso_gradients(bool with_actor) {
     if (!from_critic && !from_actor) return;
     const std::size_t n = static_cast<std::size_t>(rows_ * features_);
     for (std::size_t k = 0; k < n; ++k)
-      d_critic_features_[k] = (from_critic ? d_critic_features_[k] : 0.0f) +
-                              (from_actor ? d_actor_features_[k] : 0.0f);
+      d_critic_features_[k] =
+          (from_critic ? d_critic_features_[k] : 0.0f) + (from_actor ? d_actor_features_[k] : 0.0f);
     // Into the critic's buffer: outside the split, an optimiser steps on the sum of both.
     torso_backward(l.torso, 0, torso_, d_critic_features_.data(), grad_critic_);
   }

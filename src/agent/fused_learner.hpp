@@ -105,8 +105,8 @@ class FusedLearner final : public UpdateBackend {
   Buffer obs_, action_, next_obs_, reward_, terminated_;  // the minibatch, in aligned memory
   const float* f_actor_ = nullptr;   // the online torso's features for the actor ...
   const float* f_critic_ = nullptr;  // ... and for the critic (the same when consolidated)
-  Buffer y_, delta_c_, dq_da_, d_out_, d_hidden_, d_input_,
-      d_critic_features_, d_actor_features_, grad_sum_;
+  Buffer y_, delta_c_, dq_da_, d_out_, d_hidden_, d_input_, d_critic_features_, d_actor_features_,
+      grad_sum_;
 };
 
 }  // namespace cdacn::agent

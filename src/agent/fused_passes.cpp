@@ -121,8 +121,8 @@ const float* critic_forward(const Layers& l, const float* f, const float* a, std
   dense::forward(p.input.data(), rows, in, data(l.critic1.weight), data(l.critic1.bias),
                  l.critic1.out, p.z[0].data());
   leaky(p.z[0].data(), p.z[0].size(), slope, p.h[0].data());
-  dense::forward(p.h[0].data(), rows, l.critic2.in, data(l.critic2.weight), data(l.critic2.bias),
-                 1, p.z[1].data());
+  dense::forward(p.h[0].data(), rows, l.critic2.in, data(l.critic2.weight), data(l.critic2.bias), 1,
+                 p.z[1].data());
   p.h[1] = p.z[1];
   return p.h[1].data();
 }
@@ -150,8 +150,10 @@ torch::optim::AdamParamState& adam_state(torch::optim::Adam& opt, const torch::T
     if (!t.defined() || t.scalar_type() != torch::kFloat32 || t.sizes() != p.sizes())
       throw Error("fused learner: an Adam state does not match its parameter's shape");
     if (!t.is_contiguous()) {
-      if (first) s.exp_avg(t.contiguous());
-      else s.exp_avg_sq(t.contiguous());
+      if (first)
+        s.exp_avg(t.contiguous());
+      else
+        s.exp_avg_sq(t.contiguous());
     }
   }
   return s;

@@ -92,8 +92,8 @@ Learner::Learner(const nn::NetConfig& net, const LearnerConfig& cfg)
 Learner::~Learner() = default;
 
 LearnerParts Learner::parts() {
-  return {*online_, *target_, actor_opt_, critic_opt_, online_->config(), cfg_, noise_rng_,
-          torso_in_both_};
+  return {*online_,          *target_, actor_opt_, critic_opt_,
+          online_->config(), cfg_,     noise_rng_, torso_in_both_};
 }
 
 Implementation Learner::implementation() const { return backend_->implementation(); }

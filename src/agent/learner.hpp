@@ -54,7 +54,7 @@ struct LearnerConfig {
   double target_noise = 0;         // std of the target-policy smoothing noise (0: none)
   double target_noise_clip = 0.5;  // the noise is clipped to [-c, c]
   double critic_weight_decay = 0;  // L2 penalty on the critic's parameters (Adam weight_decay)
-  double action_l2 = 0;  // > 0: step 6's loss gains action_penalty (not in the thesis)
+  double action_l2 = 0;            // > 0: step 6's loss gains action_penalty (not in the thesis)
   std::uint64_t seed = 0;          // of the smoothing noise
   Precision precision = Precision::FP32;
   Implementation implementation = Implementation::Auto;
@@ -107,8 +107,7 @@ torch::Tensor action_penalty(const torch::Tensor& pi, double coefficient);
 // delta_a and actor_loss only with the actor's step; q_pi (Q(s, pi(s))) and dq_da (dQ/da at
 // a = pi(s)) only for the rules that read them (needs_q_at_pi, needs_action_gradient).
 struct UpdateTerms {
-  torch::Tensor y, q_a, q2_a, pi, q_pi, dq_da, delta_c, delta_c2, delta_a, critic_loss,
-      actor_loss;
+  torch::Tensor y, q_a, q2_a, pi, q_pi, dq_da, delta_c, delta_c2, delta_a, critic_loss, actor_loss;
 };
 
 class UpdateBackend;

@@ -10,7 +10,7 @@ struct ReplayConfig {
   std::int64_t capacity = 100'000;  // transitions kept (the oldest are overwritten)
   std::int64_t batch_size = 32;     // b, transitions per update
   std::int64_t warmup = 32;         // transitions in replay before the first update
-  double demo_fraction = 0;         // share of each minibatch from the demonstrations (0: prefill only)
+  double demo_fraction = 0;  // share of each minibatch from the demonstrations (0: prefill only)
 };
 
 }  // namespace cdacn::agent

@@ -10,7 +10,8 @@ namespace cdacn::agent::replay_file {
 namespace {
 constexpr char kMagic[8] = {'C', 'D', 'A', 'C', 'N', 'R', 'P', 'M'};
 constexpr std::uint32_t kVersion = 1;
-constexpr std::uint32_t kByteOrder = 0x01020304;  // native order; another machine's reads 0x04030201
+constexpr std::uint32_t kByteOrder =
+    0x01020304;  // native order; another machine's reads 0x04030201
 }  // namespace
 
 const char* element_name(std::uint32_t code) {
@@ -46,8 +47,8 @@ void Writer::header(const Shape& shape, const Counters& c) {
   pod(kByteOrder);
   pod(shape.element_code);
   pod(shape.element_size);
-  for (std::int64_t v : {shape.capacity, shape.frame_size, shape.stack, shape.action_dim,
-                         shape.episode_reserve})
+  for (std::int64_t v :
+       {shape.capacity, shape.frame_size, shape.stack, shape.action_dim, shape.episode_reserve})
     pod(v);
   for (std::int64_t v : {c.frames_written, c.added, c.oldest, c.episode_first}) pod(v);
   pod(c.phase);
@@ -68,14 +69,13 @@ void Reader::raw(void* p, std::size_t n) {
 
 namespace {
 void validate_counters(const Counters& c, std::int64_t capacity) {
-  const bool ok =
-      c.phase <= 2 && c.frames_written >= 0 && c.added >= 0 && c.oldest >= 0 &&
-      c.oldest <= c.added && c.added - c.oldest <= capacity &&
-      // Every frame is an episode's first frame or the s' of a transition.
-      (c.phase == 0 ? (c.frames_written == 0 && c.added == 0 && c.oldest == 0 &&
-                       c.episode_first == 0)
-                    : (c.added < c.frames_written && c.episode_first >= 0 &&
-                       c.episode_first < c.frames_written));
+  const bool ok = c.phase <= 2 && c.frames_written >= 0 && c.added >= 0 && c.oldest >= 0 &&
+                  c.oldest <= c.added && c.added - c.oldest <= capacity &&
+                  // Every frame is an episode's first frame or the s' of a transition.
+                  (c.phase == 0 ? (c.frames_written == 0 && c.added == 0 && c.oldest == 0 &&
+                                   c.episode_first == 0)
+                                : (c.added < c.frames_written && c.episode_first >= 0 &&
+                                   c.episode_first < c.frames_written));
   if (!ok) throw Error("replay memory: corrupt checkpoint (inconsistent counters)");
 }
 }  // namespace

@@ -90,16 +90,15 @@ std::int64_t ReplayMemory<T>::bytes_for(std::int64_t capacity, std::int64_t fram
 }
 
 template <class T>
-ReplayMemory<T>::ReplayMemory(std::int64_t capacity, std::int64_t frame_size,
-                              std::int64_t stack, std::int64_t action_dim)
+ReplayMemory<T>::ReplayMemory(std::int64_t capacity, std::int64_t frame_size, std::int64_t stack,
+                              std::int64_t action_dim)
     : ReplayMemory(capacity, frame_size, stack, action_dim, default_episode_reserve(capacity)) {}
 
 template <class T>
-ReplayMemory<T>::ReplayMemory(std::int64_t capacity, std::int64_t frame_size,
-                              std::int64_t stack, std::int64_t action_dim,
-                              std::int64_t episode_reserve)
-    : capacity_((validate_sizes(capacity, frame_size, stack, action_dim, episode_reserve),
-                 capacity)),
+ReplayMemory<T>::ReplayMemory(std::int64_t capacity, std::int64_t frame_size, std::int64_t stack,
+                              std::int64_t action_dim, std::int64_t episode_reserve)
+    : capacity_(
+          (validate_sizes(capacity, frame_size, stack, action_dim, episode_reserve), capacity)),
       frame_size_(frame_size),
       stack_(stack),
       action_dim_(action_dim),
@@ -182,15 +181,20 @@ void ReplayMemory<T>::sample(Rng& rng, std::int64_t batch, Batch& out) const {
 
 template <class T>
 replay_file::Shape ReplayMemory<T>::shape() const {
-  return {replay_file::ElementCode<T>::value, static_cast<std::uint32_t>(sizeof(T)),
-          capacity_, frame_size_, stack_, action_dim_, reserve_};
+  return {replay_file::ElementCode<T>::value,
+          static_cast<std::uint32_t>(sizeof(T)),
+          capacity_,
+          frame_size_,
+          stack_,
+          action_dim_,
+          reserve_};
 }
 
 template <class T>
 void ReplayMemory<T>::save(std::ostream& os) const {
   replay_file::Writer w(os);
-  w.header(shape(), {frames_written_, added_, oldest_, episode_first_,
-                     static_cast<std::uint8_t>(phase_)});
+  w.header(shape(),
+           {frames_written_, added_, oldest_, episode_first_, static_cast<std::uint8_t>(phase_)});
   const std::size_t frame_bytes = static_cast<std::size_t>(frame_size_) * sizeof(T);
   for (std::int64_t g = first_held(); g < frames_written_; ++g) w.raw(frame(g), frame_bytes);
   for (std::int64_t t = oldest_; t < added_; ++t) {
@@ -228,7 +232,8 @@ void ReplayMemory<T>::load(std::istream& is) {
     const std::int64_t s = t % capacity_;
     tmp.start_[s] = r.pod<std::int64_t>();
     tmp.first_[s] = r.pod<std::int64_t>();
-    r.raw(tmp.action_.get() + s * action_dim_, static_cast<std::size_t>(action_dim_) * sizeof(float));
+    r.raw(tmp.action_.get() + s * action_dim_,
+          static_cast<std::size_t>(action_dim_) * sizeof(float));
     tmp.reward_[s] = r.pod<float>();
     tmp.terminated_[s] = r.pod<std::uint8_t>();
     tmp.validate_transition(t, previous_start);

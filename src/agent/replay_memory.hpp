@@ -70,11 +70,10 @@ class ReplayMemory {
                                       std::int64_t episode_reserve);
   // Bytes held by a memory of these sizes (what bytes() returns), computed without
   // allocating it. Error for sizes the constructor would refuse.
-  static std::int64_t bytes_for(std::int64_t capacity, std::int64_t frame_size,
-                                std::int64_t stack, std::int64_t action_dim,
-                                std::int64_t episode_reserve);
-  static std::int64_t bytes_for(std::int64_t capacity, std::int64_t frame_size,
-                                std::int64_t stack, std::int64_t action_dim);
+  static std::int64_t bytes_for(std::int64_t capacity, std::int64_t frame_size, std::int64_t stack,
+                                std::int64_t action_dim, std::int64_t episode_reserve);
+  static std::int64_t bytes_for(std::int64_t capacity, std::int64_t frame_size, std::int64_t stack,
+                                std::int64_t action_dim);
 
   // Error (one line, "replay memory: ...") for sizes out of range (docs/replay.md) or when
   // the buffers cannot be allocated.
@@ -153,10 +152,10 @@ class ReplayMemory {
   void validate_transition(std::int64_t t, std::int64_t previous_start) const;
 
   std::int64_t capacity_, frame_size_, stack_, action_dim_, reserve_, slots_;
-  std::unique_ptr<T[]> frames_;                 // slots_ x frame_size_
-  std::unique_ptr<std::int64_t[]> start_;       // per transition slot
+  std::unique_ptr<T[]> frames_;            // slots_ x frame_size_
+  std::unique_ptr<std::int64_t[]> start_;  // per transition slot
   std::unique_ptr<std::int64_t[]> first_;
-  std::unique_ptr<float[]> action_;             // capacity_ x action_dim_
+  std::unique_ptr<float[]> action_;  // capacity_ x action_dim_
   std::unique_ptr<float[]> reward_;
   std::unique_ptr<std::uint8_t[]> terminated_;  // 0 or 1
 

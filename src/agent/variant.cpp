@@ -66,7 +66,9 @@ Variant Variant::parse(std::string_view name) {
   if (const auto v = try_parse(name)) return *v;
   throw Error("unknown variant '" + std::string(name) +
               "' (expected C-DACN-<rule>, DACN-<rule>, [C-]DDPG[-<rule>] or [C-]TD3[-<rule>], "
-              "rule " + actor_rule_names().known(", ") + " (G not written for DDPG and TD3), "
+              "rule " +
+              actor_rule_names().known(", ") +
+              " (G not written for DDPG and TD3), "
               "optionally followed by -summed)");
 }
 

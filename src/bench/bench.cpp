@@ -11,8 +11,8 @@
 #include <memory>
 #include <thread>
 
-#include <nlohmann/json.hpp>
 #include <torch/torch.h>
+#include <nlohmann/json.hpp>
 
 #include "agent/learner.hpp"
 #include "agent/replay_memory.hpp"
@@ -56,16 +56,18 @@ std::int64_t action_dim_of(const train::TrainConfig& c) {
 // A replay memory of `n` transitions of random frames (uniform bytes) or states (standard
 // normal), uniform actions and normal rewards, in episodes of 200 transitions.
 template <class T>
-agent::ReplayMemory<T> filled_memory(std::int64_t n, std::int64_t frame_size,
-                                     std::int64_t stack, std::int64_t action_dim) {
+agent::ReplayMemory<T> filled_memory(std::int64_t n, std::int64_t frame_size, std::int64_t stack,
+                                     std::int64_t action_dim) {
   agent::ReplayMemory<T> m(n, frame_size, stack, action_dim);
   Rng rng(7);
   std::vector<T> frame(static_cast<std::size_t>(frame_size));
   std::vector<float> action(static_cast<std::size_t>(action_dim));
   const auto refill = [&] {
     for (T& x : frame) {
-      if constexpr (std::is_same_v<T, std::uint8_t>) x = static_cast<T>(rng.below(256));
-      else x = static_cast<T>(rng.normal());
+      if constexpr (std::is_same_v<T, std::uint8_t>)
+        x = static_cast<T>(rng.below(256));
+      else
+        x = static_cast<T>(rng.normal());
     }
   };
   refill();
@@ -139,9 +141,12 @@ struct SyntheticState : SyntheticLearner::State {
 }  // namespace
 
 SyntheticLearner::SyntheticLearner(const train::TrainConfig& c, std::int64_t memory) {
-  if (memory < c.replay.batch_size) throw Error("bench: the replay memory must hold at least a batch");
-  if (c.pixels()) s_ = std::make_unique<SyntheticState<std::uint8_t>>(c, memory);
-  else s_ = std::make_unique<SyntheticState<float>>(c, memory);
+  if (memory < c.replay.batch_size)
+    throw Error("bench: the replay memory must hold at least a batch");
+  if (c.pixels())
+    s_ = std::make_unique<SyntheticState<std::uint8_t>>(c, memory);
+  else
+    s_ = std::make_unique<SyntheticState<float>>(c, memory);
 }
 
 SyntheticLearner::~SyntheticLearner() = default;
@@ -150,8 +155,8 @@ void SyntheticLearner::run(std::int64_t iterations) {
   for (std::int64_t i = 0; i < iterations; ++i) s_->iteration();
 }
 
-std::vector<double> learner_rates(const train::TrainConfig& c, std::int64_t iterations,
-                                  int repeats, std::int64_t memory) {
+std::vector<double> learner_rates(const train::TrainConfig& c, std::int64_t iterations, int repeats,
+                                  std::int64_t memory) {
   check_counts(iterations, repeats);
   SyntheticLearner learner(c, memory);
   learner.run(5);  // warm-up: first-call allocations, oneDNN primitive creation
@@ -177,8 +182,8 @@ std::vector<double> training_rates(const train::TrainConfig& base, std::int64_t 
   c.run.checkpoint_every = 0;
   if (iterations <= c.replay.warmup)
     throw Error("bench: training iterations (" + std::to_string(iterations) +
-                ") must be more than the warm-up of one batch (" +
-                std::to_string(c.replay.warmup) + ")");
+                ") must be more than the warm-up of one batch (" + std::to_string(c.replay.warmup) +
+                ")");
   std::vector<double> rates;
   for (int r = 0; r < repeats; ++r) {
     const fs::path dir = fs::temp_directory_path() /
@@ -212,8 +217,7 @@ std::vector<double> act_latency_us(const train::TrainConfig& c, int calls, int r
   const auto env = env::make_env(c.run.env, c.env_settings);
   train::Observer obs(*env, c.pixels(), static_cast<int>(c.net.frames));
   obs.reset(0);
-  agent::Learner learner(c.net_config(obs.obs_dim(), env->spec().action_dim),
-                         c.learner_config());
+  agent::Learner learner(c.net_config(obs.obs_dim(), env->spec().action_dim), c.learner_config());
   const torch::Tensor x = obs.tensor();
   for (int i = 0; i < 10; ++i) learner.act(x);
   std::vector<double> out;
@@ -305,19 +309,25 @@ Reference parse_reference_output(const std::string& text) {
 }
 
 bool reference_supports(const train::TrainConfig& c) {
-  return c.learner.precision == agent::Precision::FP32 && !c.net.twin_critics && c.learner.tau == 0 && c.learner.policy_delay == 1 && c.learner.target_noise == 0 &&
-         c.learner.critic_weight_decay == 0 && c.net.routing == nn::TorsoRouting::Both && c.net.features == 256 &&
-         c.net.head_hidden == 128 && c.replay.batch_size == 32 && c.net.frames == 4;
+  return c.learner.precision == agent::Precision::FP32 && !c.net.twin_critics &&
+         c.learner.tau == 0 && c.learner.policy_delay == 1 && c.learner.target_noise == 0 &&
+         c.learner.critic_weight_decay == 0 && c.net.routing == nn::TorsoRouting::Both &&
+         c.net.features == 256 && c.net.head_hidden == 128 && c.replay.batch_size == 32 &&
+         c.net.frames == 4;
 }
 
 Reference run_reference(const std::string& python, const std::string& script,
-                        const train::TrainConfig& c, std::int64_t obs_dim,
-                        std::int64_t action_dim, std::int64_t iterations, int repeats) {
+                        const train::TrainConfig& c, std::int64_t obs_dim, std::int64_t action_dim,
+                        std::int64_t iterations, int repeats) {
   check_counts(iterations, repeats);
   Reference r;
   if (!reference_supports(c)) {
-    r.why = "the reference implements the thesis's variants in fp32 only (not " + c.variant().to_string() +
-            (c.learner.precision == agent::Precision::FP32 ? "" : " in " + agent::to_string(c.learner.precision)) + ")";
+    r.why = "the reference implements the thesis's variants in fp32 only (not " +
+            c.variant().to_string() +
+            (c.learner.precision == agent::Precision::FP32
+                 ? ""
+                 : " in " + agent::to_string(c.learner.precision)) +
+            ")";
     return r;
   }
   if (python.find('/') != std::string::npos && !fs::exists(python)) {
@@ -329,13 +339,27 @@ Reference run_reference(const std::string& python, const std::string& script,
     return r;
   }
   const std::vector<std::string> argv = {
-      python, script, "--observation", train::to_string(c.run.observation), "--arch",
-      c.net.consolidated ? "consolidated" : "separate", "--rule", agent::to_string(c.learner.rule),
+      python,
+      script,
+      "--observation",
+      train::to_string(c.run.observation),
+      "--arch",
+      c.net.consolidated ? "consolidated" : "separate",
+      "--rule",
+      agent::to_string(c.learner.rule),
       "--torso-update",
       agent::shared_torso_in_both_optimizers(c.net, c.learner.torso_update) ? "two-adam" : "summed",
-      "--obs-dim", std::to_string(obs_dim), "--action-dim", std::to_string(action_dim),
-      "--threads", std::to_string(c.resolved_threads()), "--iterations", std::to_string(iterations),
-      "--repeats", std::to_string(repeats), "--target-period",
+      "--obs-dim",
+      std::to_string(obs_dim),
+      "--action-dim",
+      std::to_string(action_dim),
+      "--threads",
+      std::to_string(c.resolved_threads()),
+      "--iterations",
+      std::to_string(iterations),
+      "--repeats",
+      std::to_string(repeats),
+      "--target-period",
       std::to_string(c.learner.target_period > 0 ? c.learner.target_period : 512)};
   // Its output and errors as one text (a traceback ends it), without a time limit: the
   // reference runs as long as the measurement takes.
@@ -360,8 +384,7 @@ Reference run_reference(const std::string& python, const std::string& script,
   return r;
 }
 
-double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
-                       std::int64_t action_dim) {
+double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim, std::int64_t action_dim) {
   // Multiply-adds per sample of each part of the networks, from the layer shapes the network
   // is built with (src/nn/layer_shapes.hpp). The parts are identical copies when there are
   // several torsos, so one is counted and multiplied below. A twin critic (TD3) is not
@@ -377,11 +400,11 @@ double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
   const bool two_backwards = agent::shared_torso_in_both_optimizers(c.net, c.learner.torso_update);
   const double torso_backwards = two_backwards ? 2 : torsos;
   const double per_sample =
-      2 * (torsos * torso + actor + critic)        // target and online forward
-      + (agent::needs_q_at_pi(c.learner.rule) ? critic : 0)            // Q(s, pi(s))
-      + (agent::needs_action_gradient(c.learner.rule) ? critic : 0)    // dQ/da at pi
-      + 2 * (actor + critic)                       // weight and input gradients of the heads
-      + torso_backwards * (2 * torso - first);     // torso gradients (no input gradient)
+      2 * (torsos * torso + actor + critic)                          // target and online forward
+      + (agent::needs_q_at_pi(c.learner.rule) ? critic : 0)          // Q(s, pi(s))
+      + (agent::needs_action_gradient(c.learner.rule) ? critic : 0)  // dQ/da at pi
+      + 2 * (actor + critic)                    // weight and input gradients of the heads
+      + torso_backwards * (2 * torso - first);  // torso gradients (no input gradient)
   return 2 * (per_sample * static_cast<double>(c.replay.batch_size) + torso + actor);  // + act
 }
 

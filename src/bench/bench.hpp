@@ -38,8 +38,8 @@ class SyntheticLearner {
 
 // Iterations/s of each repeat of `iterations` SyntheticLearner iterations (after 5 untimed
 // warm-up iterations).
-std::vector<double> learner_rates(const train::TrainConfig& c, std::int64_t iterations,
-                                  int repeats, std::int64_t memory = 5'000);
+std::vector<double> learner_rates(const train::TrainConfig& c, std::int64_t iterations, int repeats,
+                                  std::int64_t memory = 5'000);
 
 // Full training iterations/s with the real environment: `cdacn train` for `iterations`
 // iterations with epsilon 0 (every iteration acts with the network), updates from the 32nd
@@ -54,8 +54,7 @@ std::vector<double> act_latency_us(const train::TrainConfig& c, int calls, int r
 // Environment steps/s on one thread: step + observe() (render false) or step + the 84x84
 // grayscale render (render true), actions from a fixed table of uniform random actions,
 // finished episodes reset inside the timed loop.
-std::vector<double> env_rates(const std::string& env, bool render, std::int64_t steps,
-                              int repeats);
+std::vector<double> env_rates(const std::string& env, bool render, std::int64_t steps, int repeats);
 
 // Replay memory bytes per stored transition at `capacity` (what ReplayMemory::bytes_for
 // allocates, divided by capacity).
@@ -74,8 +73,8 @@ Reference parse_reference_output(const std::string& text);
 // Runs `python script --observation ... --threads N --iterations N --repeats N`. A missing
 // interpreter or script, a failed import or a failed run is reported in Reference::why.
 Reference run_reference(const std::string& python, const std::string& script,
-                        const train::TrainConfig& c, std::int64_t obs_dim,
-                        std::int64_t action_dim, std::int64_t iterations, int repeats);
+                        const train::TrainConfig& c, std::int64_t obs_dim, std::int64_t action_dim,
+                        std::int64_t iterations, int repeats);
 // The reference can only run the thesis's variants (one critic, hard target copies) in fp32.
 bool reference_supports(const train::TrainConfig& c);
 
@@ -84,8 +83,7 @@ bool reference_supports(const train::TrainConfig& c);
 // passes, Q(s, pi(s)) (and dQ/da for G and H), weight gradients of every layer and input
 // gradients of all but the first, and the act at batch 1. Elementwise work (activations,
 // Adam) is left out: it is under 1% for pixels.
-double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
-                       std::int64_t action_dim);
+double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim, std::int64_t action_dim);
 
 // One pass of one layer of the networks, run alone on random data at the minibatch size, in
 // the run's layout (channels-last convolutions when run.channels_last), with the kernels
@@ -95,11 +93,11 @@ double iteration_flops(const train::TrainConfig& c, std::int64_t obs_dim,
 // is the time the iteration would take if it were nothing but its layers, each as fast as
 // alone (docs/benchmarks.md, "Per layer").
 struct LayerTiming {
-  std::string layer;  // "torso.0" (the first torso layer), "actor.1", "critic.0", ...
-  std::string kind;   // "conv 8x8/4 4->64", "linear 3136->256"
-  std::string pass;   // "forward", "input gradient", "weight gradient"
-  double seconds = 0; // per call: the median over repeats of the mean over `calls`
-  double flops = 0;   // per call
+  std::string layer;   // "torso.0" (the first torso layer), "actor.1", "critic.0", ...
+  std::string kind;    // "conv 8x8/4 4->64", "linear 3136->256"
+  std::string pass;    // "forward", "input gradient", "weight gradient"
+  double seconds = 0;  // per call: the median over repeats of the mean over `calls`
+  double flops = 0;    // per call
   int per_iteration = 0;
 };
 // Error for calls or repeats < 1. A twin critic (TD3) is not counted, as in iteration_flops.

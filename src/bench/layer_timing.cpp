@@ -51,7 +51,9 @@ void time_layer(const nn::LayerShape& l, const std::string& name, std::int64_t b
     const torch::Tensor x =
         torch::rand({batch, l.in_channels, l.in_side, l.in_side}).contiguous(layout);
     const std::vector<std::int64_t> stride{l.stride, l.stride}, zero{0, 0}, one{1, 1};
-    const auto forward = [&] { return at::convolution(x, w, b, stride, zero, one, false, zero, 1); };
+    const auto forward = [&] {
+      return at::convolution(x, w, b, stride, zero, one, false, zero, 1);
+    };
     const torch::Tensor g = torch::randn_like(forward()).contiguous(layout);
     const auto backward = [&](std::array<bool, 3> mask) {
       return at::convolution_backward(g, x, w, std::vector<std::int64_t>{l.out_channels}, stride,
@@ -59,18 +61,25 @@ void time_layer(const nn::LayerShape& l, const std::string& name, std::int64_t b
     };
     add("forward", forwards, time_per_call(forward, calls, repeats));
     add("input gradient", input_gradients,
-        time_per_call([&] { return backward({true, false, false}); }, calls, repeats));
+        time_per_call(
+            [&] {
+              return backward({true, false, false});
+            },
+            calls, repeats));
     add("weight gradient", weight_gradients,
-        time_per_call([&] { return backward({false, true, true}); }, calls, repeats));
+        time_per_call(
+            [&] {
+              return backward({false, true, true});
+            },
+            calls, repeats));
     return;
   }
   const torch::Tensor x = torch::rand({batch, l.in_channels});
   const torch::Tensor g = torch::randn({batch, l.out_channels});
   add("forward", forwards, time_per_call([&] { return at::linear(x, w, b); }, calls, repeats));
   add("input gradient", input_gradients, time_per_call([&] { return g.mm(w); }, calls, repeats));
-  add("weight gradient", weight_gradients, time_per_call([&] {
-        return std::make_pair(g.t().mm(x), g.sum(0));
-      }, calls, repeats));
+  add("weight gradient", weight_gradients,
+      time_per_call([&] { return std::make_pair(g.t().mm(x), g.sum(0)); }, calls, repeats));
 }
 
 }  // namespace
@@ -85,8 +94,7 @@ std::vector<LayerTiming> layer_timings(const train::TrainConfig& c, std::int64_t
   // As iteration_flops counts: target and online forward of each torso; a shared torso trained
   // by both losses with two Adam updates is backpropagated once per loss.
   const int torsos = c.net.consolidated ? 1 : 2;
-  const bool two_backwards =
-      agent::shared_torso_in_both_optimizers(c.net, c.learner.torso_update);
+  const bool two_backwards = agent::shared_torso_in_both_optimizers(c.net, c.learner.torso_update);
   const int torso_backwards = two_backwards ? 2 : torsos;
   // Both learners evaluate Q(s, pi(s)) for the rules that read it (a third critic forward), and
   // for G and H backpropagate it to the action (a second input gradient of the critic head).

@@ -14,18 +14,22 @@ namespace {
 
 std::string si(double v) {
   char buf[32];
-  if (v >= 1e6) std::snprintf(buf, sizeof buf, "%.2f M", v / 1e6);
-  else if (v >= 1e4) std::snprintf(buf, sizeof buf, "%.1f k", v / 1e3);
-  else if (v >= 100) std::snprintf(buf, sizeof buf, "%.0f", v);
-  else std::snprintf(buf, sizeof buf, "%.1f", v);
+  if (v >= 1e6)
+    std::snprintf(buf, sizeof buf, "%.2f M", v / 1e6);
+  else if (v >= 1e4)
+    std::snprintf(buf, sizeof buf, "%.1f k", v / 1e3);
+  else if (v >= 100)
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+  else
+    std::snprintf(buf, sizeof buf, "%.1f", v);
   return buf;
 }
 
 // "<median> it/s  (median of <repeats>: <lowest> .. <highest>)"
 std::string summary(const std::vector<double>& v, const std::string& unit) {
   const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
-  return si(median(v)) + " " + unit + "  (median of " + std::to_string(v.size()) + ": " +
-         si(*lo) + " .. " + si(*hi) + ")";
+  return si(median(v)) + " " + unit + "  (median of " + std::to_string(v.size()) + ": " + si(*lo) +
+         " .. " + si(*hi) + ")";
 }
 
 void check_learner(const SectionInput& in) {
@@ -68,8 +72,11 @@ void layers(const SectionInput& in, SectionOutput& out) {
                   l.flops / l.seconds / 1e9, l.per_iteration);
     out.row("  " + l.layer + " " + l.kind + " " + l.pass, line);
     floor += l.seconds * l.per_iteration;
-    rows.push_back({{"layer", l.layer}, {"kind", l.kind}, {"pass", l.pass},
-                    {"seconds", l.seconds}, {"flops", l.flops},
+    rows.push_back({{"layer", l.layer},
+                    {"kind", l.kind},
+                    {"pass", l.pass},
+                    {"seconds", l.seconds},
+                    {"flops", l.flops},
                     {"per_iteration", l.per_iteration}});
   }
   const double m = out.learner_median;
@@ -150,9 +157,12 @@ void replay(const SectionInput& in, SectionOutput& out) {
 
 const std::vector<Section>& sections() {
   static const std::vector<Section> all = {
-      {"learner", check_learner, learner}, {"layers", nullptr, layers},
-      {"reference", nullptr, reference},   {"train", check_train, train},
-      {"act", nullptr, act},               {"env", nullptr, env},
+      {"learner", check_learner, learner},
+      {"layers", nullptr, layers},
+      {"reference", nullptr, reference},
+      {"train", check_train, train},
+      {"act", nullptr, act},
+      {"env", nullptr, env},
       {"replay", nullptr, replay},
   };
   return all;

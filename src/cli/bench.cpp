@@ -13,8 +13,8 @@
 #include <filesystem>
 #include <iostream>
 
-#include <nlohmann/json.hpp>
 #include <torch/utils.h>
+#include <nlohmann/json.hpp>
 
 #include "bench/bench.hpp"
 #include "bench/sections.hpp"
@@ -66,8 +66,7 @@ std::string utc_now() {
 
 std::string section_names(const std::string& separator) {
   std::string s;
-  for (const auto& section : bench::sections())
-    s += (s.empty() ? "" : separator) + section.name;
+  for (const auto& section : bench::sections()) s += (s.empty() ? "" : separator) + section.name;
   return s;
 }
 
@@ -99,8 +98,8 @@ void check_json_path(const std::string& path) {
   }
   if (fs::exists(path, ec))
     throw Error("--json: '" + path + "' already exists (refusing to overwrite)");
-  const fs::path parent = fs::path(path).parent_path().empty() ? fs::path(".")
-                                                               : fs::path(path).parent_path();
+  const fs::path parent =
+      fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
   if (!fs::is_directory(parent, ec))
     throw Error("--json: folder '" + parent.string() + "' of '" + path + "' does not exist");
   if (access(parent.c_str(), W_OK | X_OK) != 0)

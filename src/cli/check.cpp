@@ -42,8 +42,8 @@ int run(const CheckCommandOptions& o) {
 
 void add_check_command(CLI::App& app, int& status) {
   auto o = std::make_shared<CheckCommandOptions>();
-  auto* cmd = app.add_subcommand(
-      "check", "drive an environment with random actions and check its contract");
+  auto* cmd = app.add_subcommand("check",
+                                 "drive an environment with random actions and check its contract");
   add_env_options(*cmd, o->env);
   cmd->add_option("--steps", o->steps, "steps to run (default 100000)")->type_name("N");
   cmd->add_option("--render-every", o->render_every,

@@ -44,8 +44,8 @@ std::vector<double> parse_reals(std::string_view text, const std::string& where)
   std::size_t start = 0;
   while (true) {
     const std::size_t comma = text.find(',', start);
-    const std::string_view token =
-        text.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
+    const std::string_view token = text.substr(
+        start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
     values.push_back(parse_real(token, where + " value " + std::to_string(values.size() + 1)));
     if (comma == std::string_view::npos) break;
     start = comma + 1;
@@ -90,7 +90,9 @@ Overrides EnvOptions::overrides() const {
 }
 
 void add_env_options(CLI::App& cmd, EnvOptions& o) {
-  cmd.add_option("--env", o.env, "environment name (see 'cdacn envs')")->type_name("NAME")->required();
+  cmd.add_option("--env", o.env, "environment name (see 'cdacn envs')")
+      ->type_name("NAME")
+      ->required();
   cmd.add_option("--set", o.set, "override an environment setting (repeatable; see 'cdacn envs')")
       ->type_name("KEY=VALUE")
       ->allow_extra_args(false);

@@ -23,13 +23,13 @@ namespace cdacn::cli {
 
 namespace {
 
-using video::EpisodeSummary;
-using video::Policy;
-using video::View;
 using video::default_video_steps;
+using video::EpisodeSummary;
 using video::frame_delay_cs;
 using video::make_policy;
+using video::Policy;
 using video::record_episode;
+using video::View;
 
 struct DemoOptions {
   std::string out = "out/demo";
@@ -57,11 +57,10 @@ std::string demo_env(const env::EnvInfo& info, const std::filesystem::path& dir,
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   char line[512];
-  std::snprintf(line, sizeof line,
-                "%-18s %6lld steps  total reward %10.3f  mean %8.4f/step  %6.2f s  %s", 
-                info.name.c_str(), static_cast<long long>(s.steps), s.total_reward,
-                s.steps > 0 ? s.total_reward / static_cast<double>(s.steps) : 0.0, seconds,
-                gif_path.c_str());
+  std::snprintf(
+      line, sizeof line, "%-18s %6lld steps  total reward %10.3f  mean %8.4f/step  %6.2f s  %s",
+      info.name.c_str(), static_cast<long long>(s.steps), s.total_reward,
+      s.steps > 0 ? s.total_reward / static_cast<double>(s.steps) : 0.0, seconds, gif_path.c_str());
   return line;
 }
 
@@ -81,8 +80,8 @@ int run(const DemoOptions& o) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec || !std::filesystem::is_directory(dir))
-    throw Error("cannot create the output directory '" + o.out + "': " +
-                (ec ? ec.message() : std::string("not a directory")));
+    throw Error("cannot create the output directory '" + o.out +
+                "': " + (ec ? ec.message() : std::string("not a directory")));
   // A folder it cannot write to (read-only file system, immutable, no permission) is one error
   // before any environment runs, not one per environment. access() reports EROFS and an
   // immutable inode (EPERM) even to root.

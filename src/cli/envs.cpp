@@ -22,8 +22,10 @@ void print_env(const env::EnvInfo& info, std::ostream& out) {
     const env::EnvSpec s = info.spec({});
     out << "  action dim " << s.action_dim << " (in [-1, 1]), observation size "
         << s.observation.size() << " (" << joined(s.observation_names) << "), time limit ";
-    if (s.max_episode_steps > 0) out << s.max_episode_steps << " steps\n";
-    else out << "none\n";
+    if (s.max_episode_steps > 0)
+      out << s.max_episode_steps << " steps\n";
+    else
+      out << "none\n";
     out << "  physical state (--state): " << joined(s.physical_state_names) << "\n";
     out << "  pixels 84x84 gray, colour frame " << s.rgb_width << "x" << s.rgb_height << "\n";
   } catch (const Error& e) {

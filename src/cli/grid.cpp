@@ -80,8 +80,10 @@ grid::GridSpec make_spec(const GridOptions& o) {
   if (!o.observation.empty())
     s.observation = parse_name(train::observation_names(), o.observation, "--observation");
   // "none": only the baselines (e.g. to add them beside an existing thesis grid).
-  if (o.rules == "none") s.rules.clear();
-  else if (!o.rules.empty()) s.rules = parse_names(agent::actor_rule_names(), o.rules, "--rules");
+  if (o.rules == "none")
+    s.rules.clear();
+  else if (!o.rules.empty())
+    s.rules = parse_names(agent::actor_rule_names(), o.rules, "--rules");
   if (!o.arch.empty()) s.consolidated = parse_names(grid::architecture_names(), o.arch, "--arch");
   if (!o.baselines.empty()) s.baselines = split_list(o.baselines, "--baselines");
   if (!o.seed_list.empty()) {
@@ -125,13 +127,11 @@ void add_plan_options(CLI::App& cmd, GridOptions& o) {
                  default_or_others(train::observation_names(), d.observation));
   cmd.add_option("--rules", o.rules,
                  "comma-separated actor rules (default " + rules + "; none: only --baselines)");
-  cmd.add_option("--arch", o.arch,
-                 grid::architecture_names().known(",") + " (default both)");
+  cmd.add_option("--arch", o.arch, grid::architecture_names().known(",") + " (default both)");
   cmd.add_option("--baselines", o.baselines, "reference algorithms to add: ddpg,td3");
   cmd.add_option("--seeds", o.seeds,
                  "number of seeds, 0..K-1 (default " + std::to_string(d.seeds.size()) + ")");
-  cmd.add_option("--seed-list", o.seed_list, "explicit comma-separated seeds")
-      ->excludes("--seeds");
+  cmd.add_option("--seed-list", o.seed_list, "explicit comma-separated seeds")->excludes("--seeds");
   cmd.add_option("--set", o.set, "override for every run: section.key=value (repeatable)")
       ->allow_extra_args(false);
   cmd.add_option("--cpus", o.cpus, "CPU budget: sum of the runs' threads (default: all cores)");

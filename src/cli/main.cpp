@@ -15,8 +15,7 @@
 int main(int argc, char** argv) {
   using namespace cdacn::cli;
   std::ios::sync_with_stdio(false);  // rollout prints a line per step
-  CLI::App app{"cdacn: Consolidated Deep Actor Critic Networks in C++ (see docs/cli.md)",
-               "cdacn"};
+  CLI::App app{"cdacn: Consolidated Deep Actor Critic Networks in C++ (see docs/cli.md)", "cdacn"};
   app.require_subcommand(1);
   int status = kExitOk;
   add_envs_command(app, status);

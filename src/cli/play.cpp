@@ -24,8 +24,8 @@
 #include "cli/common.hpp"
 #include "core/error.hpp"
 #include "teach/demonstrations.hpp"
-#include "teach/terminal_game.hpp"
 #include "teach/teacher.hpp"
+#include "teach/terminal_game.hpp"
 
 namespace cdacn::cli {
 
@@ -79,7 +79,7 @@ class RawTerminal {
     raw.c_iflag &= ~static_cast<tcflag_t>(IXON | ICRNL);
     raw.c_cc[VMIN] = 0;
     raw.c_cc[VTIME] = 0;
-    struct sigaction sa{};
+    struct sigaction sa {};
     sa.sa_handler = on_stop_signal;  // no SA_RESTART: poll() returns at once
     sigemptyset(&sa.sa_mask);
     for (std::size_t i = 0; i < std::size(kStopSignals); ++i)
@@ -129,8 +129,8 @@ class RawTerminal {
   }
 
  private:
-  struct sigaction old_stop_[std::size(kStopSignals)] {};
-  struct sigaction old_crash_[std::size(kCrashSignals)] {};
+  struct sigaction old_stop_[std::size(kStopSignals)]{};
+  struct sigaction old_crash_[std::size(kCrashSignals)]{};
 };
 
 // Keys typed until `deadline` (false if the terminal closed or a stop signal came).
@@ -138,7 +138,8 @@ bool read_keys_until(Clock::time_point deadline, teach::KeyParser& parser,
                      std::vector<teach::Key>& keys) {
   char buf[256];
   while (!g_stop_signal) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
     pollfd p{STDIN_FILENO, POLLIN, 0};
     const int ready = poll(&p, 1, static_cast<int>(std::max<std::int64_t>(0, left.count())));
     if (ready < 0 && errno == EINTR) continue;
@@ -166,7 +167,8 @@ std::string episode_summary(const teach::DemoEpisode& ep, std::int64_t k, std::i
   std::snprintf(line, sizeof line, "episode %lld/%lld  seed %llu  return %10.4f  %lld steps%s",
                 static_cast<long long>(k), static_cast<long long>(n),
                 static_cast<unsigned long long>(ep.seed), ep.total_reward,
-                static_cast<long long>(ep.actions.size()), finished ? "" : " (quit: kept as played)");
+                static_cast<long long>(ep.actions.size()),
+                finished ? "" : " (quit: kept as played)");
   return line;
 }
 
@@ -190,8 +192,8 @@ PlaySettings settings_of(const PlayOptions& o, const EnvOptions& eo, const env::
   if (s.hold < 0 || s.hold > 10) throw Error("--hold: " + o.hold + " is outside [0, 10] seconds");
   if (o.steps.empty() && spec.max_episode_steps <= 0)
     throw Error(spec.name + " has no time limit: give --steps");
-  s.steps = o.steps.empty() ? spec.max_episode_steps
-                            : parse_integer(o.steps, "--steps", 1, 100'000'000);
+  s.steps =
+      o.steps.empty() ? spec.max_episode_steps : parse_integer(o.steps, "--steps", 1, 100'000'000);
   return s;
 }
 
@@ -199,8 +201,12 @@ PlaySettings settings_of(const PlayOptions& o, const EnvOptions& eo, const env::
 class Game {
  public:
   Game(env::Env& env, const PlaySettings& s, std::string out)
-      : env_(env), spec_(env.spec()), s_(s), out_(std::move(out)),
-        demos_(teach::demonstrations_for(env, "human")), recorder_(env, s.steps),
+      : env_(env),
+        spec_(env.spec()),
+        s_(s),
+        out_(std::move(out)),
+        demos_(teach::demonstrations_for(env, "human")),
+        recorder_(env, s.steps),
         controls_(teach::hold_steps_for(s.hold, s.fps)) {}
 
   // Plays until the episodes are done or the player quits (a key, Ctrl-C, a stop signal, the
@@ -266,9 +272,15 @@ class Game {
     std::string screen =
         (layout.stride != shown.stride || layout.cols != shown.cols) ? "\x1b[2J" : "";
     shown = layout;
-    teach::HudInfo hud{spec_.name, episode_ + 1, s_.episodes, recorder_.current().seed,
-                       static_cast<std::int64_t>(recorder_.current().actions.size()), s_.steps,
-                       recorder_.current().total_reward, action_, waiting_};
+    teach::HudInfo hud{spec_.name,
+                       episode_ + 1,
+                       s_.episodes,
+                       recorder_.current().seed,
+                       static_cast<std::int64_t>(recorder_.current().actions.size()),
+                       s_.steps,
+                       recorder_.current().total_reward,
+                       action_,
+                       waiting_};
     std::string status = teach::hud_line(hud);
     if (static_cast<int>(status.size()) > cols) status.resize(static_cast<std::size_t>(cols));
     screen += "\x1b[1;1H\x1b[0m" + status + "\x1b[K";
@@ -310,8 +322,7 @@ class Game {
 };
 
 int run(const PlayOptions& o) {
-  if (!isatty(STDIN_FILENO))
-    throw Error("play needs a terminal: standard input is not a terminal");
+  if (!isatty(STDIN_FILENO)) throw Error("play needs a terminal: standard input is not a terminal");
   if (!isatty(STDOUT_FILENO))
     throw Error("play needs a terminal: standard output is not a terminal");
   EnvOptions eo{o.env, o.set, o.seed};
@@ -347,7 +358,8 @@ void add_play_command(CLI::App& app, int& status) {
                   "seconds a key press keeps the paddle moving (default 0.1; 0: until space or "
                   "the other direction)")
       ->type_name("SECONDS");
-  cmd->add_option("--steps", o->steps, "at most this many steps per episode (default: the time limit)")
+  cmd->add_option("--steps", o->steps,
+                  "at most this many steps per episode (default: the time limit)")
       ->type_name("MAX");
   cmd->add_flag("--force", o->force, "overwrite an existing output file");
   cmd->callback([o, &status] { status = run(*o); });

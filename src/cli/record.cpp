@@ -27,8 +27,7 @@ struct RecordOptions {
 // The episode length: --steps, or the environment's time limit.
 std::int64_t episode_steps(const std::string& text, const env::EnvSpec& spec) {
   if (!text.empty()) return parse_integer(text, "--steps", 1, 100'000'000);
-  if (spec.max_episode_steps <= 0)
-    throw Error(spec.name + " has no time limit: give --steps");
+  if (spec.max_episode_steps <= 0) throw Error(spec.name + " has no time limit: give --steps");
   return spec.max_episode_steps;
 }
 
@@ -54,14 +53,16 @@ int run(const RecordOptions& o) {
                   static_cast<long long>(k + 1), static_cast<long long>(episodes),
                   static_cast<unsigned long long>(ep.seed), ep.total_reward,
                   static_cast<long long>(ep.actions.size()),
-                  last.terminated ? " (terminated)" : last.truncated ? " (time limit)" : "");
+                  last.terminated  ? " (terminated)"
+                  : last.truncated ? " (time limit)"
+                                   : "");
     std::cout << line << std::endl;
   }
   teach::write_demonstrations(d, o.out, o.force);
   std::cout << "wrote " << o.out << ": " << d.episodes.size() << " episodes, "
             << teach::total_steps(d) << " steps, mean return "
-            << teach::total_return(d) / static_cast<double>(d.episodes.size()) << " ("
-            << info.name << ", scripted teacher)\n";
+            << teach::total_return(d) / static_cast<double>(d.episodes.size()) << " (" << info.name
+            << ", scripted teacher)\n";
   return kExitOk;
 }
 
@@ -69,8 +70,8 @@ int run(const RecordOptions& o) {
 
 void add_record_command(CLI::App& app, int& status) {
   auto o = std::make_shared<RecordOptions>();
-  auto* cmd = app.add_subcommand(
-      "record", "record episodes of a scripted teacher as a demonstrations file");
+  auto* cmd = app.add_subcommand("record",
+                                 "record episodes of a scripted teacher as a demonstrations file");
   add_env_options(*cmd, o->env);
   cmd->add_option("--teacher", o->teacher, "who acts: scripted (the env's controller)")
       ->type_name("scripted");
@@ -79,7 +80,8 @@ void add_record_command(CLI::App& app, int& status) {
   cmd->add_option("--out", o->out, "the demonstrations file (JSON lines)")
       ->type_name("FILE")
       ->required();
-  cmd->add_option("--steps", o->steps, "at most this many steps per episode (default: the time limit)")
+  cmd->add_option("--steps", o->steps,
+                  "at most this many steps per episode (default: the time limit)")
       ->type_name("MAX");
   cmd->add_flag("--force", o->force, "overwrite an existing output file");
   cmd->callback([o, &status] { status = run(*o); });

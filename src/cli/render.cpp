@@ -16,15 +16,15 @@ namespace cdacn::cli {
 
 namespace {
 
-using video::EpisodeSummary;
-using video::Policy;
-using video::View;
 using video::default_video_steps;
+using video::EpisodeSummary;
 using video::frame_delay_cs;
 using video::kPolicies;
 using video::make_policy;
 using video::parse_view;
+using video::Policy;
 using video::record_episode;
+using video::View;
 using video::view_height;
 using video::view_names;
 using video::view_width;
@@ -58,9 +58,9 @@ int run(const RenderOptions& o) {
   if (!o.png.empty()) render::write_png(o.png, s.last_frame);
   gif.close();  // last, so a failed PNG leaves no GIF either
 
-  std::cout << "wrote " << o.out << ": " << gif.frames() << " frames " << s.last_frame.width
-            << "x" << s.last_frame.height << " at " << delay << " cs; " << info.name << ", "
-            << o.policy << " policy, seed " << seed << ", " << s.steps << " steps"
+  std::cout << "wrote " << o.out << ": " << gif.frames() << " frames " << s.last_frame.width << "x"
+            << s.last_frame.height << " at " << delay << " cs; " << info.name << ", " << o.policy
+            << " policy, seed " << seed << ", " << s.steps << " steps"
             << (s.ended ? " (episode ended)" : "") << ", total reward " << s.total_reward;
   if (!o.png.empty()) std::cout << "; last frame in " << o.png;
   std::cout << "\n";

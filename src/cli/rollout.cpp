@@ -60,8 +60,7 @@ std::vector<std::vector<double>> read_actions(const std::string& path, int actio
   return read_actions(in, path, action_dim, env_name);
 }
 
-void print_step(std::ostream& out, std::int64_t t, const env::Env& env,
-                const env::StepResult& r) {
+void print_step(std::ostream& out, std::int64_t t, const env::Env& env, const env::StepResult& r) {
   // ordered_json keeps the documented key order; doubles are printed in the shortest form
   // that parses back to the same bits.
   nlohmann::ordered_json j;

@@ -4,8 +4,8 @@
 #include <unistd.h>
 
 #include <atomic>
-#include <chrono>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -21,8 +21,8 @@
 #include "cli/common.hpp"
 #include "core/error.hpp"
 #include "env/registry.hpp"
-#include "train/observer.hpp"
 #include "train/config_file.hpp"
+#include "train/observer.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
@@ -74,14 +74,16 @@ std::optional<PausePoint> pause_point() {
   const auto colon = text.find(':');
   char* end = nullptr;
   const long long n = std::strtoll(text.c_str(), &end, 10);
-  if (colon == std::string::npos || end != text.c_str() + colon || n < 1 || colon + 1 == text.size())
+  if (colon == std::string::npos || end != text.c_str() + colon || n < 1 ||
+      colon + 1 == text.size())
     throw Error("CDACN_PAUSE_AT must be ITERATION:FILE (got '" + text + "')");
   return PausePoint{n, text.substr(colon + 1)};
 }
 
 void wait_for_signal(const std::string& marker) {
   const int fd = ::open(marker.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
-  if (fd >= 0) ::close(fd);
+  if (fd >= 0)
+    ::close(fd);
   else if (errno != EEXIST || !std::filesystem::is_regular_file(marker))
     throw Error("CDACN_PAUSE_AT: cannot create " + marker + " as a new regular file");
   const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(2);
@@ -105,7 +107,7 @@ train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
   };
   if (tty)
     hooks.on_progress = [total = cfg.run.iterations](std::int64_t t, double secs, double eps,
-                                                 const train::MetricsRow*) {
+                                                     const train::MetricsRow*) {
       char line[160];
       std::snprintf(line, sizeof line, "\r\033[Kiteration %lld/%lld  %.0f it/s  eps %.3f",
                     static_cast<long long>(t), static_cast<long long>(total),
@@ -156,10 +158,10 @@ int run_train(const TrainOptions& o) {
     std::cout << cfg.to_toml();
     return kExitOk;
   }
-  const std::string out =
-      !o.out.empty() ? o.out
-                     : "runs/" + o.preset + "-" + cfg.variant().to_string() + "-seed" +
-                           std::to_string(cfg.run.seed) + "-" + timestamp();
+  const std::string out = !o.out.empty()
+                              ? o.out
+                              : "runs/" + o.preset + "-" + cfg.variant().to_string() + "-seed" +
+                                    std::to_string(cfg.run.seed) + "-" + timestamp();
   train::TrainHooks hooks = console_hooks(cfg);
   // After the output directory is claimed: an error comes before anything is printed.
   hooks.on_start = [&] {
@@ -181,12 +183,17 @@ void run_eval(const EvalOptions& o) {
   const std::uint64_t seed = parse_seed(o.seed, "--seed");
   auto loaded = train::load_run(o.run);
   auto env = env::make_env(loaded.config.run.env, loaded.config.env_settings);
-  train::Observer observer(*env, loaded.config.pixels(), static_cast<int>(loaded.config.net.frames));
+  train::Observer observer(*env, loaded.config.pixels(),
+                           static_cast<int>(loaded.config.net.frames));
   const auto e = train::evaluate(*loaded.learner, observer, steps, seed);
-  nlohmann::json j = {{"run", o.run},           {"variant", loaded.config.variant().to_string()},
-                      {"env", loaded.config.run.env}, {"steps", steps},
-                      {"avg_reward", e.avg_reward}, {"avg_q", e.avg_q},
-                      {"episodes", e.episodes}, {"mean_abs_action", e.mean_abs_action},
+  nlohmann::json j = {{"run", o.run},
+                      {"variant", loaded.config.variant().to_string()},
+                      {"env", loaded.config.run.env},
+                      {"steps", steps},
+                      {"avg_reward", e.avg_reward},
+                      {"avg_q", e.avg_q},
+                      {"episodes", e.episodes},
+                      {"mean_abs_action", e.mean_abs_action},
                       {"saturated_fraction", e.saturated_fraction}};
   std::cout << j.dump() << '\n';
 }

@@ -22,14 +22,14 @@ namespace cdacn::cli {
 
 namespace {
 
+using video::default_video_steps;
 using video::EpisodeDriver;
 using video::EpisodeSummary;
-using video::Policy;
-using video::View;
-using video::default_video_steps;
 using video::frame_delay_cs;
 using video::parse_view;
+using video::Policy;
 using video::record_episode;
+using video::View;
 using video::view_height;
 using video::view_names;
 using video::view_width;
@@ -55,33 +55,34 @@ int run(const VideoOptions& o) {
   train::LoadedRun loaded = train::load_run(o.run);
   const auto env = env::make_env(loaded.config.run.env, loaded.config.env_settings);
   const env::EnvSpec& spec = env->spec();
-  const std::int64_t steps = o.steps.empty() ? default_video_steps(spec)
-                                             : parse_integer(o.steps, "--steps", 1, 1'000'000);
-  train::Observer observer(*env, loaded.config.pixels(), static_cast<int>(loaded.config.net.frames));
+  const std::int64_t steps =
+      o.steps.empty() ? default_video_steps(spec) : parse_integer(o.steps, "--steps", 1, 1'000'000);
+  train::Observer observer(*env, loaded.config.pixels(),
+                           static_cast<int>(loaded.config.net.frames));
   agent::Learner& learner = *loaded.learner;
   const Policy greedy = [&](const env::Env&, std::span<double> action) {
     const torch::Tensor a = learner.act(observer.tensor()).to(torch::kFloat64).contiguous();
     if (a.numel() != static_cast<std::int64_t>(action.size()))
-      throw Error("the model's action has " + std::to_string(a.numel()) + " values, " +
-                  spec.name + " takes " + std::to_string(action.size()));
+      throw Error("the model's action has " + std::to_string(a.numel()) + " values, " + spec.name +
+                  " takes " + std::to_string(action.size()));
     std::copy_n(a.data_ptr<double>(), action.size(), action.begin());
   };
-  const EpisodeDriver through_observer{
-      [&](std::uint64_t s) { observer.reset(s); },
-      [&](std::span<const double> a) { return observer.step(a); }};
+  const EpisodeDriver through_observer{[&](std::uint64_t s) { observer.reset(s); },
+                                       [&](std::span<const double> a) { return observer.step(a); }};
 
   prepare_output_file(o.out, o.force);
   const int delay = frame_delay_cs(spec);
   render::GifWriter gif(o.out, view_width(spec, view), view_height(spec, view), delay);
-  const EpisodeSummary s =
-      record_episode(*env, through_observer, greedy, seed, steps, view, gif);
+  const EpisodeSummary s = record_episode(*env, through_observer, greedy, seed, steps, view, gif);
   gif.close();
 
-  std::cout << "wrote " << o.out << ": " << gif.frames() << " frames " << s.last_frame.width
-            << "x" << s.last_frame.height << " at " << delay << " cs; " << loaded.config.variant().to_string()
-            << " (" << train::to_string(loaded.config.run.observation) << ") greedy in " << spec.name << ", seed "
-            << seed << ", " << s.steps << " steps" << (s.ended ? " (episode ended)" : "")
-            << ", total reward " << format_real(s.total_reward) << "\n";
+  std::cout << "wrote " << o.out << ": " << gif.frames() << " frames " << s.last_frame.width << "x"
+            << s.last_frame.height << " at " << delay << " cs; "
+            << loaded.config.variant().to_string() << " ("
+            << train::to_string(loaded.config.run.observation) << ") greedy in " << spec.name
+            << ", seed " << seed << ", " << s.steps << " steps"
+            << (s.ended ? " (episode ended)" : "") << ", total reward "
+            << format_real(s.total_reward) << "\n";
   return kExitOk;
 }
 

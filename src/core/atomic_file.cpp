@@ -41,13 +41,13 @@ void require_replaceable(const fs::path& path) {
               ", not a regular file (refusing to replace it)");
 }
 
-AtomicFile::AtomicFile(fs::path target) : target_(std::move(target)), tmp_(temporary_path(target_)) {
+AtomicFile::AtomicFile(fs::path target)
+    : target_(std::move(target)), tmp_(temporary_path(target_)) {
   require_replaceable(target_);
   // A leftover temporary (a killed writer's) is removed, never written through: unlink does
   // not follow a symbolic link, and O_EXCL | O_NOFOLLOW create a new file or fail.
   if (fs::symlink_status(tmp_).type() == fs::file_type::directory)
-    throw Error("cannot write '" + target_.string() + "': '" + tmp_.string() +
-                "' is a directory");
+    throw Error("cannot write '" + target_.string() + "': '" + tmp_.string() + "' is a directory");
   ::unlink(tmp_.c_str());
   fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd_ < 0)

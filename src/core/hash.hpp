@@ -1,10 +1,10 @@
 #pragma once
 // Two hashes. SHA-256 (OpenSSL's) is what proves a checkpoint file or a model.pt is the file
 // that was written (docs/training.md, "What a checkpoint guarantees"): any flipped byte,
-// truncation or swapped-in file changes it. FNV-1a 64 (Fowler-Noll-Vo), the one byte hash of the project: a resumed run compares the
-// fingerprint of its demonstrations file with the one its checkpoint stored (docs/training.md,
-// "Checkpoints and resume"), so the values must never change. Not cryptographic: it tells
-// "same file" from "edited file", nothing more.
+// truncation or swapped-in file changes it. FNV-1a 64 (Fowler-Noll-Vo), the one byte hash of the
+// project: a resumed run compares the fingerprint of its demonstrations file with the one its
+// checkpoint stored (docs/training.md, "Checkpoints and resume"), so the values must never change.
+// Not cryptographic: it tells "same file" from "edited file", nothing more.
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>

@@ -14,16 +14,19 @@ std::pair<std::string, std::string> parse_override(std::string_view text) {
   return {std::string(text.substr(0, eq)), std::string(text.substr(eq + 1))};
 }
 
-ParamSet& ParamSet::real(std::string name, double& field, double min, double max,
-                         std::string doc) {
+ParamSet& ParamSet::real(std::string name, double& field, double min, double max, std::string doc) {
   params_.push_back({std::move(name), std::move(doc), &field, min, max, {}});
   return *this;
 }
 
 ParamSet& ParamSet::integer(std::string name, std::int64_t& field, std::int64_t min,
                             std::int64_t max, std::string doc) {
-  params_.push_back({std::move(name), std::move(doc), &field, static_cast<double>(min),
-                     static_cast<double>(max), {}});
+  params_.push_back({std::move(name),
+                     std::move(doc),
+                     &field,
+                     static_cast<double>(min),
+                     static_cast<double>(max),
+                     {}});
   return *this;
 }
 
@@ -32,8 +35,8 @@ ParamSet& ParamSet::boolean(std::string name, bool& field, std::string doc) {
   return *this;
 }
 
-ParamSet& ParamSet::choice(std::string name, std::string& field,
-                           std::vector<std::string> choices, std::string doc) {
+ParamSet& ParamSet::choice(std::string name, std::string& field, std::vector<std::string> choices,
+                           std::string doc) {
   params_.push_back({std::move(name), std::move(doc), &field, 0, 0, std::move(choices)});
   return *this;
 }
@@ -62,10 +65,14 @@ ParamSet::Kind ParamSet::kind(std::string_view key) const {
   return std::visit(
       [](const auto& field) {
         using T = std::remove_pointer_t<std::decay_t<decltype(field)>>;
-        if constexpr (std::is_same_v<T, double>) return Kind::Real;
-        else if constexpr (std::is_same_v<T, std::int64_t>) return Kind::Integer;
-        else if constexpr (std::is_same_v<T, bool>) return Kind::Boolean;
-        else return Kind::Choice;
+        if constexpr (std::is_same_v<T, double>)
+          return Kind::Real;
+        else if constexpr (std::is_same_v<T, std::int64_t>)
+          return Kind::Integer;
+        else if constexpr (std::is_same_v<T, bool>)
+          return Kind::Boolean;
+        else
+          return Kind::Choice;
       },
       find(key).target);
 }
@@ -124,8 +131,7 @@ void ParamSet::set(std::string_view key, std::string_view value) {
           if (whole && ec == std::errc::result_out_of_range)
             throw Error(where + ": " + val + " is out of the range of a double (outside " +
                         range_text(p) + ")");
-          if (!whole || ec != std::errc())
-            throw Error(where + ": '" + val + "' is not a number");
+          if (!whole || ec != std::errc()) throw Error(where + ": '" + val + "' is not a number");
           if (!std::isfinite(v)) throw Error(where + ": value must be finite, got " + val);
           if (v < p.min || v > p.max)
             throw Error(where + ": " + val + " is outside " + range_text(p));
@@ -136,20 +142,24 @@ void ParamSet::set(std::string_view key, std::string_view value) {
           const bool whole = !val.empty() && end == val.data() + val.size();
           if (whole && ec == std::errc::result_out_of_range)
             throw Error(where + ": " + val + " is out of range (outside " + range_text(p) + ")");
-          if (!whole || ec != std::errc())
-            throw Error(where + ": '" + val + "' is not an integer");
+          if (!whole || ec != std::errc()) throw Error(where + ": '" + val + "' is not an integer");
           if (v < p.min || v > p.max)
             throw Error(where + ": " + val + " is outside " + range_text(p));
           *field = v;
         } else if constexpr (std::is_same_v<T, bool>) {
-          if (val == "true" || val == "1") *field = true;
-          else if (val == "false" || val == "0") *field = false;
-          else throw Error(where + ": '" + val + "' is not true or false");
+          if (val == "true" || val == "1")
+            *field = true;
+          else if (val == "false" || val == "0")
+            *field = false;
+          else
+            throw Error(where + ": '" + val + "' is not true or false");
         } else {
           for (const auto& c : p.choices)
             if (c == val) {
-              if constexpr (std::is_same_v<T, Enum>) field.set(val);
-              else *field = val;
+              if constexpr (std::is_same_v<T, Enum>)
+                field.set(val);
+              else
+                *field = val;
               return;
             }
           throw Error(where + ": '" + val + "' is not one of " + range_text(p));
@@ -167,11 +177,16 @@ std::string ParamSet::get(std::string_view key) const {
   return std::visit(
       [](const auto& field) -> std::string {
         using T = std::remove_pointer_t<std::decay_t<decltype(field)>>;
-        if constexpr (std::is_same_v<T, double>) return format_real(*field);
-        else if constexpr (std::is_same_v<T, std::int64_t>) return std::to_string(*field);
-        else if constexpr (std::is_same_v<T, bool>) return *field ? "true" : "false";
-        else if constexpr (std::is_same_v<T, Enum>) return field.get();
-        else return *field;
+        if constexpr (std::is_same_v<T, double>)
+          return format_real(*field);
+        else if constexpr (std::is_same_v<T, std::int64_t>)
+          return std::to_string(*field);
+        else if constexpr (std::is_same_v<T, bool>)
+          return *field ? "true" : "false";
+        else if constexpr (std::is_same_v<T, Enum>)
+          return field.get();
+        else
+          return *field;
       },
       p.target);
 }
@@ -181,8 +196,10 @@ nlohmann::json ParamSet::to_json() const {
   for (const auto& p : params_)
     std::visit(
         [&](const auto& field) {
-          if constexpr (std::is_same_v<std::decay_t<decltype(field)>, Enum>) j[p.name] = field.get();
-          else j[p.name] = *field;
+          if constexpr (std::is_same_v<std::decay_t<decltype(field)>, Enum>)
+            j[p.name] = field.get();
+          else
+            j[p.name] = *field;
         },
         p.target);
   return j;

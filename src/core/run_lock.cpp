@@ -43,8 +43,8 @@ RunLock::RunLock(const fs::path& run_dir, const char* what) {
   const fs::path file = run_dir / kFileName;
   fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd_ < 0)
-    throw Error("cannot lock " + std::string(what) + " '" + run_dir.string() + "': " +
-                file.string() + ": " + system_reason(errno));
+    throw Error("cannot lock " + std::string(what) + " '" + run_dir.string() +
+                "': " + file.string() + ": " + system_reason(errno));
   struct flock l = whole_file(F_WRLCK);
   if (::fcntl(fd_, F_OFD_SETLK, &l) != 0) {
     const int e = errno;
@@ -52,8 +52,8 @@ RunLock::RunLock(const fs::path& run_dir, const char* what) {
     ::close(fd_);
     fd_ = -1;
     if (e == EAGAIN || e == EACCES) throw Error(in_use(what, run_dir, pid));
-    throw Error("cannot lock " + std::string(what) + " '" + run_dir.string() + "': " +
-                system_reason(e));
+    throw Error("cannot lock " + std::string(what) + " '" + run_dir.string() +
+                "': " + system_reason(e));
   }
   const std::string pid = std::to_string(::getpid()) + "\n";
   // The pid is information for the refused, not the lock itself: a failure to record it

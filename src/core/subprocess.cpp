@@ -115,10 +115,14 @@ pid_t spawn(const std::string& program, const std::vector<std::string>& argv,
   if (!options.directory.empty())
     posix_spawn_file_actions_addchdir_np(&fa, options.directory.c_str());
   posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  if (options.capture_output) posix_spawn_file_actions_adddup2(&fa, out_fd[1], 1);
-  else posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  if (options.merge_error) posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  else posix_spawn_file_actions_adddup2(&fa, err_fd[1], 2);
+  if (options.capture_output)
+    posix_spawn_file_actions_adddup2(&fa, out_fd[1], 1);
+  else
+    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  if (options.merge_error)
+    posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  else
+    posix_spawn_file_actions_adddup2(&fa, err_fd[1], 2);
   std::vector<std::string> args = argv;
   std::vector<char*> cargs;
   for (auto& a : args) cargs.push_back(a.data());

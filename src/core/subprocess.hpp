@@ -12,10 +12,10 @@
 namespace cdacn {
 
 struct ProgramResult {
-  int exit_code = -1;      // the exit status, or 128 + signal
-  int signal = 0;          // the signal that ended it, 0 if it exited
+  int exit_code = -1;  // the exit status, or 128 + signal
+  int signal = 0;      // the signal that ended it, 0 if it exited
   bool timed_out = false;
-  std::string out, err;    // standard output and standard error
+  std::string out, err;  // standard output and standard error
 };
 
 struct ProgramOptions {

@@ -32,13 +32,13 @@ struct Box {
 
 struct EnvSpec {
   std::string name;
-  Box observation;            // bounds of the low-dimensional observation (observe())
+  Box observation;  // bounds of the low-dimensional observation (observe())
   std::vector<std::string> observation_names;
-  int action_dim = 1;         // actions live in [-1, 1]^action_dim
+  int action_dim = 1;                  // actions live in [-1, 1]^action_dim
   std::int64_t max_episode_steps = 0;  // time limit: reaching it truncates (never terminates)
   std::vector<std::string> physical_state_names;  // what physical_state() holds, in order
   int rgb_width = 0, rgb_height = 0;              // size of render_rgb()
-  nlohmann::json config;      // the resolved configuration (every constant)
+  nlohmann::json config;                          // the resolved configuration (every constant)
   // Every field: registry_test compares env_spec with a built env's spec through it, so a
   // field added later is compared too.
   bool operator==(const EnvSpec&) const = default;

@@ -14,10 +14,12 @@ namespace {
 template <class EnvT>
 EnvInfo entry(std::string name, std::string description, typename EnvT::Config preset,
               std::function<Controller(const Env&)> make_controller) {
-  return {std::move(name), std::move(description),
+  return {std::move(name),
+          std::move(description),
           [preset](const Overrides& o) { return build_env<EnvT>(preset, o); },
           [preset](const Overrides& o) { return build_spec<EnvT>(preset, o); },
-          [preset] { return describe_config(preset); }, std::move(make_controller)};
+          [preset] { return describe_config(preset); },
+          std::move(make_controller)};
 }
 
 }  // namespace

@@ -54,8 +54,7 @@ std::string plan_summary(const std::vector<GridRun>& runs, const std::string& gr
   return "cdacn grid: " + std::to_string(runs.size()) + " runs in " + grid + " (" +
          std::to_string(count[RunStatus::Finished]) + " finished, " +
          std::to_string(count[RunStatus::Interrupted]) + " to resume, " +
-         std::to_string(count[RunStatus::New]) + " new), up to " + std::to_string(cpus) +
-         " CPUs\n";
+         std::to_string(count[RunStatus::New]) + " new), up to " + std::to_string(cpus) + " CPUs\n";
 }
 
 std::string this_program() {

@@ -55,7 +55,7 @@ pid_t launch(const std::string& exe, const GridRun& run) {
   if (pid == 0) {
     prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (getppid() != parent) _exit(128 + SIGTERM);  // the grid died before prctl took effect
-    dup2(fd, STDOUT_FILENO);  // dup2 clears O_CLOEXEC on the copies
+    dup2(fd, STDOUT_FILENO);                        // dup2 clears O_CLOEXEC on the copies
     dup2(fd, STDERR_FILENO);
     close(fd);
     std::vector<char*> argv;

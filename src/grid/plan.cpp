@@ -44,7 +44,8 @@ TrainConfig base_config(const std::string& env, train::Observation kind) {
   };
   if (has(env + "-" + observation)) return preset(env + "-" + observation);
   if (!has(env + "-state"))
-    throw Error("grid: no preset for environment '" + env + "' (presets exist for acrobot, "
+    throw Error("grid: no preset for environment '" + env +
+                "' (presets exist for acrobot, "
                 "bounce, pendulum)");
   TrainConfig c = preset(env + "-state");
   c.run.observation = kind;
@@ -88,10 +89,11 @@ void add_run(std::vector<GridRun>& out, TrainConfig c, const GridSpec& spec,
     // run.learner existed reads as libtorch, and the grid's `auto` is LibTorch too wherever the
     // fused learner does not apply (pixels, bf16, TD3), so such a run resumes.
     if (!same_run(load_recorded_config(cfg.string()), c))
-      throw Error("grid: " + r.dir + " holds a run with another configuration than this grid's "
+      throw Error("grid: " + r.dir +
+                  " holds a run with another configuration than this grid's "
                   "(use another --out, or the same options as before)");
-    r.status = fs::exists(fs::path(r.dir) / "model.pt") ? RunStatus::Finished
-                                                          : RunStatus::Interrupted;
+    r.status =
+        fs::exists(fs::path(r.dir) / "model.pt") ? RunStatus::Finished : RunStatus::Interrupted;
   } else if (fs::exists(r.dir) && !fs::is_empty(r.dir)) {
     throw Error("grid: " + r.dir + " exists and is not a run directory");
   }

@@ -28,7 +28,7 @@ struct GridSpec {
   std::vector<bool> consolidated = architecture_names().values();
   std::vector<std::string> baselines;  // "ddpg", "td3"
   std::vector<std::int64_t> seeds{0};
-  Overrides overrides;                 // dotted --set applied to every run
+  Overrides overrides;  // dotted --set applied to every run
 };
 
 enum class RunStatus { New, Interrupted, Finished };
@@ -37,7 +37,7 @@ std::string to_string(RunStatus s);
 struct GridRun {
   std::string group, variant;  // "acrobot-pixels", "C-DACN-G"
   std::int64_t seed = 0;
-  std::string dir;             // GRID/group/variant/seed<k>
+  std::string dir;  // GRID/group/variant/seed<k>
   train::TrainConfig config;
   RunStatus status = RunStatus::New;
 };

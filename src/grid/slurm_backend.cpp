@@ -27,10 +27,9 @@ std::string first_line(const std::string& text) {
 
 // Slurm states in which a job still holds or will hold its run.
 bool active(const std::string& state) {
-  static const std::set<std::string> kActive{"PENDING",   "RUNNING",    "CONFIGURING",
-                                             "COMPLETING", "REQUEUED",   "REQUEUE_HOLD",
-                                             "REQUEUE_FED", "RESIZING",  "SUSPENDED",
-                                             "STAGE_OUT",  "SIGNALING"};
+  static const std::set<std::string> kActive{
+      "PENDING",     "RUNNING",  "CONFIGURING", "COMPLETING", "REQUEUED", "REQUEUE_HOLD",
+      "REQUEUE_FED", "RESIZING", "SUSPENDED",   "STAGE_OUT",  "SIGNALING"};
   return kActive.count(state) > 0;
 }
 
@@ -75,9 +74,9 @@ std::string submit_array(const std::vector<const GridRun*>& members, const std::
   int n = 0;
   while (fs::exists(slurm_dir(grid) / ("array-" + std::to_string(n) + ".sh"))) ++n;
   const fs::path script = slurm_dir(grid) / ("array-" + std::to_string(n) + ".sh");
-  write_file_atomically(script, slurm_batch_script(dirs, exe, absolute(script.string()),
-                                                   absolute(slurm_dir(grid).string()), threads,
-                                                   memory_mb, options));
+  write_file_atomically(
+      script, slurm_batch_script(dirs, exe, absolute(script.string()),
+                                 absolute(slurm_dir(grid).string()), threads, memory_mb, options));
   const auto r = run_program({"sbatch", "--parsable", script.string()});
   if (r.timed_out || r.exit_code != 0) {
     fs::remove(script, ec);  // nothing of a refused submission stays
@@ -96,8 +95,9 @@ bool any_given(const SlurmOptions& o) {
 
 void require_sbatch() {
   if (!find_on_path("sbatch"))
-    throw Error("--backend slurm: no sbatch on PATH (install Slurm's client, Debian's "
-                "slurm-client, or submit from a machine of the cluster)");
+    throw Error(
+        "--backend slurm: no sbatch on PATH (install Slurm's client, Debian's "
+        "slurm-client, or submit from a machine of the cluster)");
 }
 
 SlurmBackend::SlurmBackend(const SlurmOptions& options, std::ostream& log)
@@ -152,8 +152,7 @@ int SlurmBackend::submit_arrays(const std::vector<GridRun>& runs, const std::str
   int submitted = 0;
   for (const auto& [key, members] : groups) {
     std::vector<std::string> dirs;
-    const std::string id =
-        submit_array(members, grid, key.first, key.second, options_, exe, dirs);
+    const std::string id = submit_array(members, grid, key.first, key.second, options_, exe, dirs);
     AppendFile out(jobs_file(grid), false);
     for (std::size_t i = 0; i < dirs.size(); ++i)
       out.write(job_record_line(id + "_" + std::to_string(i), dirs[i]));

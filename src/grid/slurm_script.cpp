@@ -44,13 +44,16 @@ std::int64_t slurm_time_seconds(const std::string& text) {
   const auto dash = text.find('-');
   if (dash != std::string::npos) {
     const auto f = fields(text.substr(dash + 1));  // HH[:MM[:SS]]
-    seconds = number(text.substr(0, dash)) * 86400 + f[0] * 3600 +
-              (f.size() > 1 ? f[1] * 60 : 0) + (f.size() > 2 ? f[2] : 0);
+    seconds = number(text.substr(0, dash)) * 86400 + f[0] * 3600 + (f.size() > 1 ? f[1] * 60 : 0) +
+              (f.size() > 2 ? f[2] : 0);
   } else {
     const auto f = fields(text);
-    if (f.size() == 1) seconds = f[0] * 60;
-    else if (f.size() == 2) seconds = f[0] * 60 + f[1];
-    else seconds = f[0] * 3600 + f[1] * 60 + f[2];
+    if (f.size() == 1)
+      seconds = f[0] * 60;
+    else if (f.size() == 2)
+      seconds = f[0] * 60 + f[1];
+    else
+      seconds = f[0] * 3600 + f[1] * 60 + f[2];
   }
   if (seconds <= 0) throw Error(bad);
   return seconds;

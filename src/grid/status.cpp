@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 struct Progress {
   std::int64_t iteration = -1;
   double avg_reward = 0;
-  double rate = 0;  // iterations per second over the last two evaluations
+  double rate = 0;      // iterations per second over the last two evaluations
   std::string damaged;  // why metrics.csv cannot be read, if it cannot
 };
 
@@ -184,8 +184,8 @@ void print_grid_status(const std::string& grid, std::ostream& out, std::ostream&
     out << runs[i] << "  " << text << "\n";
   }
   out << runs.size() << " runs:";
-  for (const char* k : {"finished", "running", "queued", "stopped", "failed", "damaged",
-                        "not started"})
+  for (const char* k :
+       {"finished", "running", "queued", "stopped", "failed", "damaged", "not started"})
     if (totals[k]) out << " " << totals[k] << " " << k;
   out << "\n";
 }

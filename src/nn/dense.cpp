@@ -38,7 +38,7 @@ void backward_weight(const float* dy, const float* x, std::int64_t rows, std::in
 void backward_input_columns(const float* dy, std::int64_t rows, std::int64_t out, const float* w,
                             std::int64_t in, std::int64_t first, std::int64_t count, float* dx) {
   const Eigen::Map<const Matrix, 0, Eigen::OuterStride<>> columns(w + first, out, count,
-                                                                   Eigen::OuterStride<>(in));
+                                                                  Eigen::OuterStride<>(in));
   Map(dx, rows, count).noalias() = ConstMap(dy, rows, out) * columns;
 }
 

@@ -23,7 +23,7 @@ struct LayerShape {
   std::int64_t kernel = 1, stride = 1;             // Conv2d: square kernel, no padding
   std::int64_t in_side = 1, out_side = 1;          // Conv2d: square feature maps; Linear: 1
 
-  std::int64_t in_size() const { return in_channels * in_side * in_side; }    // per sample
+  std::int64_t in_size() const { return in_channels * in_side * in_side; }      // per sample
   std::int64_t out_size() const { return out_channels * out_side * out_side; }  // per sample
   // The torch weight's sizes: {out, in, k, k} (Conv2d) or {out, in} (Linear); bias {out}.
   std::vector<std::int64_t> weight_sizes() const;

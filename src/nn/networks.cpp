@@ -118,8 +118,10 @@ std::vector<torch::Tensor> ActorCriticImpl::actor_parameters() {
 std::vector<torch::Tensor> ActorCriticImpl::critic_parameters() {
   std::vector<torch::Tensor> ps;
   append(ps, *critic_);
-  if (!cfg_.consolidated) append(ps, *critic_torso_);
-  else if (cfg_.routing != TorsoRouting::ActorOnly) append(ps, *torso_);
+  if (!cfg_.consolidated)
+    append(ps, *critic_torso_);
+  else if (cfg_.routing != TorsoRouting::ActorOnly)
+    append(ps, *torso_);
   if (twin()) {
     append(ps, *critic2_);
     if (!cfg_.consolidated) append(ps, *critic2_torso_);
@@ -157,9 +159,8 @@ void ActorCriticImpl::copy_from(ActorCriticImpl& other) {
 
 void ActorCriticImpl::blend_from(ActorCriticImpl& other, double tau) {
   if (!(tau > 0 && tau <= 1)) throw Error("soft update: tau must be in (0, 1]");
-  for_each_parameter_pair(other, [tau](torch::Tensor& d, const torch::Tensor& s) {
-    d.mul_(1.0 - tau).add_(s, tau);
-  });
+  for_each_parameter_pair(
+      other, [tau](torch::Tensor& d, const torch::Tensor& s) { d.mul_(1.0 - tau).add_(s, tau); });
 }
 
 std::int64_t parameter_count(torch::nn::Module& m) {

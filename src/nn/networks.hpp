@@ -25,21 +25,22 @@ inline TorsoRouting parse_routing(std::string_view name) { return routing_names(
 inline std::string to_string(TorsoRouting r) { return routing_names().name(r); }
 
 struct NetConfig {
-  bool pixels = false;            // 4x84x84 uint8 frames (true) or a state vector (false)
-  std::int64_t frames = 4;        // stacked frames (pixels)
-  std::int64_t obs_dim = 0;       // state vector length (state)
+  bool pixels = false;       // 4x84x84 uint8 frames (true) or a state vector (false)
+  std::int64_t frames = 4;   // stacked frames (pixels)
+  std::int64_t obs_dim = 0;  // state vector length (state)
   std::int64_t action_dim = 1;
   bool consolidated = true;
-  bool twin_critics = false;      // a second critic (TD3's clipped double-Q)
+  bool twin_critics = false;  // a second critic (TD3's clipped double-Q)
   TorsoRouting routing = TorsoRouting::Both;
-  std::int64_t features = 256;    // torso output
+  std::int64_t features = 256;  // torso output
   std::int64_t head_hidden = 128;
   std::vector<std::int64_t> state_hidden{};  // extra hidden layers of the state torso
   double leaky_slope = 0.01;
   // Pixel input reordered to channels-last (NHWC) before the first conv, so oneDNN runs every
   // conv, forward and backward, without reordering (faster; docs/benchmarks.md). The same
   // maths; the sums are taken in another order, so results differ from NCHW in the last bits
-  // of fp32 (tests/agent/learner_test.cpp `ChannelsLastIsTheSameMathsAsNchw` bounds the difference).
+  // of fp32 (tests/agent/learner_test.cpp `ChannelsLastIsTheSameMathsAsNchw` bounds the
+  // difference).
   bool channels_last = true;
 
   int critics() const { return twin_critics ? 2 : 1; }
@@ -118,9 +119,9 @@ class ActorCriticImpl : public torch::nn::Module {
 
  private:
   NetConfig cfg_;
-  Torso torso_{nullptr};         // the actor's torso, or the shared one
-  Torso critic_torso_{nullptr};  // only when not consolidated
-  Torso critic2_torso_{nullptr}; // only when not consolidated and twin
+  Torso torso_{nullptr};          // the actor's torso, or the shared one
+  Torso critic_torso_{nullptr};   // only when not consolidated
+  Torso critic2_torso_{nullptr};  // only when not consolidated and twin
   ActorHead actor_{nullptr};
   CriticHead critic_{nullptr};
   CriticHead critic2_{nullptr};  // only with twin critics

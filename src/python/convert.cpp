@@ -34,14 +34,12 @@ std::optional<std::uint64_t> seed_from(py::handle seed, const std::string& what)
 
 std::string shape_text(const std::vector<py::ssize_t>& shape) {
   std::string s = "(";
-  for (std::size_t i = 0; i < shape.size(); ++i)
-    s += (i ? ", " : "") + std::to_string(shape[i]);
+  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
   return s + (shape.size() == 1 ? ",)" : ")");
 }
 
-DoubleArray real_array(py::handle x,
-                                                   const std::vector<py::ssize_t>& shape,
-                                                   const std::string& what) {
+DoubleArray real_array(py::handle x, const std::vector<py::ssize_t>& shape,
+                       const std::string& what) {
   py::array a = py::array::ensure(x);
   if (!a) {
     PyErr_Clear();

@@ -27,8 +27,7 @@ std::string shape_text(const std::vector<py::ssize_t>& shape);
 
 // An array-like of real numbers (floats or integers, not bools, strings or objects) with
 // exactly `shape`, as C-ordered doubles (no copy when it already is one). Error naming `what`.
-DoubleArray real_array(py::handle x,
-                                                   const std::vector<py::ssize_t>& shape,
-                                                   const std::string& what);
+DoubleArray real_array(py::handle x, const std::vector<py::ssize_t>& shape,
+                       const std::string& what);
 
 }  // namespace cdacn::python

@@ -185,10 +185,25 @@ double time_steps(const std::string& name, const std::string& observation, std::
     if (e.episode_over()) e.reset(std::nullopt);
     for (auto& a : action) a = rng.uniform(-1, 1);
     e.step(action);
-    if (e.pixels()) e.observe(std::span<std::uint8_t>(frames));
-    else e.observe(std::span<float>(state));
+    if (e.pixels())
+      e.observe(std::span<std::uint8_t>(frames));
+    else
+      e.observe(std::span<float>(state));
   }
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// The registry's environments: name, description and settings.
+py::list registered_list() {
+  py::list out;
+  for (const auto& info : env::registered_envs()) {
+    py::dict d;
+    d["name"] = info.name;
+    d["description"] = info.description;
+    d["settings"] = info.describe_settings();
+    out.append(d);
+  }
+  return out;
 }
 
 // metrics.csv's column table (train/metrics_columns.hpp): the names, in file order, that a
@@ -212,17 +227,7 @@ PYBIND11_MODULE(_envs, m) {
   m.doc() = "cdacn's environments (native part; use the cdacn package)";
   register_errors();
 
-  m.def("registered", [] {
-    py::list out;
-    for (const auto& info : env::registered_envs()) {
-      py::dict d;
-      d["name"] = info.name;
-      d["description"] = info.description;
-      d["settings"] = info.describe_settings();
-      out.append(d);
-    }
-    return out;
-  });
+  m.def("registered", &registered_list);
   m.def("spec", [](const std::string& name, const Overrides& settings) {
     return spec_dict(env::env_spec(name, settings));
   });
@@ -238,12 +243,13 @@ PYBIND11_MODULE(_envs, m) {
            py::arg("name"), py::arg("observation"), py::arg("frames"), py::arg("settings"))
       .def("spec", [](const NativeEnv& e) { return spec_dict(e.spec()); })
       .def_property_readonly("observation_shape", &observation_shape)
-      .def("reset",
-           [](NativeEnv& e, py::handle seed) {
-             e.reset(seed_from(seed));
-             return observation(e);
-           },
-           py::arg("seed") = py::none())
+      .def(
+          "reset",
+          [](NativeEnv& e, py::handle seed) {
+            e.reset(seed_from(seed));
+            return observation(e);
+          },
+          py::arg("seed") = py::none())
       .def("step", &step)
       .def("observation", &observation)
       .def("physical_state", &NativeEnv::physical_state)
@@ -268,16 +274,17 @@ PYBIND11_MODULE(_envs, m) {
       .def("spec", [](const VectorEnv& v) { return spec_dict(v.env(0).spec()); })
       .def_property_readonly("observation_shape",
                              [](const VectorEnv& v) { return observation_shape(v.env(0)); })
-      .def("reset",
-           [](VectorEnv& v, py::handle seed) {
-             const auto seeds = vector_seeds(v, seed);
-             {
-               py::gil_scoped_release released;
-               v.reset(seeds);
-             }
-             return batch_observations(v, false);
-           },
-           py::arg("seed") = py::none())
+      .def(
+          "reset",
+          [](VectorEnv& v, py::handle seed) {
+            const auto seeds = vector_seeds(v, seed);
+            {
+              py::gil_scoped_release released;
+              v.reset(seeds);
+            }
+            return batch_observations(v, false);
+          },
+          py::arg("seed") = py::none())
       .def("step", &vector_step)
       .def("render_rgb",
            [](const VectorEnv& v) {

@@ -5,8 +5,8 @@
 // does. NativePolicy is a finished run's actor, pi(s), loaded with its checksum checked.
 #include <cmath>
 #include <cstring>
-#include <variant>
 #include <optional>
+#include <variant>
 
 #include <pybind11/stl.h>
 #include <torch/torch.h>
@@ -33,8 +33,8 @@ py::dict row_dict(const train::MetricsRow& r) {
 }
 
 py::dict run_training(const std::string& preset, const std::string& config,
-                      const Overrides& overrides, const std::string& out,
-                      const std::string& resume, py::object callback) {
+                      const Overrides& overrides, const std::string& out, const std::string& resume,
+                      py::object callback) {
   // A Python exception raised inside the run (the callback's, or KeyboardInterrupt): the run
   // stops at the next iteration with a checkpoint, then the exception goes on to the caller.
   std::optional<py::error_already_set> raised;
@@ -85,9 +85,9 @@ class NativePolicy {
   // obs: one observation (state (D,) or pixels (k, 84, 84) uint8) or a batch of them.
   // Returns the actions as float32, (A,) or (B, A), and the values, () or (B,).
   std::pair<py::array, py::array> evaluate(py::handle obs) {
-    const std::vector<py::ssize_t> one = pixels()
-        ? std::vector<py::ssize_t>{frames(), env::kPixelSize, env::kPixelSize}
-        : std::vector<py::ssize_t>{static_cast<py::ssize_t>(spec_.observation.size())};
+    const std::vector<py::ssize_t> one =
+        pixels() ? std::vector<py::ssize_t>{frames(), env::kPixelSize, env::kPixelSize}
+                 : std::vector<py::ssize_t>{static_cast<py::ssize_t>(spec_.observation.size())};
     py::array a = py::array::ensure(obs);
     if (!a) {
       PyErr_Clear();
@@ -98,8 +98,8 @@ class NativePolicy {
     std::vector<py::ssize_t> want = one;
     if (batched) want.insert(want.begin(), shape[0]);
     if (shape != want || (batched && shape[0] < 1))
-      throw Error("observation has shape " + shape_text(shape) + ", expected " +
-                  shape_text(one) + " or a batch of them, (B, ...)");
+      throw Error("observation has shape " + shape_text(shape) + ", expected " + shape_text(one) +
+                  " or a batch of them, (B, ...)");
     const char kind = a.dtype().kind();
     torch::Tensor input;
     py::array keep;  // holds the buffer the tensor views
@@ -130,9 +130,11 @@ class NativePolicy {
     const torch::Tensor q = e.q.to(torch::kFloat32).reshape({-1}).contiguous();
     const auto a_dim = static_cast<py::ssize_t>(spec_.action_dim);
     const auto b = static_cast<py::ssize_t>(batched ? shape[0] : 1);
-    py::array_t<float> actions = batched ? py::array_t<float>({b, a_dim}) : py::array_t<float>(a_dim);
+    py::array_t<float> actions =
+        batched ? py::array_t<float>({b, a_dim}) : py::array_t<float>(a_dim);
     std::memcpy(actions.mutable_data(), action.data_ptr<float>(), sizeof(float) * b * a_dim);
-    py::array_t<float> values = batched ? py::array_t<float>(b) : py::array_t<float>(std::vector<py::ssize_t>{});
+    py::array_t<float> values =
+        batched ? py::array_t<float>(b) : py::array_t<float>(std::vector<py::ssize_t>{});
     std::memcpy(values.mutable_data(), q.data_ptr<float>(), sizeof(float) * b);
     return {std::move(actions), std::move(values)};
   }
@@ -153,9 +155,9 @@ PYBIND11_MODULE(_learn, m) {
       if (p) std::rethrow_exception(p);
     } catch (const c10::Error& e) {
       const std::string message = cli::failure_message(e);
-      PyErr_SetString(message.rfind("out of memory", 0) == 0 ? PyExc_MemoryError
-                                                             : PyExc_RuntimeError,
-                      message.c_str());
+      PyErr_SetString(
+          message.rfind("out of memory", 0) == 0 ? PyExc_MemoryError : PyExc_RuntimeError,
+          message.c_str());
     }
   });
 

@@ -37,8 +37,10 @@ void NativeEnv::reset(std::optional<std::uint64_t> seed) {
   require_open("reset()");
   if (!seed && !seeded_) seed = entropy_seed();
   if (seed) {
-    if (stack_) stack_->reset(*seed);
-    else env_->reset(*seed);
+    if (stack_)
+      stack_->reset(*seed);
+    else
+      env_->reset(*seed);
     seeded_ = true;
   } else if (stack_) {
     stack_->reset();

@@ -201,8 +201,8 @@ void VectorEnv::step(std::span<const double> actions) {
                 std::to_string(envs_.size()) + " x " + std::to_string(dim));
   for (std::size_t i = 0; i < actions.size(); ++i)
     if (!std::isfinite(actions[i]))
-      throw Error("the action of environment " + std::to_string(i / dim) +
-                  " is not finite (" + std::to_string(actions[i]) + "); no environment stepped");
+      throw Error("the action of environment " + std::to_string(i / dim) + " is not finite (" +
+                  std::to_string(actions[i]) + "); no environment stepped");
   pool_.run(envs_.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) step_one(i, actions.subspan(i * dim, dim));
   });

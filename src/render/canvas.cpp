@@ -31,8 +31,7 @@ void Canvas<Pixel>::fill_disc(double cx, double cy, double radius, Pixel v) {
 }
 
 template <class Pixel>
-void Canvas<Pixel>::fill_capsule(double x0, double y0, double x1, double y1, double r,
-                                 Pixel v) {
+void Canvas<Pixel>::fill_capsule(double x0, double y0, double x1, double y1, double r, Pixel v) {
   const int ix0 = std::max(0, first_pixel(std::min(x0, x1) - r));
   const int ix1 = std::min(w_, first_pixel(std::max(x0, x1) + r));
   const int iy0 = std::max(0, first_pixel(std::min(y0, y1) - r));

@@ -41,8 +41,7 @@ void write_png_pixels(const std::string& path, int width, int height, std::size_
   std::vector<std::uint8_t> encoded;
   if (png_image_write_get_memory_size(img, bytes, 0, pixels, 0, nullptr)) {
     encoded.resize(bytes);
-    if (!png_image_write_to_memory(&img, encoded.data(), &bytes, 0, pixels, 0, nullptr))
-      bytes = 0;
+    if (!png_image_write_to_memory(&img, encoded.data(), &bytes, 0, pixels, 0, nullptr)) bytes = 0;
   }
   if (bytes == 0) {
     const std::string why = img.message;
@@ -126,9 +125,9 @@ constexpr int kCubeR = 6, kCubeG = 7, kCubeB = 6;
 int cube_level(int v, int levels) { return (v * (levels - 1) + 127) / 255; }
 int cube_value(int level, int levels) { return (level * 255 + (levels - 1) / 2) / (levels - 1); }
 std::uint8_t cube_index(const std::uint8_t* p) {
-  return static_cast<std::uint8_t>(
-      (cube_level(p[0], kCubeR) * kCubeG + cube_level(p[1], kCubeG)) * kCubeB +
-      cube_level(p[2], kCubeB));
+  return static_cast<std::uint8_t>((cube_level(p[0], kCubeR) * kCubeG + cube_level(p[1], kCubeG)) *
+                                       kCubeB +
+                                   cube_level(p[2], kCubeB));
 }
 
 struct Rect {
@@ -137,8 +136,8 @@ struct Rect {
 
 // The smallest rectangle containing every pixel that differs between two frames; a 1x1
 // rectangle when none does (a GIF frame needs at least one pixel to carry its delay).
-Rect changed_rect(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b,
-                  int width, int height) {
+Rect changed_rect(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b, int width,
+                  int height) {
   int x0 = width, y0 = height, x1 = -1, y1 = -1;
   for (int y = 0; y < height; ++y) {
     const std::uint8_t* pa = &a[static_cast<std::size_t>(y) * width * 3];
@@ -278,8 +277,7 @@ GifWriter::GifWriter(std::string path, int width, int height, int delay_centisec
     impl_->fail("frame size " + std::to_string(width) + "x" + std::to_string(height) +
                 " is outside 1..65535");
   if (delay_centiseconds < 0 || delay_centiseconds > 65535)
-    impl_->fail("frame delay " + std::to_string(delay_centiseconds) +
-                " cs is outside 0..65535");
+    impl_->fail("frame delay " + std::to_string(delay_centiseconds) + " cs is outside 0..65535");
   impl_->width = width;
   impl_->height = height;
   impl_->delay = delay_centiseconds;

@@ -18,13 +18,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
-
 std::vector<std::string_view> split_fields(std::string_view line) {
   std::vector<std::string_view> fields;
   std::size_t start = 0;
   while (true) {
     const std::size_t comma = line.find(',', start);
-    fields.push_back(trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
+    fields.push_back(
+        trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
     if (comma == std::string_view::npos) return fields;
     start = comma + 1;
   }
@@ -157,8 +157,8 @@ void add_metrics_row(const ReportColumns& c, const std::string& row, const std::
   if (c.saturated) {
     const double saturated = real(*c.saturated);
     if (saturated < 0 || saturated > 1)
-      throw Error(where + " column '" + c.header[*c.saturated] + "': " +
-                  std::string(fields[*c.saturated]) + " is not a share (outside [0, 1])");
+      throw Error(where + " column '" + c.header[*c.saturated] +
+                  "': " + std::string(fields[*c.saturated]) + " is not a share (outside [0, 1])");
     curve.saturated_fraction.push_back(saturated);
   }
   curve.iteration.push_back(*iteration);
@@ -218,8 +218,7 @@ bool display_before(const VariantRuns& a, const VariantRuns& b) {
     const Architecture architecture = architecture_of(v.variant);
     // References are ordered by name alone (after summed), whatever their rule.
     const int rank = architecture == Architecture::Reference ? 0 : rule_rank(v.variant->rule);
-    return std::tuple(static_cast<int>(architecture), rank, v.variant && v.variant->summed,
-                      v.name);
+    return std::tuple(static_cast<int>(architecture), rank, v.variant && v.variant->summed, v.name);
   };
   return key(a) < key(b);
 }
@@ -227,8 +226,7 @@ bool display_before(const VariantRuns& a, const VariantRuns& b) {
 Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
   std::error_code ec;
   if (!fs::exists(dir, ec)) throw Error("grid directory '" + dir.string() + "' does not exist");
-  if (!fs::is_directory(dir, ec))
-    throw Error("grid '" + dir.string() + "' is not a directory");
+  if (!fs::is_directory(dir, ec)) throw Error("grid '" + dir.string() + "' is not a directory");
   Grid grid;
   grid.dir = dir;
   std::size_t seed_dirs = 0;
@@ -249,13 +247,13 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
         ++seed_dirs;
         const fs::path csv = run_dir / "metrics.csv";
         if (!fs::exists(csv, ec)) {
-          grid.notes.push_back("skipping '" + run_dir.string() + "': no metrics.csv (not started?)");
+          grid.notes.push_back("skipping '" + run_dir.string() +
+                               "': no metrics.csv (not started?)");
           continue;
         }
         SeedRun run{run_dir.filename().string(), *number, run_dir, read_metrics(csv, &grid.notes)};
         if (run.curve.size() == 0) {
-          grid.notes.push_back("skipping '" + run_dir.string() +
-                               "': metrics.csv has no rows yet");
+          grid.notes.push_back("skipping '" + run_dir.string() + "': metrics.csv has no rows yet");
           continue;
         }
         v.runs.push_back(std::move(run));

@@ -26,8 +26,8 @@ std::string rule_colour(agent::ActorRule rule) {
   return "#8c564b";
 }
 
-const std::vector<std::string> kReferenceColours = {"#000000", "#ff7f0e", "#7f7f7f", "#8c564b",
-                                                    "#17becf", "#bcbd22"};
+const std::vector<std::string> kReferenceColours = {"#000000", "#ff7f0e", "#7f7f7f",
+                                                    "#8c564b", "#17becf", "#bcbd22"};
 
 // A gnuplot single-quoted string ('' stands for a quote inside).
 std::string quote(const std::string& s) {
@@ -67,8 +67,10 @@ std::string panel(const Figure& f, int mean_column) {
     // One evaluation makes no line: show it as a point.
     const std::string style = s->iterations.size() > 1 ? "lines" : "points pt 7 ps 1.2";
     lines.push_back(file + " using 1:" + std::to_string(mean_column) + " with " + style + " lw " +
-                    (is_reference ? "2 dt 2" : s->variant->summed ? "2 dt 3" : "2") + lc +
-                    " title " + quote(seeds_label(*s)));
+                    (is_reference         ? "2 dt 2"
+                     : s->variant->summed ? "2 dt 3"
+                                          : "2") +
+                    lc + " title " + quote(seeds_label(*s)));
   }
   std::string cmd = "plot \\\n";
   bands.insert(bands.end(), lines.begin(), lines.end());
@@ -91,7 +93,9 @@ std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries) {
         references.push_back(&s);
     bool any = false;
     for (Architecture a : {Architecture::Consolidated, Architecture::Separate}) {
-      Figure f{group, a, group + "-" + architecture_name(a),
+      Figure f{group,
+               a,
+               group + "-" + architecture_name(a),
                group + ": " +
                    (a == Architecture::Consolidated ? "consolidated networks (C-DACN)"
                                                     : "separate actor and critic networks (DACN)"),

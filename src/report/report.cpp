@@ -18,7 +18,8 @@ namespace {
 void write_text(const fs::path& path, const std::string& text) {
   std::error_code ec;
   fs::create_directories(path.parent_path(), ec);
-  if (ec) throw Error("cannot create folder '" + path.parent_path().string() + "': " + ec.message());
+  if (ec)
+    throw Error("cannot create folder '" + path.parent_path().string() + "': " + ec.message());
   write_file_atomically(path, text);
 }
 

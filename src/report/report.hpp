@@ -11,9 +11,9 @@ namespace cdacn::report {
 
 struct ReportOptions {
   std::filesystem::path grid;
-  std::filesystem::path out;      // empty: GRID/report
-  bool force = false;             // overwrite existing report files
-  std::string gnuplot = "gnuplot";  // program name (looked up in PATH) or path
+  std::filesystem::path out;                        // empty: GRID/report
+  bool force = false;                               // overwrite existing report files
+  std::string gnuplot = "gnuplot";                  // program name (looked up in PATH) or path
   double gnuplot_timeout = kGnuplotTimeoutSeconds;  // seconds one figure may take
 };
 

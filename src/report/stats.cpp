@@ -47,8 +47,8 @@ double beta_continued_fraction(double a, double b, double x) {
 double incomplete_beta(double a, double b, double x) {
   if (x <= 0.0) return 0.0;
   if (x >= 1.0) return 1.0;
-  const double log_front = std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) +
-                           a * std::log(x) + b * std::log1p(-x);
+  const double log_front =
+      std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) + a * std::log(x) + b * std::log1p(-x);
   const double front = std::exp(log_front);
   if (x < (a + 1.0) / (a + b + 2.0)) return front * beta_continued_fraction(a, b, x) / a;
   return 1.0 - front * beta_continued_fraction(b, a, 1.0 - x) / b;
@@ -73,8 +73,8 @@ double student_t_quantile(double p, double df) {
   if (!(df > 0) || !std::isfinite(df))
     throw Error("Student's t: degrees of freedom must be positive and finite, not " +
                 std::to_string(df));
-  if (!(p > 0 && p < 1)) throw Error("Student's t: the probability must be in (0, 1), not " +
-                                     std::to_string(p));
+  if (!(p > 0 && p < 1))
+    throw Error("Student's t: the probability must be in (0, 1), not " + std::to_string(p));
   if (p == 0.5) return 0.0;
   if (p < 0.5) return -student_t_quantile(1.0 - p, df);
   // Solve upper_tail(t) = 1 - p by bisection: upper_tail falls monotonically from 1/2 at 0.

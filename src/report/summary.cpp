@@ -50,7 +50,8 @@ VariantSummary summarize_variant(const VariantRuns& v, std::vector<std::string>&
   for (const SeedRun& run : v.runs) {
     s.seeds.push_back(run.seed);
     differ = differ || run.curve.iteration != s.iterations;
-    ends += (ends.empty() ? "" : ", ") + run.seed + " " + std::to_string(run.curve.iteration.back());
+    ends +=
+        (ends.empty() ? "" : ", ") + run.seed + " " + std::to_string(run.curve.iteration.back());
   }
   if (differ)
     notes.push_back(label + ": seeds differ (last iteration: " + ends + "); using the " +

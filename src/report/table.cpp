@@ -35,7 +35,8 @@ std::string markdown_table(const std::vector<VariantSummary>& summaries) {
          std::to_string(s.iterations.back()) + " | " + format_estimate(s.final_reward) + " | " +
          format_estimate(s.best_reward) + " | " + format_estimate(s.auc) + " |";
     if (saturation)
-      t += " " + (s.final_saturated ? format_estimate(*s.final_saturated) : std::string("-")) + " |";
+      t +=
+          " " + (s.final_saturated ? format_estimate(*s.final_saturated) : std::string("-")) + " |";
     t += "\n";
   }
   return t;

@@ -50,17 +50,14 @@ std::string action_problem(const std::vector<double>& a, std::size_t expected_si
 }
 
 void validate_for_writing(const Demonstrations& d) {
-  auto fail = [](const std::string& what) {
-    throw Error("cannot write demonstrations: " + what);
-  };
+  auto fail = [](const std::string& what) { throw Error("cannot write demonstrations: " + what); };
   if (d.env.empty()) fail("no environment name");
   if (!d.env_config.is_object()) fail("env_config is not a JSON object");
   if (!is_teacher(d.teacher))
     fail("unknown teacher '" + d.teacher + "' (known: " + teachers_text() + ")");
   if (d.episodes.empty()) fail("no episodes");
-  const std::size_t n = d.episodes.front().actions.empty()
-                            ? 0
-                            : d.episodes.front().actions.front().size();
+  const std::size_t n =
+      d.episodes.front().actions.empty() ? 0 : d.episodes.front().actions.front().size();
   for (std::size_t e = 0; e < d.episodes.size(); ++e) {
     const DemoEpisode& ep = d.episodes[e];
     const std::string where = "episode " + std::to_string(e + 1) + ": ";
@@ -114,8 +111,7 @@ class LineError {
  public:
   LineError(const std::string& path, std::size_t line) : path_(path), line_(line) {}
   [[noreturn]] void operator()(const std::string& what) const {
-    throw Error("demonstrations file '" + path_ + "' line " + std::to_string(line_) + ": " +
-                what);
+    throw Error("demonstrations file '" + path_ + "' line " + std::to_string(line_) + ": " + what);
   }
 
  private:
@@ -254,17 +250,15 @@ Demonstrations read_demonstrations(const std::string& path) {
 
 void check_compatible(const Demonstrations& d, const env::EnvSpec& spec) {
   if (d.env != spec.name)
-    throw Error("the demonstrations were recorded in '" + d.env + "', not in '" + spec.name +
-                "'");
+    throw Error("the demonstrations were recorded in '" + d.env + "', not in '" + spec.name + "'");
   if (d.env_config != spec.config)
     throw Error("the demonstrations were recorded with other " + spec.name +
                 " settings: " + config_difference(d.env_config, spec.config));
   for (const auto& ep : d.episodes)
     if (!ep.actions.empty() &&
         ep.actions.front().size() != static_cast<std::size_t>(spec.action_dim))
-      throw Error("the demonstrations' actions have " +
-                  std::to_string(ep.actions.front().size()) + " value(s), " + spec.name +
-                  " takes " + std::to_string(spec.action_dim));
+      throw Error("the demonstrations' actions have " + std::to_string(ep.actions.front().size()) +
+                  " value(s), " + spec.name + " takes " + std::to_string(spec.action_dim));
 }
 
 void replay_episode(env::Env& env, const DemoEpisode& ep,

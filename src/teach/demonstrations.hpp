@@ -1,8 +1,8 @@
 #pragma once
-// Experience from a teacher (thesis section VII; docs/teachers.md): because the policy is deterministic
-// and the critic learns off-policy, what a scripted controller or a person did can fill replay
-// memory. A demonstration episode is stored as (seed, actions) only: the environments are
-// deterministic, so replaying the actions from reset(seed) regenerates every observation, and
+// Experience from a teacher (thesis section VII; docs/teachers.md): because the policy is
+// deterministic and the critic learns off-policy, what a scripted controller or a person did can
+// fill replay memory. A demonstration episode is stored as (seed, actions) only: the environments
+// are deterministic, so replaying the actions from reset(seed) regenerates every observation, and
 // one file serves state and pixel training alike while staying tiny.
 //
 // File format (docs/teachers.md): JSON lines. The first line is the header
@@ -36,9 +36,9 @@ struct DemoEpisode {
 };
 
 struct Demonstrations {
-  std::string env;           // registry name
+  std::string env;            // registry name
   nlohmann::json env_config;  // the resolved configuration, EnvSpec::config
-  std::string teacher;       // one of kTeachers
+  std::string teacher;        // one of kTeachers
   std::vector<DemoEpisode> episodes;
 };
 

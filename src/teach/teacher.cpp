@@ -37,7 +37,8 @@ env::StepResult EpisodeRecorder::step(std::span<const double> action) {
   current_.actions.push_back(std::move(a));
   current_.total_reward += r.reward;
   last_ = r;
-  if (r.done() || static_cast<std::int64_t>(current_.actions.size()) >= max_steps_) running_ = false;
+  if (r.done() || static_cast<std::int64_t>(current_.actions.size()) >= max_steps_)
+    running_ = false;
   return r;
 }
 

@@ -13,10 +13,16 @@ constexpr char kCtrlC = '\x03';
 
 std::vector<Key> plain_key(char c) {
   switch (c) {
-    case 'a': case 'A': return {Key::Left};
-    case 'd': case 'D': return {Key::Right};
-    case ' ': case 's': case 'S': return {Key::Stop};
-    case 'q': case 'Q': case kCtrlC: return {Key::Quit};
+    case 'a':
+    case 'A': return {Key::Left};
+    case 'd':
+    case 'D': return {Key::Right};
+    case ' ':
+    case 's':
+    case 'S': return {Key::Stop};
+    case 'q':
+    case 'Q':
+    case kCtrlC: return {Key::Quit};
     default: return {};
   }
 }
@@ -130,8 +136,8 @@ std::string frame_to_ansi(const render::RgbImage& frame, const CellLayout& layou
     for (int col = 0; col < layout.cols; ++col) {
       const render::Rgb top = sample(col, 2 * row);
       // An odd number of pixel rows leaves the last cell's lower half empty: background black.
-      const render::Rgb bottom = 2 * row + 1 < pixel_rows ? sample(col, 2 * row + 1)
-                                                          : render::Rgb{0, 0, 0};
+      const render::Rgb bottom =
+          2 * row + 1 < pixel_rows ? sample(col, 2 * row + 1) : render::Rgb{0, 0, 0};
       if (!have_bg || !(bg == bottom)) {
         std::snprintf(code, sizeof code, "\x1b[48;2;%d;%d;%dm", bottom.r, bottom.g, bottom.b);
         out += code;
@@ -164,12 +170,13 @@ std::string hud_line(const HudInfo& h) {
                   h.env.c_str(), static_cast<long long>(h.episode),
                   static_cast<long long>(h.episodes), static_cast<unsigned long long>(h.seed));
   } else {
-    std::snprintf(line, sizeof line,
-                  "%s  episode %lld/%lld  step %lld/%lld  return %+.1f  %s",
+    std::snprintf(line, sizeof line, "%s  episode %lld/%lld  step %lld/%lld  return %+.1f  %s",
                   h.env.c_str(), static_cast<long long>(h.episode),
                   static_cast<long long>(h.episodes), static_cast<long long>(h.step),
                   static_cast<long long>(h.max_steps), h.episode_return,
-                  h.action < 0 ? "<<" : h.action > 0 ? ">>" : "--");
+                  h.action < 0   ? "<<"
+                  : h.action > 0 ? ">>"
+                                 : "--");
   }
   return line;
 }

@@ -16,8 +16,7 @@ namespace cdacn::train {
 // obs/next_obs are uint8 [B, frames, 84, 84] (pixels) or float [B, obs_dim] (state).
 template <class T>
 agent::TrainBatch as_tensors(typename agent::ReplayMemory<T>::Batch& b, bool pixels,
-                             std::int64_t frames, std::int64_t obs_dim,
-                             std::int64_t action_dim) {
+                             std::int64_t frames, std::int64_t obs_dim, std::int64_t action_dim) {
   const std::int64_t n = b.size;
   const auto dtype = std::is_same_v<T, std::uint8_t> ? torch::kUInt8 : torch::kFloat32;
   const std::vector<std::int64_t> shape =

@@ -26,8 +26,9 @@ fs::path previous(const fs::path& run) { return run / "checkpoint.old"; }
 
 nlohmann::json read_manifest(const fs::path& manifest) {
   std::ifstream is(manifest);
-  if (!is) throw Error("checkpoint " + manifest.parent_path().string() +
-                       " is incomplete (no manifest.json)");
+  if (!is)
+    throw Error("checkpoint " + manifest.parent_path().string() +
+                " is incomplete (no manifest.json)");
   try {
     return nlohmann::json::parse(is);
   } catch (const nlohmann::json::exception&) {
@@ -41,8 +42,8 @@ void validate(const fs::path& dir) {
   if (!j.is_object() || !j.contains("format") || j["format"] != kFormat || !j.contains("files") ||
       !j["files"].is_object())
     throw Error("checkpoint " + manifest.string() + " is not a cdacn checkpoint manifest");
-  const auto version = j.value("version", nlohmann::json()).is_number_integer()
-                           ? j["version"].get<int>() : 0;
+  const auto version =
+      j.value("version", nlohmann::json()).is_number_integer() ? j["version"].get<int>() : 0;
   if (version != 1 && version != kVersion)
     throw Error("checkpoint " + manifest.string() + " has an unsupported version");
   for (const char* required : kCheckpointFiles)

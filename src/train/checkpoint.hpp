@@ -3,10 +3,10 @@
 // "Checkpoints and resume"). A checkpoint is a directory RUN/checkpoint/ of files written by
 // the trainer (state.pt: networks, optimisers; replay.bin: replay memory; progress.json:
 // counters, RNG states, the current episode) plus a manifest.json, written last, that lists
-// every file with its size and SHA-256, verified before anything is loaded. It is built in RUN/checkpoint.tmp/ and then renamed into place,
-// so RUN/checkpoint is always either the previous complete checkpoint or the new complete
-// one; a kill at any moment leaves one of them (or RUN/checkpoint.old during the swap, which
-// find_checkpoint also accepts).
+// every file with its size and SHA-256, verified before anything is loaded. It is built in
+// RUN/checkpoint.tmp/ and then renamed into place, so RUN/checkpoint is always either the previous
+// complete checkpoint or the new complete one; a kill at any moment leaves one of them (or
+// RUN/checkpoint.old during the swap, which find_checkpoint also accepts).
 #include <cstdint>
 #include <filesystem>
 #include <functional>

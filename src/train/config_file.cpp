@@ -85,7 +85,8 @@ void check_type(const toml::node& node, ParamSet::Kind kind, const std::string& 
     throw Error(where + ": expected a number, string or boolean, got " + toml_type(node) +
                 " (this key takes " + kind_text(kind) + ")");
   std::string shown = *text;
-  if (node.is_string()) shown = "\"" + shown + "\"";
+  if (node.is_string())
+    shown = "\"" + shown + "\"";
   else if (node.is_floating_point() && shown.find_first_of(".ein") == std::string::npos)
     shown += ".0";  // as it was written: 3000.0, not 3000
   std::string msg = where + ": " + shown + " is " + toml_type(node) + ", not " + kind_text(kind) +
@@ -102,10 +103,14 @@ std::map<std::string, ParamSet::Kind> env_setting_kinds(const std::string& name)
   try {
     const env::EnvSpec spec = env::env_spec(name);  // outlives the loop below
     for (const auto& [key, value] : spec.config.items()) {
-      if (value.is_boolean()) kinds[key] = ParamSet::Kind::Boolean;
-      else if (value.is_number_integer()) kinds[key] = ParamSet::Kind::Integer;
-      else if (value.is_number()) kinds[key] = ParamSet::Kind::Real;
-      else if (value.is_string()) kinds[key] = ParamSet::Kind::Choice;
+      if (value.is_boolean())
+        kinds[key] = ParamSet::Kind::Boolean;
+      else if (value.is_number_integer())
+        kinds[key] = ParamSet::Kind::Integer;
+      else if (value.is_number())
+        kinds[key] = ParamSet::Kind::Real;
+      else if (value.is_string())
+        kinds[key] = ParamSet::Kind::Choice;
     }
   } catch (const Error&) {
     kinds.clear();
@@ -138,8 +143,10 @@ void apply_toml(TrainConfig& base, const toml::table& root, const std::string& p
         if (env_table) {
           const auto it = env_kinds.find(std::string(key.str()));
           // An unknown env key is left to the environment (TrainConfig::validate names it).
-          if (it != env_kinds.end()) check_type(value, it->second, where);
-          else if (!toml_scalar_text(value)) check_type(value, ParamSet::Kind::Choice, where);
+          if (it != env_kinds.end())
+            check_type(value, it->second, where);
+          else if (!toml_scalar_text(value))
+            check_type(value, ParamSet::Kind::Choice, where);
         } else if (dotted == "run.demonstrations") {
           check_type(value, ParamSet::Kind::Choice, where);  // a path
         } else {

@@ -31,8 +31,7 @@ double ActionStats::saturated_fraction() const {
   return components > 0 ? static_cast<double>(saturated) / static_cast<double>(components) : 0.0;
 }
 
-EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
-                    std::uint64_t seed) {
+EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps, std::uint64_t seed) {
   o.reset(seed);
   EvalResult e;
   double reward = 0, q = 0, episode_return = 0, returns = 0;

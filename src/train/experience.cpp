@@ -19,12 +19,13 @@ Experience<T>::Experience(const TrainConfig& cfg, const Observer& obs, std::int6
       replay_(cfg.replay.capacity, obs.frame_size(), stack_, action_dim),
       action_f_(static_cast<std::size_t>(action_dim)) {
   if (demos_ && cfg_.replay.demo_fraction > 0) {
-    demo_replay_ = std::make_unique<agent::ReplayMemory<T>>(
-        teach::total_steps(*demos_) + 1, obs.frame_size(), stack_, action_dim);
+    demo_replay_ = std::make_unique<agent::ReplayMemory<T>>(teach::total_steps(*demos_) + 1,
+                                                            obs.frame_size(), stack_, action_dim);
     add_demonstrations(*demo_replay_);
     // At least one transition of every minibatch is the agent's own.
-    demo_samples_ = std::min<std::int64_t>(
-        std::llround(cfg_.replay.demo_fraction * cfg_.replay.batch_size), cfg_.replay.batch_size - 1);
+    demo_samples_ =
+        std::min<std::int64_t>(std::llround(cfg_.replay.demo_fraction * cfg_.replay.batch_size),
+                               cfg_.replay.batch_size - 1);
   }
 }
 

@@ -20,8 +20,10 @@ namespace cdacn::train {
 
 template <class T>
 std::span<const T> latest_frame(const Observer& o) {
-  if constexpr (std::is_same_v<T, std::uint8_t>) return o.latest_pixels();
-  else return o.latest_state();
+  if constexpr (std::is_same_v<T, std::uint8_t>)
+    return o.latest_pixels();
+  else
+    return o.latest_state();
 }
 
 template <class T>

@@ -14,10 +14,10 @@
 namespace cdacn::train {
 
 struct LoopState {
-  std::int64_t iteration = 0;       // the next iteration to run
-  std::int64_t episodes = 0;        // training episodes finished
-  std::int64_t evaluations = 0;     // evaluations after iteration 0 (each has its own seed)
-  double episode_return = 0;        // of the current training episode so far
+  std::int64_t iteration = 0;    // the next iteration to run
+  std::int64_t episodes = 0;     // training episodes finished
+  std::int64_t evaluations = 0;  // evaluations after iteration 0 (each has its own seed)
+  double episode_return = 0;     // of the current training episode so far
   std::int64_t episode_length = 0;
   RowAccumulator since_last_row;
   // The current episode: the environment's RNG state before its reset and every action since.
@@ -30,8 +30,8 @@ struct LoopState {
 struct Progress {
   std::string config;  // the run's config.toml text
   LoopState loop;
-  Rng::State agent_rng{};      // exploration coins and replay sampling
-  Rng::State noise_rng{};      // the learner's target-smoothing noise
+  Rng::State agent_rng{};  // exploration coins and replay sampling
+  Rng::State noise_rng{};  // the learner's target-smoothing noise
   std::vector<double> ou_state;
   std::int64_t learner_updates = 0;
   double wall_seconds = 0;
@@ -43,8 +43,8 @@ std::string progress_to_json(const Progress& p);  // one line
 
 // What the run's configuration allows a progress.json to hold.
 struct ProgressBounds {
-  std::int64_t iterations = 0;   // run.iterations
-  std::int64_t eval_every = 1;   // run.eval_every
+  std::int64_t iterations = 0;  // run.iterations
+  std::int64_t eval_every = 1;  // run.eval_every
   std::int64_t action_dim = 1;
   std::int64_t max_episode_steps = 0;  // 0: no time limit
 };

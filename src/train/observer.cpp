@@ -11,19 +11,25 @@ Observer::Observer(env::Env& env, bool pixels, int frames)
 }
 
 void Observer::refresh() {
-  if (pixels_) stack_->observe(stacked_);
-  else env_.observe(state_);
+  if (pixels_)
+    stack_->observe(stacked_);
+  else
+    env_.observe(state_);
 }
 
 void Observer::reset(std::uint64_t seed) {
-  if (pixels_) stack_->reset(seed);
-  else env_.reset(seed);
+  if (pixels_)
+    stack_->reset(seed);
+  else
+    env_.reset(seed);
   refresh();
 }
 
 void Observer::reset() {
-  if (pixels_) stack_->reset();
-  else env_.reset();
+  if (pixels_)
+    stack_->reset();
+  else
+    env_.reset();
   refresh();
 }
 
@@ -36,8 +42,7 @@ env::StepResult Observer::step(std::span<const double> action) {
 torch::Tensor Observer::tensor() {
   if (pixels_)
     return torch::from_blob(stacked_.data(),
-                            {1, stack_->frames(), env::kPixelSize, env::kPixelSize},
-                            torch::kUInt8);
+                            {1, stack_->frames(), env::kPixelSize, env::kPixelSize}, torch::kUInt8);
   return torch::from_blob(state_.data(), {1, obs_dim()}, torch::kFloat32);
 }
 

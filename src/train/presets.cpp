@@ -8,8 +8,8 @@
 namespace cdacn::train {
 
 std::vector<std::string> preset_names() {
-  return {"quick", "pendulum-state", "acrobot-state", "acrobot-pixels", "bounce-state",
-          "bounce-pixels", "ddpg", "td3"};
+  return {"quick",        "pendulum-state", "acrobot-state", "acrobot-pixels",
+          "bounce-state", "bounce-pixels",  "ddpg",          "td3"};
 }
 
 void apply_baseline(TrainConfig& c, const std::string& name) {

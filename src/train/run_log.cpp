@@ -103,7 +103,8 @@ void RunLog::check_rows(const fs::path& run_dir,
     const fs::path f = run_dir / name;
     std::error_code ec;
     const auto actual = fs::file_size(f, ec);
-    if (ec || actual < bytes) throw Error(name + " is shorter than when the checkpoint was written");
+    if (ec || actual < bytes)
+      throw Error(name + " is shorter than when the checkpoint was written");
     std::ifstream is(f, std::ios::binary);
     std::string prefix(bytes, '\0');
     if (!is.read(prefix.data(), static_cast<std::streamsize>(bytes)))

@@ -78,7 +78,8 @@ ParamSet TrainConfig::params() {
       .integer("agent.eps_decay", x.eps_decay, 1, big, "iterations of linear epsilon decay")
       .real("agent.secant_min_step", l.guards.secant_min_step, 1e-9, 1.0,
             "S rule: smallest |a - pi|")
-      .real("agent.td_min_norm", l.guards.td_min_norm, 0.0, 1.0, "TD rule: ||a - pi|| below which 0")
+      .real("agent.td_min_norm", l.guards.td_min_norm, 0.0, 1.0,
+            "TD rule: ||a - pi|| below which 0")
       .integer("agent.frames", net.frames, 1, 16, "stacked frames (pixels)")
       .real("agent.leaky_slope", net.leaky_slope, 0.0, 1.0, "leaky ReLU negative slope")
       .integer("agent.features", net.features, 1, 65536, "torso output width")
@@ -135,11 +136,12 @@ void TrainConfig::set(const std::string& key, const std::string& value) {
 
 void TrainConfig::validate() const {
   if (replay.warmup < replay.batch_size)
-    throw Error("agent.warmup (" + std::to_string(replay.warmup) + ") must be >= agent.batch_size (" +
-                std::to_string(replay.batch_size) + ")");
+    throw Error("agent.warmup (" + std::to_string(replay.warmup) +
+                ") must be >= agent.batch_size (" + std::to_string(replay.batch_size) + ")");
   if (learner.target_period == 0 && learner.tau == 0)
-    throw Error("agent.target_period = 0 and agent.tau = 0: the target networks would never "
-                "update (set one of them)");
+    throw Error(
+        "agent.target_period = 0 and agent.tau = 0: the target networks would never "
+        "update (set one of them)");
   // Replay holds at most replay_capacity transitions, so a larger warm-up is never reached
   // and the agent would never update.
   if (replay.warmup > replay.capacity)
@@ -201,7 +203,8 @@ int TrainConfig::threads_used() const {
 agent::Variant TrainConfig::variant() const {
   agent::Variant v;
   // Twin critics make it TD3; soft targets or noise exploration with one critic DDPG.
-  if (net.twin_critics) v.algorithm = agent::Algorithm::TD3;
+  if (net.twin_critics)
+    v.algorithm = agent::Algorithm::TD3;
   else if (learner.tau > 0 || exploration.kind != agent::Exploration::Epsilon)
     v.algorithm = agent::Algorithm::DDPG;
   v.consolidated = net.consolidated;
@@ -273,7 +276,8 @@ std::string key_table_markdown() {
   for (const auto& p : ps.params())
     os << "| `" << p.name << "` | `" << ps.get(p.name) << "` | " << cell(ps.range(p.name)) << " | "
        << cell(p.doc) << " |\n";
-  os << "| `run.demonstrations` | `\"\"` | a path | teacher file prefilling replay (docs/teachers.md) |\n";
+  os << "| `run.demonstrations` | `\"\"` | a path | teacher file prefilling replay "
+        "(docs/teachers.md) |\n";
   return os.str();
 }
 

@@ -18,7 +18,7 @@
 
 namespace cdacn::train {
 
-enum class Observation { State, Pixels };  // a state vector, or 4 stacked 84x84 frames
+enum class Observation { State, Pixels };       // a state vector, or 4 stacked 84x84 frames
 const Names<Observation>& observation_names();  // "state", "pixels"
 inline std::string to_string(Observation o) { return observation_names().name(o); }
 

@@ -10,8 +10,8 @@
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/hash.hpp"
-#include "core/run_lock.hpp"
 #include "core/rng.hpp"
+#include "core/run_lock.hpp"
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
 #include "train/checkpoint.hpp"
@@ -35,7 +35,8 @@ RunLock claim_output_dir(const std::string& dir) {
   RunLock lock(dir);
   for (const auto& entry : fs::directory_iterator(dir, ec))
     if (entry.path().filename() != RunLock::kFileName)
-      throw Error("output directory '" + dir + "' already exists and is not empty (refusing to "
+      throw Error("output directory '" + dir +
+                  "' already exists and is not empty (refusing to "
                   "overwrite; choose another --out)");
   if (ec) throw Error("cannot read output directory '" + dir + "': " + ec.message());
   return lock;
@@ -96,8 +97,10 @@ class Run {
   TrainOutcome algorithm2(bool resume) {
     Experience<T> memory(cfg_, obs_, action_dim_, demos_ ? &*demos_ : nullptr);
     const auto checkpoint = resume ? find_checkpoint(out_) : std::nullopt;
-    if (checkpoint) restore(memory, *checkpoint);
-    else memory.start(latest_frame<T>(obs_));
+    if (checkpoint)
+      restore(memory, *checkpoint);
+    else
+      memory.start(latest_frame<T>(obs_));
     log_.emplace(out_, checkpoint.has_value());
     start_ = std::chrono::steady_clock::now();
     if (!checkpoint) evaluate_now(0);  // the untrained policy is the curve's first point
@@ -234,19 +237,22 @@ class Run {
   void restore(Experience<T>& memory, const fs::path& dir) {
     const fs::path progress_file = dir / "progress.json";
     const Progress p = progress_from_json(read_file(progress_file), progress_file.string());
-    check_progress(p, {cfg_.run.iterations, cfg_.run.eval_every, action_dim_,
-                       env_->spec().max_episode_steps}, progress_file.string());
+    check_progress(
+        p, {cfg_.run.iterations, cfg_.run.eval_every, action_dim_, env_->spec().max_episode_steps},
+        progress_file.string());
     // Compared as resolved configs, not as text: a checkpoint written before a key existed
     // holds that key's default (or its legacy value) and still belongs to this run.
     bool same = false;
     try {
-      same = load_recorded_config_text(p.config, progress_file.string()).to_toml() ==
-             cfg_.to_toml();
+      same =
+          load_recorded_config_text(p.config, progress_file.string()).to_toml() == cfg_.to_toml();
     } catch (const Error&) {
     }
     if (!same)
-      throw Error("checkpoint in " + dir.string() + " was written for another configuration "
-                  "(environment, network or settings differ from " + out_ + "/config.toml)");
+      throw Error("checkpoint in " + dir.string() +
+                  " was written for another configuration "
+                  "(environment, network or settings differ from " +
+                  out_ + "/config.toml)");
     try {
       RunLog::check_rows(out_, p.log_sizes, p.loop.evaluations, p.loop.episodes);
     } catch (const Error& e) {
@@ -315,8 +321,7 @@ std::optional<teach::Demonstrations> demonstrations_of(const TrainConfig& config
 }
 }  // namespace
 
-TrainOutcome train(const TrainConfig& config, const std::string& out_dir,
-                   const TrainHooks& hooks) {
+TrainOutcome train(const TrainConfig& config, const std::string& out_dir, const TrainHooks& hooks) {
   // Everything that can be checked is checked before the output directory is made.
   config.validate();
   auto demos = demonstrations_of(config);
@@ -366,8 +371,8 @@ LoadedRun load_run(const std::string& run_dir) {
   } catch (const c10::Error& e) {
     std::string what = e.what_without_backtrace();
     throw Error("cannot load " + model.string() + " into the networks its config.toml describes (" +
-                r.config.run.env + ", " + r.config.variant().to_string() + "): " +
-                what.substr(0, what.find('\n')));
+                r.config.run.env + ", " + r.config.variant().to_string() +
+                "): " + what.substr(0, what.find('\n')));
   }
   return r;
 }

@@ -12,8 +12,8 @@
 namespace cdacn::video {
 
 enum class View { Rgb, Gray };
-const Names<View>& view_names();  // "rgb", "gray"
-inline constexpr int kGrayScale = 4;  // 84x84 -> 336x336
+const Names<View>& view_names();           // "rgb", "gray"
+inline constexpr int kGrayScale = 4;       // 84x84 -> 336x336
 View parse_view(const std::string& name);  // Error "unknown view 'x' (known: rgb, gray)"
 render::RgbImage render_view(const env::Env& env, View view);
 int view_width(const env::EnvSpec& spec, View view);

@@ -49,9 +49,11 @@ TEST(SoftUpdate, BlendsEveryParameterByTau) {
     for (auto& p : online->parameters()) p.fill_(10.0);
   }
   target->blend_from(*online, 0.25);  // 0.75 * 2 + 0.25 * 10 = 4
-  for (const auto& p : target->parameters()) EXPECT_TRUE(torch::allclose(p, torch::full_like(p, 4.0)));
+  for (const auto& p : target->parameters())
+    EXPECT_TRUE(torch::allclose(p, torch::full_like(p, 4.0)));
   target->blend_from(*online, 1.0);  // tau 1 is the hard copy
-  for (const auto& p : target->parameters()) EXPECT_TRUE(torch::equal(p, torch::full_like(p, 10.0)));
+  for (const auto& p : target->parameters())
+    EXPECT_TRUE(torch::equal(p, torch::full_like(p, 10.0)));
   EXPECT_THROW(target->blend_from(*online, 0.0), Error);
   EXPECT_THROW(target->blend_from(*online, 1.5), Error);
   nn::ActorCritic single(state_net(false, 1));
@@ -99,8 +101,7 @@ TEST(TwinCritics, TargetUsesTheSmallerTargetCriticAndBothCriticsLearn) {
   auto& tg = learner.target();
   const auto next = tg->features(b.next_obs);
   const auto a = tg->pi(next.actor);
-  const auto expected =
-      b.reward + 0.9 * torch::min(tg->q(next.critic, a), tg->q2(next.critic2, a));
+  const auto expected = b.reward + 0.9 * torch::min(tg->q(next.critic, a), tg->q2(next.critic2, a));
   EXPECT_TRUE(torch::allclose(t.y, expected));
   EXPECT_FALSE(torch::allclose(tg->q(next.critic, a), tg->q2(next.critic2, a)));  // independent
   const auto expected_loss = 0.5 * (t.y - t.q_a).pow(2).mean() + 0.5 * (t.y - t.q2_a).pow(2).mean();
@@ -175,9 +176,9 @@ TEST(Baselines, CriticWeightDecayAndBadSwitches) {
   const auto& actor_opts = static_cast<const torch::optim::AdamOptions&>(
       l.actor_optimizer().param_groups()[0].options());
   EXPECT_EQ(actor_opts.weight_decay(), 0.0);
-  for (auto broken : {+[](LearnerConfig& c) { c.tau = -0.1; },
-                      +[](LearnerConfig& c) { c.policy_delay = 0; },
-                      +[](LearnerConfig& c) { c.target_noise = -1; }}) {
+  for (auto broken :
+       {+[](LearnerConfig& c) { c.tau = -0.1; }, +[](LearnerConfig& c) { c.policy_delay = 0; },
+        +[](LearnerConfig& c) { c.target_noise = -1; }}) {
     LearnerConfig c;
     broken(c);
     EXPECT_THROW(Learner(state_net(false, 1), c), Error);

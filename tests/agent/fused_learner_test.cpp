@@ -19,8 +19,9 @@
 namespace cdacn::agent {
 namespace {
 
-#define SKIP_WITHOUT_AVX512() \
-  if (!nn::dense::available()) GTEST_SKIP() << "this CPU has no AVX-512: the fused learner cannot run"
+#define SKIP_WITHOUT_AVX512()  \
+  if (!nn::dense::available()) \
+  GTEST_SKIP() << "this CPU has no AVX-512: the fused learner cannot run"
 
 // ---- the kernels, by hand ----
 
@@ -194,7 +195,8 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
         return c10::guts::to_string(p.unsafeGetTensorImpl());
       };
       const bool has_r = ro.state().count(key(rp[i])) > 0;
-      ASSERT_EQ(fo.state().count(key(fp[i])) > 0, has_r) << (actor ? "actor" : "critic") << " " << i;
+      ASSERT_EQ(fo.state().count(key(fp[i])) > 0, has_r)
+          << (actor ? "actor" : "critic") << " " << i;
       if (!has_r) continue;
       const auto& rs = static_cast<const torch::optim::AdamParamState&>(*ro.state().at(key(rp[i])));
       const auto& fs = static_cast<const torch::optim::AdamParamState&>(*fo.state().at(key(fp[i])));
@@ -213,9 +215,10 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
 
 std::vector<Case> cases() {
   std::vector<Case> out;
-  const std::vector<std::pair<std::string, ActorRule>> rules{
-      {"S", ActorRule::Sample}, {"TD", ActorRule::TemporalDifference},
-      {"G", ActorRule::Gradient}, {"H", ActorRule::Hybrid}};
+  const std::vector<std::pair<std::string, ActorRule>> rules{{"S", ActorRule::Sample},
+                                                             {"TD", ActorRule::TemporalDifference},
+                                                             {"G", ActorRule::Gradient},
+                                                             {"H", ActorRule::Hybrid}};
   for (const auto& [name, rule] : rules) {
     Case c;
     c.rule = rule;
@@ -266,8 +269,8 @@ INSTANTIATE_TEST_SUITE_P(Configurations, FusedAgainstLibTorch, ::testing::Values
 
 TEST(FusedLearner, DeterministicPerSeed) {
   SKIP_WITHOUT_AVX512();
-  for (const ActorRule rule : {ActorRule::Sample, ActorRule::TemporalDifference,
-                               ActorRule::Gradient, ActorRule::Hybrid}) {
+  for (const ActorRule rule :
+       {ActorRule::Sample, ActorRule::TemporalDifference, ActorRule::Gradient, ActorRule::Hybrid}) {
     Case c;
     c.rule = rule;
     torch::manual_seed(3);
@@ -280,7 +283,8 @@ TEST(FusedLearner, DeterministicPerSeed) {
     }
     const auto pb = b.online()->named_parameters();
     for (const auto& item : a.online()->named_parameters())
-      EXPECT_TRUE(torch::equal(item.value(), pb[item.key()])) << to_string(rule) << " " << item.key();
+      EXPECT_TRUE(torch::equal(item.value(), pb[item.key()]))
+          << to_string(rule) << " " << item.key();
   }
 }
 
@@ -306,7 +310,8 @@ TEST(FusedLearner, AutoPicksItOnlyWhereItApplies) {
     Learner l(pixels, learner_of(c, Implementation::Fused));
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("'fused' cannot run pixel observations"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("'fused' cannot run pixel observations"),
+              std::string::npos)
         << e.what();
   }
   EXPECT_THROW(Learner(twin, learner_of(c, Implementation::Fused)), Error);

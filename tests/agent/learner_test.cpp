@@ -50,8 +50,8 @@ TEST(Networks, PixelShapesFollowFigure5) {
   EXPECT_EQ(net->q(f.critic, pi).sizes(), (std::vector<std::int64_t>{2, 1}));
   // Parameters: conv 4*64*64+64, 64*64*16+64, 64*64*9+64, fc 3136*256+256,
   // actor 256*128+128 + 128*3+3, critic (256+3)*128+128 + 128+1.
-  const std::int64_t torso = (4 * 64 * 64 + 64) + (64 * 64 * 16 + 64) + (64 * 64 * 9 + 64) +
-                             (3136 * 256 + 256);
+  const std::int64_t torso =
+      (4 * 64 * 64 + 64) + (64 * 64 * 16 + 64) + (64 * 64 * 9 + 64) + (3136 * 256 + 256);
   const std::int64_t heads = (256 * 128 + 128) + (128 * 3 + 3) + (259 * 128 + 128) + 129;
   EXPECT_EQ(nn::parameter_count(*net), torso + heads);
   c.consolidated = false;
@@ -104,8 +104,8 @@ TEST(Networks, OptimiserParameterGroupsFollowTheRouting) {
     for (const auto& p : ps) n += p.numel();
     return n;
   };
-  for (auto routing : {nn::TorsoRouting::Both, nn::TorsoRouting::CriticOnly,
-                       nn::TorsoRouting::ActorOnly}) {
+  for (auto routing :
+       {nn::TorsoRouting::Both, nn::TorsoRouting::CriticOnly, nn::TorsoRouting::ActorOnly}) {
     nn::ActorCritic net(state_net(true, routing));
     // Every parameter is owned by exactly one optimiser.
     EXPECT_EQ(count(net->actor_parameters()) + count(net->critic_parameters()),
@@ -189,8 +189,8 @@ TEST(Learner, TargetIsADeepCopyRefreshedOnlyBySync) {
 // One update with separate networks (the actor is moved by the actor loss alone): the change
 // of pi(s) on the batch points along deltaA, for every rule.
 TEST(Learner, OneActorStepMovesPiAlongDeltaAForEachRule) {
-  for (auto rule : {ActorRule::Sample, ActorRule::TemporalDifference, ActorRule::Gradient,
-                    ActorRule::Hybrid}) {
+  for (auto rule :
+       {ActorRule::Sample, ActorRule::TemporalDifference, ActorRule::Gradient, ActorRule::Hybrid}) {
     torch::manual_seed(2);
     LearnerConfig lc;
     lc.rule = rule;
@@ -284,7 +284,8 @@ TEST(Learner, Bf16ModeStillLearnsAndKeepsFp32State) {
     for (int i = 0; i < 60; ++i) last = learner.update(batch).critic_loss;
     EXPECT_TRUE(std::isfinite(last));
     EXPECT_LT(last, 0.5 * first) << "pixels " << pixels;
-    for (const auto& p : learner.online()->parameters()) EXPECT_EQ(p.scalar_type(), torch::kFloat32);
+    for (const auto& p : learner.online()->parameters())
+      EXPECT_EQ(p.scalar_type(), torch::kFloat32);
     // Evaluation in the mode: finite values, actions in range.
     const auto probe = learner.act_and_value(batch.obs);
     EXPECT_TRUE(torch::isfinite(probe.q).all().item<bool>());
@@ -398,9 +399,8 @@ TEST(Learner, ActionGradientIsTheFiniteDifferenceOfQAtPi) {
       ASSERT_GT(scale, 1e-3);
       EXPECT_LT((t.dq_da.to(torch::kFloat64) - fd).abs().max().item<double>(), 1e-4 * scale);
       // And it is what the rule used: all of deltaA for G, the samples with q_a <= q_pi for H.
-      const auto g_rows = rule == ActorRule::Gradient
-                              ? torch::ones({32}, torch::kBool)
-                              : (t.q_a <= t.q_pi).squeeze(1).detach();
+      const auto g_rows = rule == ActorRule::Gradient ? torch::ones({32}, torch::kBool)
+                                                      : (t.q_a <= t.q_pi).squeeze(1).detach();
       ASSERT_GT(g_rows.sum().item<int>(), 0);
       EXPECT_TRUE(torch::equal(t.delta_a.index({g_rows}), t.dq_da.index({g_rows})));
     }
@@ -512,8 +512,8 @@ TEST(Learner, TheCriticHeadNeverReceivesAnActorGradient) {
   for (auto mode : {TorsoUpdate::TwoAdam, TorsoUpdate::Summed}) {
     const auto g = one_update(mode);
     for (std::size_t i = 0; i < g.critic_head.size(); ++i)
-      EXPECT_TRUE(torch::allclose(g.critic_head[i].grad(), g.critic_loss_on_critic_head[i],
-                                  1e-6, 1e-9))
+      EXPECT_TRUE(
+          torch::allclose(g.critic_head[i].grad(), g.critic_loss_on_critic_head[i], 1e-6, 1e-9))
           << to_string(mode) << " " << i;
   }
 }

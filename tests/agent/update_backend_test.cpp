@@ -30,8 +30,8 @@ std::vector<ActorRule> all_rules() {
     rules.push_back(parse_actor_rule(name));
   return rules;
 }
-const std::vector<nn::TorsoRouting> kRoutings{
-    nn::TorsoRouting::Both, nn::TorsoRouting::CriticOnly, nn::TorsoRouting::ActorOnly};
+const std::vector<nn::TorsoRouting> kRoutings{nn::TorsoRouting::Both, nn::TorsoRouting::CriticOnly,
+                                              nn::TorsoRouting::ActorOnly};
 constexpr std::int64_t kObs = 6, kActions = 1;
 
 train::TrainConfig state_config(bool consolidated, nn::TorsoRouting routing, TorsoUpdate mode,
@@ -130,9 +130,8 @@ TEST(RuleNeeds, TheThesisRulesReadWhatTheirEquationsRead) {
 // Every rule's needs, against both backends (their flags, and LibTorch's terms: Q(s, pi) and
 // dQ/da are computed exactly where the rule reads them) and the bench's critic passes.
 TEST(RuleNeeds, BothBackendsAndTheBenchFollowTheRuleFunctions) {
-  const train::TrainConfig td =
-      state_config(true, nn::TorsoRouting::Both, TorsoUpdate::TwoAdam,
-                   ActorRule::TemporalDifference);
+  const train::TrainConfig td = state_config(true, nn::TorsoRouting::Both, TorsoUpdate::TwoAdam,
+                                             ActorRule::TemporalDifference);
   const double critic_macs = static_cast<double>(
       nn::find_part(nn::layer_shapes(td.net_config(kObs, kActions)), "critic").macs());
   for (const ActorRule rule : all_rules()) {

@@ -69,12 +69,37 @@ TEST(Variant, NamesFollowTheThesisAndThePapers) {
 }
 
 TEST(Variant, TextThatIsNotANameIsRejected) {
-  for (const char* bad :
-       {"", "C-DACN", "DACN-", "C-DACN-", "C-DACN-summed", "DACN-summed", "C-DACN-X", "DACN-g",
-        "c-dacn-g", "C-DACN-G-", "C-DACN-G-summed-summed", "C-DACN-Gsummed", "C-DACN-G ",
-        " C-DACN-G", "C-C-DACN-G", "C-", "-summed", "DACN-G-S", "DDPG-G", "TD3-G", "C-TD3-G-summed",
-        "DDPG-", "DDPG-X", "DDPGS", "DDPG-S-G", "TD3-DACN-G", "SAC", "A2C", "ddpg", "DACN-DDPG",
-        "C-DACN-TD3"}) {
+  for (const char* bad : {"",
+                          "C-DACN",
+                          "DACN-",
+                          "C-DACN-",
+                          "C-DACN-summed",
+                          "DACN-summed",
+                          "C-DACN-X",
+                          "DACN-g",
+                          "c-dacn-g",
+                          "C-DACN-G-",
+                          "C-DACN-G-summed-summed",
+                          "C-DACN-Gsummed",
+                          "C-DACN-G ",
+                          " C-DACN-G",
+                          "C-C-DACN-G",
+                          "C-",
+                          "-summed",
+                          "DACN-G-S",
+                          "DDPG-G",
+                          "TD3-G",
+                          "C-TD3-G-summed",
+                          "DDPG-",
+                          "DDPG-X",
+                          "DDPGS",
+                          "DDPG-S-G",
+                          "TD3-DACN-G",
+                          "SAC",
+                          "A2C",
+                          "ddpg",
+                          "DACN-DDPG",
+                          "C-DACN-TD3"}) {
     SCOPED_TRACE(std::string("'") + bad + "'");
     EXPECT_FALSE(Variant::try_parse(bad).has_value());
     try {

@@ -227,10 +227,9 @@ TEST(LayerShapes, MatchTheBuiltNetwork) {
         c.action_dim = pixels ? 1 : 3;
         c.consolidated = consolidated;
         c.twin_critics = critics == 2;
-        expect_shapes_match_the_network(
-            c, std::string(pixels ? "pixels" : "state") +
-                   (consolidated ? " consolidated" : " separate") + " critics " +
-                   std::to_string(critics));
+        expect_shapes_match_the_network(c, std::string(pixels ? "pixels" : "state") +
+                                               (consolidated ? " consolidated" : " separate") +
+                                               " critics " + std::to_string(critics));
       }
   nn::NetConfig deep;  // extra state-torso layers, other widths, two frames
   deep.obs_dim = 11;
@@ -302,9 +301,10 @@ TEST(BenchReference, ParsesTheResultLine) {
   r = parse_reference_output(R"({"error": "cannot import torch"})");
   EXPECT_FALSE(r.available);
   EXPECT_EQ(r.why, "cannot import torch");
-  for (const char* bad : {"", "Traceback (most recent call last):", "[1, 2]", "{}",
-                          R"({"iterations_per_second": []})", R"({"iterations_per_second": [1, -2]})",
-                          R"({"iterations_per_second": ["fast"]})"}) {
+  for (const char* bad :
+       {"", "Traceback (most recent call last):", "[1, 2]", "{}",
+        R"({"iterations_per_second": []})", R"({"iterations_per_second": [1, -2]})",
+        R"({"iterations_per_second": ["fast"]})"}) {
     r = parse_reference_output(bad);
     EXPECT_FALSE(r.available) << bad;
     EXPECT_FALSE(r.why.empty()) << bad;
@@ -317,9 +317,10 @@ TEST(BenchReference, RunsAStandInScriptAndReportsFailures) {
   const auto c = variant_config("acrobot", "state", "C-DACN-G");
   // The stand-in echoes its arguments into the result, so the command line is checked too.
   const std::string ok = dir.write("ok.py",
-      "import json, sys\n"
-      "print('a warning line')\n"
-      "print(json.dumps({'torch': 'x', 'iterations_per_second': [1.5, 2.5], 'argv': sys.argv[1:]}))\n");
+                                   "import json, sys\n"
+                                   "print('a warning line')\n"
+                                   "print(json.dumps({'torch': 'x', 'iterations_per_second': [1.5, "
+                                   "2.5], 'argv': sys.argv[1:]}))\n");
   auto r = run_reference("/usr/bin/python3", ok, c, 4, 1, 7, 2);
   ASSERT_TRUE(r.available) << r.why;
   EXPECT_EQ(r.rates, (std::vector<double>{1.5, 2.5}));
@@ -421,8 +422,10 @@ TEST(BenchAllocator, GlibcAcceptsTheSettings) { EXPECT_TRUE(keep_freed_memory())
 TEST(BenchCommand, PrintsTheSectionsAndWritesJson) {
   TempDir dir;
   const std::string json = dir.file("bench.json");
-  const auto o = run_cdacn("bench --observation state --only learner,reference,replay "
-                           "--iterations 20 --repeats 2 --json " + json);
+  const auto o = run_cdacn(
+      "bench --observation state --only learner,reference,replay "
+      "--iterations 20 --repeats 2 --json " +
+      json);
   ASSERT_EQ(o.status, 0) << o.text;
   EXPECT_NE(o.text.find("acrobot state C-DACN-G fp32, 1 thread(s)"), std::string::npos) << o.text;
   EXPECT_NE(o.text.find("learner iteration (synthetic, batch 32)"), std::string::npos);
@@ -462,8 +465,9 @@ TEST(BenchCommand, BadInputIsOneLineAndNothingIsOverwritten) {
 }
 
 TEST(BenchCommand, AMissingReferenceIsReportedNotFatal) {
-  const auto o = run_cdacn("bench --observation state --only reference --iterations 5 "
-                           "--repeats 1 --python /no/such/python3");
+  const auto o = run_cdacn(
+      "bench --observation state --only reference --iterations 5 "
+      "--repeats 1 --python /no/such/python3");
   EXPECT_EQ(o.status, 0) << o.text;
   EXPECT_NE(o.text.find("not available: no Python interpreter at /no/such/python3"),
             std::string::npos)

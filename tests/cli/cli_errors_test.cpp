@@ -77,7 +77,8 @@ TEST(CliErrors, WrongTomlTypesInAConfigAreOneLineErrors) {
   const std::vector<Case> cases = {
       {"[run]\niterations = \"3000\"\n",
        {"line 2 (run.iterations): \"3000\" is a string, not an integer"}},
-      {"[run]\niterations = 3000.0\n", {"line 2 (run.iterations): 3000.0 is a float, not an integer"}},
+      {"[run]\niterations = 3000.0\n",
+       {"line 2 (run.iterations): 3000.0 is a float, not an integer"}},
       {"[agent]\nconsolidated = 1\n", {"(agent.consolidated): 1 is an integer, not a boolean"}},
       {"[agent]\ngamma = \"0.9\"\n", {"(agent.gamma): \"0.9\" is a string, not a number"}},
       {"[env]\nmax_episode_steps = 10.0\n", {"(env.max_episode_steps): 10.0 is a float"}},
@@ -110,8 +111,9 @@ TEST(CliErrors, AnEmptyOrPartialRecordedConfigIsRefusedByResumeAndEval) {
   fs::create_directories(run_dir);
   std::ofstream(run_dir / "config.toml") << "";
   Result r = run({"train", "--resume", run_dir.string()}, dir, std::chrono::seconds(60));
-  expect_one_error(r, {"config " + (run_dir / "config.toml").string() +
-                           " is empty (not a recorded run configuration)"},
+  expect_one_error(r,
+                   {"config " + (run_dir / "config.toml").string() +
+                    " is empty (not a recorded run configuration)"},
                    "resume, empty");
   std::vector<std::string> files;
   for (const auto& e : fs::directory_iterator(run_dir)) files.push_back(e.path().filename());
@@ -122,9 +124,10 @@ TEST(CliErrors, AnEmptyOrPartialRecordedConfigIsRefusedByResumeAndEval) {
                    {"is empty (not a recorded run configuration)"}, "eval, empty");
 
   std::ofstream(run_dir / "config.toml") << "[run]\nenv = \"pendulum\"\n";
-  expect_one_error(run({"eval", "--run", run_dir.string(), "--steps", "5"}, dir),
-                   {"config " + (run_dir / "config.toml").string() + ": run.observation is missing"},
-                   "eval, partial");
+  expect_one_error(
+      run({"eval", "--run", run_dir.string(), "--steps", "5"}, dir),
+      {"config " + (run_dir / "config.toml").string() + ": run.observation is missing"},
+      "eval, partial");
   r = run({"train", "--resume", run_dir.string()}, dir, std::chrono::seconds(60));
   expect_one_error(r, {"run.observation is missing"}, "resume, partial");
 }
@@ -252,14 +255,14 @@ TEST(CliErrors, MoreThreadsThanCoresAreCappedWithANote) {
 TEST(CliErrors, BenchOptionsAreCheckedBeforeTheBenchRuns) {
   TempDir dir("cdacn-clierr");
   expect_one_error(run({"bench", "--only", "replay", "--json", dir.file("no/such/b.json")}, dir),
-                   {"--json: folder '" + dir.file("no/such") + "'", "does not exist"}, "json folder");
+                   {"--json: folder '" + dir.file("no/such") + "'", "does not exist"},
+                   "json folder");
   fs::create_directories(dir.file("jdir"));
   expect_one_error(run({"bench", "--only", "replay", "--json", dir.file("jdir")}, dir),
                    {"--json: '" + dir.file("jdir") + "' is a directory"}, "json directory");
-  expect_one_error(run({"bench", "--only", "learner", "--observation", "state", "--set",
-                        "agent.batch_size=6000", "--set", "agent.warmup=6000", "--set",
-                        "agent.replay_capacity=10000"},
-                       dir),
-                   {"agent.batch_size = 6000 is more than the learner bench's synthetic replay"},
-                   "batch");
+  expect_one_error(
+      run({"bench", "--only", "learner", "--observation", "state", "--set", "agent.batch_size=6000",
+           "--set", "agent.warmup=6000", "--set", "agent.replay_capacity=10000"},
+          dir),
+      {"agent.batch_size = 6000 is more than the learner bench's synthetic replay"}, "batch");
 }

@@ -26,8 +26,8 @@
 #include <nlohmann/json.hpp>
 
 #include "env/registry.hpp"
-#include "test_util.hpp"
 #include "render/image_io.hpp"
+#include "test_util.hpp"
 
 extern char** environ;
 
@@ -65,10 +65,10 @@ class Runner {
     posix_spawn_file_actions_t fa;
     posix_spawn_file_actions_init(&fa);
     posix_spawn_file_actions_addopen(&fa, 0, l.stdin_path.c_str(), O_RDONLY, 0);
-    posix_spawn_file_actions_addopen(&fa, 1, out_path(slot).c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&fa, 2, err_path(slot).c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&fa, 1, out_path(slot).c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                     0644);
+    posix_spawn_file_actions_addopen(&fa, 2, err_path(slot).c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                     0644);
     pid_t pid = 0;
     const int rc = posix_spawn(&pid, CDACN_BINARY, &fa, nullptr, argv.data(), environ);
     posix_spawn_file_actions_destroy(&fa);
@@ -125,8 +125,8 @@ PendulumStep pendulum_v1(double th, double thdot, double a, double g = 10.0) {
   const double u = std::clamp(2.0 * a, -2.0, 2.0);
   const double norm_th = std::remainder(th, 2.0 * M_PI);
   const double reward = -(norm_th * norm_th + 0.1 * thdot * thdot + 0.001 * u * u);
-  const double new_thdot =
-      std::clamp(thdot + (3.0 * g / (2.0 * l) * std::sin(th) + 3.0 / (m * l * l) * u) * dt, -8.0, 8.0);
+  const double new_thdot = std::clamp(
+      thdot + (3.0 * g / (2.0 * l) * std::sin(th) + 3.0 / (m * l * l) * u) * dt, -8.0, 8.0);
   return {th + new_thdot * dt, new_thdot, reward};
 }
 
@@ -309,8 +309,7 @@ TEST(Cli, EveryBadInputIsOneErrorLineExitTwoAndNoOutput) {
       {rollout(good, {"--seed", "-1"}), {"--seed"}},
       {{"rollout", "--actions", good}, {"--env"}},
       {{"bogus"}, {"unknown command 'bogus'", "rollout"}},
-      {{"render", "--env", "pendulum", "--out", gif_under_a_file, "--steps", "2"},
-       {"good.csv"}},
+      {{"render", "--env", "pendulum", "--out", gif_under_a_file, "--steps", "2"}, {"good.csv"}},
   };
   std::vector<Launch> launches;
   for (const auto& c : cases) launches.push_back({c.args});
@@ -334,8 +333,8 @@ TEST(Cli, EveryBadInputIsOneErrorLineExitTwoAndNoOutput) {
 TEST(Render, WritesADecodableGifAndPngAndRefusesToOverwrite) {
   TempDir dir;
   const auto gif = dir.file("ep.gif"), png = dir.file("last.png");
-  const Result r = run({"render", "--env", "pendulum", "--out", gif, "--png", png, "--steps", "5",
-                        "--seed", "1"});
+  const Result r = run(
+      {"render", "--env", "pendulum", "--out", gif, "--png", png, "--steps", "5", "--seed", "1"});
   ASSERT_EQ(r.status, 0) << describe(r);
   auto env = cdacn::env::make_env("pendulum");
   const Gif g = decode_gif(gif);

@@ -30,7 +30,8 @@ struct Ran {
 };
 Ran run_cli(const std::string& args, const TempDir& dir) {
   const std::string err = dir.file("stderr");
-  const int rc = std::system((std::string(CDACN_BINARY) + " " + args + " >/dev/null 2>" + err).c_str());
+  const int rc =
+      std::system((std::string(CDACN_BINARY) + " " + args + " >/dev/null 2>" + err).c_str());
   return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, read_file(err)};
 }
 
@@ -57,7 +58,8 @@ TEST(Force, NeverReplacesAnythingButARegularFile) {
       EXPECT_EQ(r.status, 2) << command << ": " << r.err;
       EXPECT_NE(r.err.find("cdacn: error: '" + target + "' " + says +
                            ", not a regular file (refusing to replace it)"),
-                std::string::npos) << command << ": " << r.err;
+                std::string::npos)
+          << command << ": " << r.err;
       EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     }
   }
@@ -70,7 +72,8 @@ TEST(Force, NeverReplacesAnythingButARegularFile) {
   // A regular file is what --force is for.
   dir.write("old.gif", "old");
   EXPECT_EQ(run_cli("render --env acrobot --steps 3 --out " + dir.file("old.gif") + " --force", dir)
-                .status, 0);
+                .status,
+            0);
   EXPECT_NE(read_file(dir.file("old.gif")), "old");
 }
 
@@ -90,11 +93,12 @@ TEST(JsonOutput, BenchRefusesEveryKindOfNonRegularFileBeforeItRuns) {
   fs::create_symlink(dir.file("created-through-the-link.json"), dir.file("dangling.json"));
   targets.emplace_back(dir.file("dangling.json"), "is a symbolic link");
   for (const auto& [target, says] : targets) {
-    const Ran r = run_cli("bench --only replay --observation state --repeats 1 --json " + target,
-                          dir);
+    const Ran r =
+        run_cli("bench --only replay --observation state --repeats 1 --json " + target, dir);
     EXPECT_EQ(r.status, 2) << target << ": " << r.err;
     EXPECT_EQ(r.err, "cdacn: error: --json: '" + target + "' " + says +
-                         ", not a regular file (refusing to replace it)\n") << target;
+                         ", not a regular file (refusing to replace it)\n")
+        << target;
   }
   EXPECT_FALSE(fs::exists(dir.file("created-through-the-link.json")));
   EXPECT_TRUE(fs::is_symlink(dir.file("dangling.json")));
@@ -102,8 +106,8 @@ TEST(JsonOutput, BenchRefusesEveryKindOfNonRegularFileBeforeItRuns) {
   EXPECT_TRUE(fs::is_fifo(dir.file("pipe")));
   // A new name is written, whole, through the atomic writer (no temporary left beside it).
   const std::string json = dir.file("bench.json");
-  ASSERT_EQ(run_cli("bench --only replay --observation state --repeats 1 --json " + json, dir)
-                .status, 0);
+  ASSERT_EQ(
+      run_cli("bench --only replay --observation state --repeats 1 --json " + json, dir).status, 0);
   EXPECT_NE(read_file(json).find("\"replay_bytes_per_transition\""), std::string::npos);
   EXPECT_FALSE(fs::exists(json + ".tmp"));
 }

@@ -82,7 +82,8 @@ TEST(ParamSet, ANumberBeyondItsTypeIsOutOfRange) {
             "demo setting 'steps': -99999999999999999999 is out of range (outside [1, 1000])");
   EXPECT_EQ(testing::error_of([&] { p.set("dt", "1e400"); }),
             "demo setting 'dt': 1e400 is out of the range of a double (outside [1e-05, 1])");
-  EXPECT_EQ(testing::error_of([&] { p.set("steps", "99x"); }), "demo setting 'steps': '99x' is not an integer");
+  EXPECT_EQ(testing::error_of([&] { p.set("steps", "99x"); }),
+            "demo setting 'steps': '99x' is not an integer");
   EXPECT_EQ(d.steps, 100);
 }
 

@@ -6,8 +6,8 @@
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 #include <sys/wait.h>
-#include <csignal>
 #include <unistd.h>
+#include <csignal>
 
 #include <filesystem>
 #include <fstream>
@@ -147,7 +147,8 @@ TEST(RunLock, OneHolderAtATimeAndTheRefusalNamesIt) {
     EXPECT_EQ(RunLock::holder(dir.path()), ::getpid());
     const std::string msg = error_of([&] { RunLock second(dir.path()); });
     EXPECT_NE(msg.find("in use by another cdacn process (pid " + std::to_string(::getpid()) + ")"),
-              std::string::npos) << msg;
+              std::string::npos)
+        << msg;
     // Another process is refused too, and the lock is not taken by testing it.
     const pid_t child = fork();
     if (child == 0) {

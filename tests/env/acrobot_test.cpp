@@ -52,7 +52,8 @@ struct RefState {
 
 RefState ref_derivative(const RefState& s, double tau) {
   const double m1 = 1, m2 = 1, l1 = 1, lc1 = 0.5, lc2 = 0.5, I1 = 1, I2 = 1, g = 9.8;
-  const double M11 = m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2 + 2 * l1 * lc2 * std::cos(s.q2)) + I1 + I2;
+  const double M11 =
+      m1 * lc1 * lc1 + m2 * (l1 * l1 + lc2 * lc2 + 2 * l1 * lc2 * std::cos(s.q2)) + I1 + I2;
   const double M12 = m2 * (lc2 * lc2 + l1 * lc2 * std::cos(s.q2)) + I2;
   const double M22 = m2 * lc2 * lc2 + I2;
   const double C1 = -m2 * l1 * lc2 * std::sin(s.q2) * (2 * s.w1 * s.w2 + s.w2 * s.w2);
@@ -118,8 +119,8 @@ TEST(AcrobotGymnasium, AgreesWithIndependentReferenceOver60Steps) {
   auto env = make_acrobot_gymnasium({});
   env->reset(0);
   const std::vector<RefState> starts = {
-      {0.0, 0.0, 0.0, 0.0},        {0.05, -0.08, 0.03, 0.09},  {-0.1, 0.1, -0.1, 0.1},
-      {1.0, -2.0, 3.0, -5.0},      {2.5, 1.5, -4.0, 8.0},      {-3.0, 0.3, 12.0, -27.0},
+      {0.0, 0.0, 0.0, 0.0},   {0.05, -0.08, 0.03, 0.09}, {-0.1, 0.1, -0.1, 0.1},
+      {1.0, -2.0, 3.0, -5.0}, {2.5, 1.5, -4.0, 8.0},     {-3.0, 0.3, 12.0, -27.0},
   };
   int terminations = 0;
   for (std::size_t k = 0; k < starts.size(); ++k) {
@@ -227,8 +228,8 @@ TEST(Acrobot, NipsDynamicsDropOnlyTheCentrifugalTerm) {
 }
 
 TEST(Acrobot, EnergyIsConservedWithoutTorque) {
-  auto env = make_acrobot({{"dt", "0.005"}, {"max_vel1", "1e6"}, {"max_vel2", "1e6"},
-                           {"max_episode_steps", "2000"}});
+  auto env = make_acrobot(
+      {{"dt", "0.005"}, {"max_vel1", "1e6"}, {"max_vel2", "1e6"}, {"max_episode_steps", "2000"}});
   auto& a = as_acrobot(*env);
   env->reset(0);
   set_state(*env, 2.0, -1.0, 0.5, 1.0);
@@ -324,8 +325,10 @@ TEST(Acrobot, VelocityLimitsHoldUnderSustainedMaximumTorque) {
   const Overrides long_episodes{{"max_episode_steps", "3000"}};
   Case cases[] = {{make_acrobot(long_episodes), 5.0, 5.0},
                   // Gymnasium's own bounds (4 pi, 9 pi) are out of reach for torque 1: lower ones.
-                  {make_acrobot_gymnasium({{"reward", "thesis"}, {"max_episode_steps", "3000"},
-                                           {"max_vel1", "2"}, {"max_vel2", "3.5"}}),
+                  {make_acrobot_gymnasium({{"reward", "thesis"},
+                                           {"max_episode_steps", "3000"},
+                                           {"max_vel1", "2"},
+                                           {"max_vel2", "3.5"}}),
                    2.0, 3.5}};
   for (auto& c : cases) {
     c.env->reset(3);
@@ -624,11 +627,11 @@ TEST(AcrobotRender, LinksAndTheActuatedJointAreWhereThePoseSays) {
   auto env = make_acrobot({});
   const double c = 42, unit = 0.46 * 84 / 2;
   {
-    const Frame f = frame_of(*env, 0, 0);  // hanging straight down
-    EXPECT_EQ(f.at(c, c + 0.5 * unit), 200);   // middle of link 1
-    EXPECT_EQ(f.at(c, c + 1.6 * unit), 200);   // middle of link 2
-    EXPECT_EQ(f.at(c, c + unit), 100);         // the elbow
-    EXPECT_EQ(f.at(c, c - 0.5 * unit), 0);     // nothing above the pivot
+    const Frame f = frame_of(*env, 0, 0);     // hanging straight down
+    EXPECT_EQ(f.at(c, c + 0.5 * unit), 200);  // middle of link 1
+    EXPECT_EQ(f.at(c, c + 1.6 * unit), 200);  // middle of link 2
+    EXPECT_EQ(f.at(c, c + unit), 100);        // the elbow
+    EXPECT_EQ(f.at(c, c - 0.5 * unit), 0);    // nothing above the pivot
     EXPECT_EQ(f.at(c + 0.5 * unit, c + 0.5 * unit), 0);
   }
   {

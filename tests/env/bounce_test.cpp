@@ -129,10 +129,9 @@ TEST(Bounce, TwoEventsInOneStepSum) {
   // From y = 20 rising at 5: up 1.5 (t 0.3), down 3 (t 0.9), up 0.5: y = 21, vy = -5.
   auto env = make({{"ball_speed", "6"}});
   env->reset(0);
-  env->set_physical_state(state(35, 20, 0, -5, 10,
-                                {{index(1, 3), Bounce::kGreen},
-                                 {index(3, 3), Bounce::kGreen},
-                                 {0, Bounce::kGreen}}));
+  env->set_physical_state(
+      state(35, 20, 0, -5, 10,
+            {{index(1, 3), Bounce::kGreen}, {index(3, 3), Bounce::kGreen}, {0, Bounce::kGreen}}));
   EXPECT_DOUBLE_EQ(step(*env, 0).reward, 1.0);  // no single event gives 1.0
   EXPECT_DOUBLE_EQ(env->ball_y(), 21.0);
   EXPECT_DOUBLE_EQ(env->ball_vy(), -5.0);
@@ -141,10 +140,9 @@ TEST(Bounce, TwoEventsInOneStepSum) {
 
   // Green above, red below: +0.5 - 0.5 = 0 with both events counted.
   env->reset(0);
-  env->set_physical_state(state(35, 20, 0, -5, 10,
-                                {{index(1, 3), Bounce::kGreen},
-                                 {index(3, 3), Bounce::kRed},
-                                 {0, Bounce::kGreen}}));
+  env->set_physical_state(
+      state(35, 20, 0, -5, 10,
+            {{index(1, 3), Bounce::kGreen}, {index(3, 3), Bounce::kRed}, {0, Bounce::kGreen}}));
   EXPECT_DOUBLE_EQ(step(*env, 0).reward, 0.0);
   EXPECT_EQ(env->stats().greens_hit, 1);
   EXPECT_EQ(env->stats().reds_hit, 1);
@@ -344,8 +342,7 @@ TEST(Bounce, NoTunnellingAtMaxSpeed) {
 bool segment_enters(double ax, double ay, double bx, double by, Bounce::Rect q, double r) {
   for (int i = 0; i <= 2000; ++i) {
     const double t = i / 2000.0, x = ax + (bx - ax) * t, y = ay + (by - ay) * t;
-    if (x > q.x0 - r + 1e-6 && x < q.x1 + r - 1e-6 && y > q.y0 - r + 1e-6 &&
-        y < q.y1 + r - 1e-6)
+    if (x > q.x0 - r + 1e-6 && x < q.x1 + r - 1e-6 && y > q.y0 - r + 1e-6 && y < q.y1 + r - 1e-6)
       return true;
   }
   return false;
@@ -355,7 +352,9 @@ TEST(Bounce, FastBallNeverPassesThroughAnything) {
   // A ball at up to 30 units per step (ten block heights); whenever a step ends with the
   // velocity unchanged the ball flew straight, and that path must not cross an intact
   // block or land through the paddle's top.
-  auto env = make({{"ball_speed", "30"}, {"serve_vy_min", "10"}, {"serve_vy_max", "20"},
+  auto env = make({{"ball_speed", "30"},
+                   {"serve_vy_min", "10"},
+                   {"serve_vy_max", "20"},
                    {"serve_vx_max", "8"}});
   Rng rng(11);
   env->reset(3);
@@ -545,19 +544,19 @@ TEST(Bounce, PassesTheEnvChecker) {
 TEST(Bounce, BadSettingsAreErrors) {
   EXPECT_NO_THROW(make());
   EXPECT_NO_THROW(make({{"paddle_width", "79"}}));
-  EXPECT_THROW(make({{"paddle_widht", "10"}}), Error);       // unknown key
-  EXPECT_THROW(make({{"ball_radius", "0"}}), Error);         // out of range
+  EXPECT_THROW(make({{"paddle_widht", "10"}}), Error);  // unknown key
+  EXPECT_THROW(make({{"ball_radius", "0"}}), Error);    // out of range
   EXPECT_THROW(make({{"friction", "nan"}}), Error);
   EXPECT_THROW(make({{"on_clear", "explode"}}), Error);
-  EXPECT_THROW(make({{"paddle_width", "80"}}), Error);       // as wide as the box
-  EXPECT_THROW(make({{"serve_vx_max", "1.0"}}), Error);      // sideways not smaller
-  EXPECT_THROW(make({{"serve_vy_min", "2"}}), Error);        // min > max (1.6)
-  EXPECT_THROW(make({{"block_rows", "8"}}), Error);          // blocks reach the serve point
-  EXPECT_THROW(make({{"paddle_y", "81"}}), Error);           // paddle out of the box
-  EXPECT_THROW(make({{"paddle_y", "41"}}), Error);           // paddle above the serve point
-  EXPECT_THROW(make({{"block_gap", "4"}}), Error);           // gap swallows the block
-  EXPECT_THROW(make({{"red_fraction", "1"}}), Error);        // no green block
-  EXPECT_THROW(make({{"ball_radius", "40"}}), Error);        // ball as wide as the box
+  EXPECT_THROW(make({{"paddle_width", "80"}}), Error);   // as wide as the box
+  EXPECT_THROW(make({{"serve_vx_max", "1.0"}}), Error);  // sideways not smaller
+  EXPECT_THROW(make({{"serve_vy_min", "2"}}), Error);    // min > max (1.6)
+  EXPECT_THROW(make({{"block_rows", "8"}}), Error);      // blocks reach the serve point
+  EXPECT_THROW(make({{"paddle_y", "81"}}), Error);       // paddle out of the box
+  EXPECT_THROW(make({{"paddle_y", "41"}}), Error);       // paddle above the serve point
+  EXPECT_THROW(make({{"block_gap", "4"}}), Error);       // gap swallows the block
+  EXPECT_THROW(make({{"red_fraction", "1"}}), Error);    // no green block
+  EXPECT_THROW(make({{"ball_radius", "40"}}), Error);    // ball as wide as the box
 }
 
 TEST(Bounce, BadPhysicalStatesAreErrors) {

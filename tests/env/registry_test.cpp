@@ -92,8 +92,9 @@ TEST(Registry, SpecRefusesWhatMakeEnvRefusesWithTheSameMessage) {
   }
   EXPECT_NE(error_of([] { env_spec("no-such-env"); }).find("unknown environment 'no-such-env'"),
             std::string::npos);
-  EXPECT_NE(error_of([] { env_spec("bounce", {{"red_fraction", "1"}}); })
-                .find("bounce: inconsistent settings"),
+  EXPECT_NE(error_of([] {
+              env_spec("bounce", {{"red_fraction", "1"}});
+            }).find("bounce: inconsistent settings"),
             std::string::npos);
 }
 

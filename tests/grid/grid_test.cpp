@@ -1,6 +1,6 @@
-// The grid (grid/plan.hpp, grid/backend.hpp, `cdacn grid`): the thesis's 16 runs per seed and their names, the
-// base presets, refusing to mix results, and a grid that is stopped and started again ending
-// with the same results as one run straight through.
+// The grid (grid/plan.hpp, grid/backend.hpp, `cdacn grid`): the thesis's 16 runs per seed and their
+// names, the base presets, refusing to mix results, and a grid that is stopped and started again
+// ending with the same results as one run straight through.
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -49,8 +49,8 @@ TEST(GridPlan, TheThesisGridIsSixteenRunsPerSeed) {
     EXPECT_EQ(r.status, RunStatus::New);
     EXPECT_EQ(r.config.run.seed, r.seed);
     EXPECT_EQ(r.config.run.iterations, 100'000);  // the thesis protocol
-    EXPECT_EQ(r.dir, "/nonexistent-grid/" + r.group + "/" + r.variant + "/seed" +
-                         std::to_string(r.seed));
+    EXPECT_EQ(r.dir,
+              "/nonexistent-grid/" + r.group + "/" + r.variant + "/seed" + std::to_string(r.seed));
   }
   EXPECT_EQ(dirs.size(), 48u);
   EXPECT_EQ(variants, (std::set<std::string>{"C-DACN-S", "C-DACN-TD", "C-DACN-G", "C-DACN-H",
@@ -132,12 +132,16 @@ TEST(GridBackends, EveryNameMakesABackendAndStatusAsksThemAll) {
   // Each backend refuses the other's options.
   BackendOptions cpus;
   cpus.cpus = 2;
-  EXPECT_NE(cdacn::testing::error_of([&] { make_backend(BackendKind::Slurm, cpus, log); })
-                .find("--cpus is the local backend's budget"), std::string::npos);
+  EXPECT_NE(cdacn::testing::error_of([&] {
+              make_backend(BackendKind::Slurm, cpus, log);
+            }).find("--cpus is the local backend's budget"),
+            std::string::npos);
   BackendOptions slurm;
   slurm.slurm.partition = "main";
-  EXPECT_NE(cdacn::testing::error_of([&] { make_backend(BackendKind::Local, slurm, log); })
-                .find("need --backend slurm"), std::string::npos);
+  EXPECT_NE(cdacn::testing::error_of([&] {
+              make_backend(BackendKind::Local, slurm, log);
+            }).find("need --backend slurm"),
+            std::string::npos);
   EXPECT_EQ(cpu_budget(cpus), 2);
   EXPECT_GE(cpu_budget({}), 1);
 }
@@ -158,13 +162,15 @@ TEST(GridStatus, ReadsMetricsByNameAndSurvivesBadLines) {
     std::ofstream(r.dir + "/config.toml") << r.config.to_toml();
   }
   // seed0: finished; avg_reward is not the second column of this (older-ordered) file.
-  std::ofstream(runs[0].dir + "/metrics.csv") << "avg_q,iteration,avg_reward\n1,0,-2\n3,2000,-0.25\n";
+  std::ofstream(runs[0].dir + "/metrics.csv")
+      << "avg_q,iteration,avg_reward\n1,0,-2\n3,2000,-0.25\n";
   std::ofstream(runs[0].dir + "/model.pt") << "x";
   // seed1: a garbage row in the middle (damaged) and an unparsable timing line.
   std::ofstream(runs[1].dir + "/metrics.csv") << "iteration,avg_reward,avg_q\nx,y\n2000,1,1\n";
   std::ofstream(runs[1].dir + "/timing.csv") << "iteration,wall_seconds\n0,zero\n2000,oops\n";
   // seed2: stopped, its last line cut mid-write.
-  std::ofstream(runs[2].dir + "/metrics.csv") << "iteration,avg_reward,avg_q\n0,1,1\n2000,1,1\n4000,0.";
+  std::ofstream(runs[2].dir + "/metrics.csv")
+      << "iteration,avg_reward,avg_q\n0,1,1\n2000,1,1\n4000,0.";
   record_grid_runs(grid.path().string(), runs);
   std::ostringstream out, log;
   ASSERT_NO_THROW(print_grid_status(grid.path().string(), out, log));
@@ -276,7 +282,8 @@ TEST(GridCli, UnknownNamesAreOneLineNamingTheFlagAndTheKnownValues) {
     std::string message;
   } cases[] = {
       {{"--rules", "G,Q"}, "--rules: unknown actor rule 'Q' (known: S, TD, G, H)"},
-      {{"--arch", "shared"}, "--arch: unknown architecture 'shared' (known: consolidated, separate)"},
+      {{"--arch", "shared"},
+       "--arch: unknown architecture 'shared' (known: consolidated, separate)"},
       {{"--observation", "rgb"}, "--observation: unknown observation 'rgb' (known: state, pixels)"},
       {{"--backend", "pbs"}, "--backend: unknown backend 'pbs' (known: local, slurm)"},
   };
@@ -304,7 +311,8 @@ TEST(GridCli, TheDefaultsAreTheSpecsDefaults) {
   for (std::size_t i = 0; i < planned.size(); ++i)
     EXPECT_EQ(listed[i].substr(0, listed[i].find('\t')), planned[i].dir);
   EXPECT_NE(r.err.find("cdacn grid: 16 runs in " + root + "/g (0 finished, 0 to resume, 16 new)"),
-            std::string::npos) << r.err;
+            std::string::npos)
+      << r.err;
   EXPECT_FALSE(fs::exists(root + "/g"));  // a dry run writes nothing
 }
 
@@ -392,14 +400,19 @@ TEST(GridCli, AKilledGridTakesItsRunsWithItAndNoSecondGridWritesBesideThem) {
   // A second grid on the directory while the first runs: refused, naming the first grid.
   const std::string second_log = root + "/second.log";
   const auto second = [&] {
-    const int rc = std::system((std::string(CDACN_BINARY) + " " + one_run + root + "/killed >" +
-                                second_log + " 2>&1").c_str());
+    const int rc = std::system(
+        (std::string(CDACN_BINARY) + " " + one_run + root + "/killed >" + second_log + " 2>&1")
+            .c_str());
     return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
   };
   EXPECT_EQ(second(), 2);
-  EXPECT_NE(read(second_log).find("cdacn: error: grid directory '" + root + "/killed' is in use by "
-                                  "another cdacn process (pid " + std::to_string(grid) + ")"),
-            std::string::npos) << read(second_log);
+  EXPECT_NE(read(second_log)
+                .find("cdacn: error: grid directory '" + root +
+                      "/killed' is in use by "
+                      "another cdacn process (pid " +
+                      std::to_string(grid) + ")"),
+            std::string::npos)
+      << read(second_log);
 
   kill(grid, SIGKILL);
   waitpid(grid, nullptr, 0);
@@ -407,8 +420,9 @@ TEST(GridCli, AKilledGridTakesItsRunsWithItAndNoSecondGridWritesBesideThem) {
   while (RunLock::holder(run) && std::chrono::steady_clock::now() < deadline)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_FALSE(RunLock::holder(run).has_value()) << "the killed grid's run is still running";
-  EXPECT_EQ(nlohmann::json::parse(read(fs::path(run) / "checkpoint" / "progress.json"))["iteration"],
-            700);
+  EXPECT_EQ(
+      nlohmann::json::parse(read(fs::path(run) / "checkpoint" / "progress.json"))["iteration"],
+      700);
   {
     // A run still held by another process (as a killed grid's child writing its checkpoint):
     // the grid names it and starts nothing.
@@ -416,13 +430,17 @@ TEST(GridCli, AKilledGridTakesItsRunsWithItAndNoSecondGridWritesBesideThem) {
     EXPECT_EQ(second(), 2);
     const std::string said = read(second_log);
     EXPECT_NE(said.find("cdacn: error: grid: " + run + " is in use by another cdacn process (pid " +
-                        std::to_string(getpid()) + ")"), std::string::npos) << said;
+                        std::to_string(getpid()) + ")"),
+              std::string::npos)
+        << said;
     EXPECT_EQ(said.find("start"), std::string::npos) << said;
   }
   ASSERT_EQ(run_cli(one_run + root + "/killed"), 0);
   const fs::path rel = "pendulum-state/C-DACN-G/seed0";
-  EXPECT_EQ(read(fs::path(root) / "straight" / rel / "metrics.csv"), read(fs::path(run) / "metrics.csv"));
-  EXPECT_EQ(read(fs::path(root) / "straight" / rel / "episodes.csv"), read(fs::path(run) / "episodes.csv"));
+  EXPECT_EQ(read(fs::path(root) / "straight" / rel / "metrics.csv"),
+            read(fs::path(run) / "metrics.csv"));
+  EXPECT_EQ(read(fs::path(root) / "straight" / rel / "episodes.csv"),
+            read(fs::path(run) / "episodes.csv"));
 }
 
 }  // namespace

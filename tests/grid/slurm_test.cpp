@@ -15,8 +15,8 @@
 
 #include "core/error.hpp"
 #include "core/subprocess.hpp"
-#include "test_util.hpp"
 #include "grid/slurm_script.hpp"
+#include "test_util.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
 
@@ -39,8 +39,9 @@ TEST(Subprocess, CollectsOutputErrorAndExitCode) {
   EXPECT_EQ(slow.exit_code, 128 + 9);
   EXPECT_TRUE(find_on_path("sh").has_value());
   EXPECT_FALSE(find_on_path("no-such-program-cdacn").has_value());
-  EXPECT_NE(testing::error_of([] { run_program({"no-such-program-cdacn"}); }).find("not found on PATH"),
-            std::string::npos);
+  EXPECT_NE(
+      testing::error_of([] { run_program({"no-such-program-cdacn"}); }).find("not found on PATH"),
+      std::string::npos);
 }
 
 // What the bench's reference (2>&1, no time limit) and the report's gnuplot (its own
@@ -102,7 +103,7 @@ TEST(SlurmScript, OneTaskPerRunWithTheRunsResourcesAndOptions) {
   o.qos = "long";
   o.sbatch_args = {"--exclusive"};
   const std::string s = grid::slurm_batch_script({"/g/a/seed0", "/g/it's/seed1"}, "/bin/cdacn",
-                                                  "/g/.slurm/array-0.sh", "/g/.slurm", 2, 1865, o);
+                                                 "/g/.slurm/array-0.sh", "/g/.slurm", 2, 1865, o);
   for (const char* line :
        {"#SBATCH --array=0-1\n", "#SBATCH --cpus-per-task=2\n", "#SBATCH --mem=1865M\n",
         "#SBATCH --requeue\n", "#SBATCH --signal=B:USR1@120\n", "#SBATCH --partition=gpu\n",
@@ -123,9 +124,9 @@ TEST(SlurmScript, MemoryIsTheReplayAndAQuarterPlusOneGigabyte) {
 
 TEST(SlurmRecord, TheLastJobOfARunIsItsJob) {
   TempDir t;
-  const std::string path = t.write("jobs", grid::job_record_line("5_0", "/g/a") +
-                                               grid::job_record_line("5_1", "/g/b") +
-                                               grid::job_record_line("9_0", "/g/a"));
+  const std::string path =
+      t.write("jobs", grid::job_record_line("5_0", "/g/a") + grid::job_record_line("5_1", "/g/b") +
+                          grid::job_record_line("9_0", "/g/a"));
   const auto jobs = grid::read_job_record(path);
   EXPECT_EQ(jobs.at("/g/a"), "9_0");
   EXPECT_EQ(jobs.at("/g/b"), "5_1");
@@ -141,11 +142,19 @@ TEST(SlurmRecord, TheLastJobOfARunIsItsJob) {
 
 // The grid's state-run options shared by the tests: S and G on acrobot from state, one thread.
 std::vector<std::string> grid_args(const std::string& out, const std::string& iterations,
-                                   const std::string& rules = "S,G", const std::string& seeds = "2") {
-  return {CDACN_BINARY, "grid", "--out", out, "--envs", "acrobot", "--observation", "state",
-          "--rules", rules, "--arch", "consolidated", "--seeds", seeds,
-          "--set", "run.iterations=" + iterations, "--set", "run.eval_every=2000",
-          "--set", "run.eval_steps=200", "--set", "run.threads=1"};
+                                   const std::string& rules = "S,G",
+                                   const std::string& seeds = "2") {
+  return {CDACN_BINARY,    "grid",
+          "--out",         out,
+          "--envs",        "acrobot",
+          "--observation", "state",
+          "--rules",       rules,
+          "--arch",        "consolidated",
+          "--seeds",       seeds,
+          "--set",         "run.iterations=" + iterations,
+          "--set",         "run.eval_every=2000",
+          "--set",         "run.eval_steps=200",
+          "--set",         "run.threads=1"};
 }
 
 std::vector<std::string> with(std::vector<std::string> args, std::vector<std::string> more) {
@@ -194,8 +203,9 @@ class SlurmCluster : public ::testing::Test {
       return;
     }
     TempDir t;
-    const auto r = run_process({"/bin/bash", std::string(CDACN_SOURCE_DIR) + "/scripts/slurm-local.sh"},
-                               t.path(), {}, std::chrono::seconds(300));
+    const auto r =
+        run_process({"/bin/bash", std::string(CDACN_SOURCE_DIR) + "/scripts/slurm-local.sh"},
+                    t.path(), {}, std::chrono::seconds(300));
     ready_ = r.status == 0 && r.out.find("ready") != std::string::npos;
     if (!ready_) start_error_ = r.out + r.err;
   }
@@ -261,19 +271,22 @@ TEST_F(SlurmCluster, ASubmittedGridEqualsTheLocalOne) {
             std::string::npos);
   const auto again = run_process(with(grid_args(g, "3000"), {"--backend", "slurm"}), t.path());
   EXPECT_NE(again.err.find("0 submitted, 0 already queued or running, 4 finished"),
-            std::string::npos) << again.err;
+            std::string::npos)
+      << again.err;
 }
 
 TEST_F(SlurmCluster, OptionsSlurmRefusesAreOneLineAndLeaveNothing) {
   TempDir t;
   const std::string g = t.file("slurm");
-  const auto r = run_process(with(grid_args(g, "3000"), {"--backend", "slurm", "--sbatch-arg",
-                                                         "--no-such-sbatch-option"}), t.path());
+  const auto r = run_process(
+      with(grid_args(g, "3000"), {"--backend", "slurm", "--sbatch-arg", "--no-such-sbatch-option"}),
+      t.path());
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("sbatch refused the job: "), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(g));
-  const auto p = run_process(with(grid_args(g, "3000"), {"--backend", "slurm", "--partition",
-                                                         "no-such-partition"}), t.path());
+  const auto p = run_process(
+      with(grid_args(g, "3000"), {"--backend", "slurm", "--partition", "no-such-partition"}),
+      t.path());
   EXPECT_EQ(p.status, 2);
   EXPECT_NE(p.err.find("sbatch refused the job: "), std::string::npos) << p.err;
   EXPECT_NE(p.err.find("artition"), std::string::npos) << p.err;
@@ -290,7 +303,9 @@ TEST_F(SlurmCluster, ARunLongerThanTheTimeLimitGoesOnInNewJobsWithTheSameResult)
   // 60k iterations take under 30 s.)
   const auto args = grid_args(g, "20000", "S", "1");
   ASSERT_EQ(run_process(with(args, {"--backend", "slurm", "--time", "1"}), t.path(),
-                        {"CDACN_PAUSE_AT=4000:" + t.file("paused")}).status, 0);
+                        {"CDACN_PAUSE_AT=4000:" + t.file("paused")})
+                .status,
+            0);
   auto reference = local_grid(grid_args(local, "20000", "S", "1"), t.path());
   ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(900))) << status_of(g);
   ASSERT_EQ(reference.get(), 0);
@@ -308,7 +323,9 @@ TEST_F(SlurmCluster, ARequeuedTaskGivesTheSameResult) {
   // environment on) until a signal comes: the requeue below.
   const std::string marker = t.file("paused");
   ASSERT_EQ(run_process(with(grid_args(g, "20000", "G", "1"), {"--backend", "slurm"}), t.path(),
-                        {"CDACN_PAUSE_AT=4000:" + marker}).status, 0);
+                        {"CDACN_PAUSE_AT=4000:" + marker})
+                .status,
+            0);
   for (int i = 0; i < 1200 && !fs::exists(marker); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   ASSERT_TRUE(fs::exists(marker)) << status_of(g);
@@ -323,8 +340,8 @@ TEST_F(SlurmCluster, ARequeuedTaskGivesTheSameResult) {
   ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(600))) << status_of(g);
   ASSERT_EQ(reference.get(), 0);
   expect_same_runs(local, g, 1);
-  EXPECT_NE(read_file(log).find("stopped at iteration 4000; checkpoint written"),
-            std::string::npos) << read_file(log);
+  EXPECT_NE(read_file(log).find("stopped at iteration 4000; checkpoint written"), std::string::npos)
+      << read_file(log);
 }
 
 TEST_F(SlurmCluster, StatusShowsQueuedAndRunningResubmittingAddsNoJobAndCancelLeavesCheckpoints) {
@@ -334,13 +351,16 @@ TEST_F(SlurmCluster, StatusShowsQueuedAndRunningResubmittingAddsNoJobAndCancelLe
   // running ones wait at iteration 2000 (CDACN_PAUSE_AT) until the cancel's SIGTERM.
   const auto args = grid_args(g, "12000", "S,G,H", "1");
   const std::string marker = t.file("paused");
-  ASSERT_EQ(run_process(with(args, {"--backend", "slurm"}), t.path(),
-                        {"CDACN_PAUSE_AT=2000:" + marker}).status, 0);
+  ASSERT_EQ(
+      run_process(with(args, {"--backend", "slurm"}), t.path(), {"CDACN_PAUSE_AT=2000:" + marker})
+          .status,
+      0);
   for (int i = 0; i < 1200 && !fs::exists(marker); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   ASSERT_TRUE(fs::exists(marker)) << status_of(g);
   ASSERT_TRUE(wait_for(g, sysconf(_SC_NPROCESSORS_ONLN) == 2 ? "2 running" : "running",
-                       std::chrono::seconds(120))) << status_of(g);
+                       std::chrono::seconds(120)))
+      << status_of(g);
   const std::string status = status_of(g);
   if (sysconf(_SC_NPROCESSORS_ONLN) == 2) {
     EXPECT_NE(status.find("queued (Slurm job"), std::string::npos) << status;
@@ -349,7 +369,8 @@ TEST_F(SlurmCluster, StatusShowsQueuedAndRunningResubmittingAddsNoJobAndCancelLe
   const auto before = testing::lines_of(read_file(g + "/.slurm/jobs")).size();
   const auto again = run_process(with(args, {"--backend", "slurm"}), t.path());
   EXPECT_EQ(again.status, 0) << again.err;
-  EXPECT_NE(again.err.find("0 submitted, 3 already queued or running"), std::string::npos) << again.err;
+  EXPECT_NE(again.err.find("0 submitted, 3 already queued or running"), std::string::npos)
+      << again.err;
   EXPECT_EQ(testing::lines_of(read_file(g + "/.slurm/jobs")).size(), before);
   const auto cancel = run_process({CDACN_BINARY, "grid", "cancel", g}, t.path());
   EXPECT_EQ(cancel.status, 0) << cancel.err;

@@ -30,7 +30,6 @@
 #include "report/table.hpp"
 #include "test_util.hpp"
 
-
 namespace fs = std::filesystem;
 using namespace cdacn::report;
 using cdacn::Error;
@@ -119,7 +118,8 @@ VariantRuns variant_of(const std::vector<Rows>& curves) {
 TEST(StudentT, QuantilesMatchClosedFormsAndTables) {
   // df = 1 (Cauchy): t = tan(pi (p - 1/2)); df = 2: t = (2p - 1) / sqrt(2 p (1 - p)).
   for (double p : {0.6, 0.9, 0.975, 0.995, 0.9999}) {
-    EXPECT_NEAR(student_t_quantile(p, 1), std::tan(M_PI * (p - 0.5)), 1e-9 * std::tan(M_PI * (p - 0.5)));
+    EXPECT_NEAR(student_t_quantile(p, 1), std::tan(M_PI * (p - 0.5)),
+                1e-9 * std::tan(M_PI * (p - 0.5)));
     EXPECT_NEAR(student_t_quantile(p, 2), (2 * p - 1) / std::sqrt(2 * p * (1 - p)), 1e-9);
   }
   EXPECT_NEAR(student_t_quantile(0.975, 1), 12.706, 5e-4);
@@ -242,7 +242,8 @@ TEST(ReadMetrics, EveryMalformedFileIsAnErrorNamingFileAndLine) {
       {head + "2000,0.1,0.2,1,9\n", {f, "line 2", "5 fields"}},
       {head + "2000,abc,0.2,1\n", {f, "line 2", "column 'avg_reward'", "'abc' is not a number"}},
       {head + "2000,,0.2,1\n", {f, "line 2", "column 'avg_reward'", "not a number"}},
-      {head + "2000,0.1,0.2,1\n4000,nan,0.2,1\n", {f, "line 3", "column 'avg_reward'", "not finite"}},
+      {head + "2000,0.1,0.2,1\n4000,nan,0.2,1\n",
+       {f, "line 3", "column 'avg_reward'", "not finite"}},
       {head + "2000,0.1,inf,1\n", {f, "line 2", "column 'avg_q'", "not finite"}},
       {head + "2000,0.1,-inf,1\n", {f, "line 2", "column 'avg_q'", "not finite"}},
       {head + "2000,0.1,1e999,1\n", {f, "line 2", "column 'avg_q'", "not a number"}},
@@ -251,7 +252,8 @@ TEST(ReadMetrics, EveryMalformedFileIsAnErrorNamingFileAndLine) {
        {f, "line 2", "column 'iteration': 9223372036854775808 is out of range"}},
       {head + "2000.5,0.1,0.2,1\n", {f, "line 2", "column 'iteration'", "not an integer"}},
       {head + "x,0.1,0.2,1\n", {f, "line 2", "column 'iteration'", "not an integer"}},
-      {head + "4000,0.1,0.2,1\n2000,0.1,0.2,1\n", {f, "line 3", "iteration 2000 does not follow 4000"}},
+      {head + "4000,0.1,0.2,1\n2000,0.1,0.2,1\n",
+       {f, "line 3", "iteration 2000 does not follow 4000"}},
       {head + "2000,0.1,0.2,1\n2000,0.1,0.2,1\n", {f, "line 3", "does not follow"}},
   };
   for (const Case& c : cases) {
@@ -267,7 +269,8 @@ TEST(ReadMetrics, ADirectoryOrFifoIsNotAMetricsFile) {
   TempDir dir;
   const fs::path csv = dir.path() / "g/C-DACN-G/seed0/metrics.csv";
   fs::create_directories(csv);
-  expect_error([&] { read_metrics(csv); }, {"'" + csv.string() + "' is a directory, not a metrics file"});
+  expect_error([&] { read_metrics(csv); },
+               {"'" + csv.string() + "' is a directory, not a metrics file"});
   expect_error([&] { scan_grid(dir.path()); }, {csv.string(), "is a directory"});
   if (HasFailure()) return;  // a reader that opens FIFOs would block below
   const fs::path fifo = dir.path() / "fifo.csv";
@@ -313,24 +316,24 @@ TEST(ScanGrid, FindsRunsInThesisOrderAndNotesWhatItLeavesOut) {
   write(g / "a-pixels/C-DACN-G/seed10/metrics.csv", rows);
   write(g / "a-pixels/C-DACN-G/seed2/metrics.csv", rows);
   write(g / "a-pixels/C-DACN-G/seed3/metrics.csv", "iteration,avg_reward,avg_q\n");  // no rows
-  fs::create_directories(g / "a-pixels/C-DACN-G/seed4");                          // not started
-  write(g / "a-pixels/C-DACN-G/logs/x.txt", "");                                  // not a seed
-  write(g / "a-pixels/DACN-G/seed0/metrics.csv", "iteration,avg_reward,avg_q\n");  // nothing yet
-  write(g / ".hidden/C-DACN-G/seed0/metrics.csv", "garbage");                      // ignored
-  write(g / "report/data/x/seed0/metrics.csv", "garbage");                         // excluded
-  write(g / "grid.toml", "");                                                      // a file
+  fs::create_directories(g / "a-pixels/C-DACN-G/seed4");                             // not started
+  write(g / "a-pixels/C-DACN-G/logs/x.txt", "");                                     // not a seed
+  write(g / "a-pixels/DACN-G/seed0/metrics.csv", "iteration,avg_reward,avg_q\n");    // nothing yet
+  write(g / ".hidden/C-DACN-G/seed0/metrics.csv", "garbage");                        // ignored
+  write(g / "report/data/x/seed0/metrics.csv", "garbage");                           // excluded
+  write(g / "grid.toml", "");                                                        // a file
 
   const Grid grid = scan_grid(g, g / "report");
   std::vector<std::string> names;
   for (const auto& v : grid.variants) names.push_back(v.group + "/" + v.name);
-  EXPECT_EQ(names, (std::vector<std::string>{
-                       "a-pixels/C-DACN-G", "b-state/C-DACN-S", "b-state/C-DACN-TD",
-                       "b-state/C-DACN-G", "b-state/C-DACN-G-summed", "b-state/C-DACN-H",
-                       "b-state/DACN-S", "b-state/DACN-H",
-                       // references: not summed first, then by name; C-DACN-X (no such rule)
-                       // and A2C are no variant's name, read as references
-                       "b-state/A2C", "b-state/C-DACN-X", "b-state/C-TD3-S", "b-state/DDPG",
-                       "b-state/TD3", "b-state/DDPG-summed"}));
+  EXPECT_EQ(names,
+            (std::vector<std::string>{
+                "a-pixels/C-DACN-G", "b-state/C-DACN-S", "b-state/C-DACN-TD", "b-state/C-DACN-G",
+                "b-state/C-DACN-G-summed", "b-state/C-DACN-H", "b-state/DACN-S", "b-state/DACN-H",
+                // references: not summed first, then by name; C-DACN-X (no such rule)
+                // and A2C are no variant's name, read as references
+                "b-state/A2C", "b-state/C-DACN-X", "b-state/C-TD3-S", "b-state/DDPG", "b-state/TD3",
+                "b-state/DDPG-summed"}));
   const VariantRuns& px = grid.variants[0];
   ASSERT_EQ(px.runs.size(), 2u);
   EXPECT_EQ(px.runs[0].seed, "seed2");  // by number, not by name
@@ -360,16 +363,18 @@ TEST(ScanGrid, BadGridsAreErrors) {
   expect_error([&] { scan_grid(g / "unstarted"); }, {"has no runs", "rows"});
   write(g / "bad/acrobot-state/C-DACN-G/seed0/metrics.csv", "iteration,avg_reward,avg_q\n1,2\n");
   expect_error([&] { scan_grid(g / "bad"); }, {"seed0/metrics.csv", "line 2", "2 fields"});
-  write(g / "nan/acrobot-state/C-DACN-G/seed1/metrics.csv", "iteration,avg_reward,avg_q\n1,2,nan\n");
-  expect_error([&] { scan_grid(g / "nan"); }, {"seed1/metrics.csv", "line 2", "avg_q", "not finite"});
+  write(g / "nan/acrobot-state/C-DACN-G/seed1/metrics.csv",
+        "iteration,avg_reward,avg_q\n1,2,nan\n");
+  expect_error([&] { scan_grid(g / "nan"); },
+               {"seed1/metrics.csv", "line 2", "avg_q", "not finite"});
 }
 
 // ---- combining seeds
 
 TEST(SummarizeVariant, HandComputedScoresOverSeeds) {
   // Seed 0: rewards 0.1, 0.3, 0.2; seed 1: 0.3, 0.1, 0.4 at iterations 10, 20, 30.
-  const VariantRuns v = variant_of({{{10, 20, 30}, {0.1, 0.3, 0.2}, {1, 2, 3}},
-                                {{10, 20, 30}, {0.3, 0.1, 0.4}, {3, 4, 5}}});
+  const VariantRuns v = variant_of(
+      {{{10, 20, 30}, {0.1, 0.3, 0.2}, {1, 2, 3}}, {{10, 20, 30}, {0.3, 0.1, 0.4}, {3, 4, 5}}});
   std::vector<std::string> notes;
   const VariantSummary s = summarize_variant(v, notes);
   EXPECT_TRUE(notes.empty());
@@ -390,13 +395,13 @@ TEST(SummarizeVariant, HandComputedScoresOverSeeds) {
 
 // The iteration-0 row (the untrained policy) starts the curve but is left out of best and AUC.
 TEST(SummarizeVariant, TheUntrainedRowIsInTheCurveButNotInBestOrAuc) {
-  const VariantRuns v = variant_of({{{0, 10, 20}, {0.9, 0.1, 0.3}, {7, 1, 2}},
-                                {{0, 10, 20}, {0.7, 0.3, 0.1}, {5, 3, 4}}});
+  const VariantRuns v = variant_of(
+      {{{0, 10, 20}, {0.9, 0.1, 0.3}, {7, 1, 2}}, {{0, 10, 20}, {0.7, 0.3, 0.1}, {5, 3, 4}}});
   std::vector<std::string> notes;
   const VariantSummary s = summarize_variant(v, notes);
   EXPECT_EQ(s.iterations, (std::vector<std::int64_t>{0, 10, 20}));
-  EXPECT_NEAR(s.reward[0].mean, 0.8, 1e-15);       // in the curve
-  EXPECT_NEAR(s.best_reward.mean, 0.3, 1e-15);     // 0.3 and 0.3, not 0.9 and 0.7
+  EXPECT_NEAR(s.reward[0].mean, 0.8, 1e-15);        // in the curve
+  EXPECT_NEAR(s.best_reward.mean, 0.3, 1e-15);      // 0.3 and 0.3, not 0.9 and 0.7
   EXPECT_NEAR(s.auc.mean, (0.2 + 0.2) / 2, 1e-15);  // (0.1 + 0.3) / 2 and (0.3 + 0.1) / 2
   EXPECT_NEAR(s.final_reward.mean, 0.2, 1e-15);
   // Only the untrained row: it is all there is.
@@ -407,8 +412,8 @@ TEST(SummarizeVariant, TheUntrainedRowIsInTheCurveButNotInBestOrAuc) {
 TEST(SummarizeVariant, UnequalSeedsUseTheEvaluationsAllHave) {
   // Seed 1 stopped after 2 evaluations; seed 2 lacks iteration 10 (resumed elsewhere).
   const VariantRuns v = variant_of({{{10, 20, 30, 40}, {1, 2, 3, 4}, {0, 0, 0, 0}},
-                                {{10, 20}, {3, 4}, {0, 0}},
-                                {{20, 30}, {5, 9}, {0, 0}}});
+                                    {{10, 20}, {3, 4}, {0, 0}},
+                                    {{20, 30}, {5, 9}, {0, 0}}});
   std::vector<std::string> notes;
   const VariantSummary s = summarize_variant(v, notes);
   EXPECT_EQ(s.iterations, (std::vector<std::int64_t>{20}));
@@ -421,11 +426,12 @@ TEST(SummarizeVariant, UnequalSeedsUseTheEvaluationsAllHave) {
   EXPECT_NE(notes[0].find("1 evaluations up to 20 that all 3 have"), std::string::npos) << notes[0];
 
   // A shorter seed: the prefix the two share, and the scores over it only.
-  const VariantRuns prefix = variant_of({{{10, 20, 30}, {1, 2, 9}, {0, 0, 0}}, {{10, 20}, {3, 6}, {0, 0}}});
+  const VariantRuns prefix =
+      variant_of({{{10, 20, 30}, {1, 2, 9}, {0, 0, 0}}, {{10, 20}, {3, 6}, {0, 0}}});
   const VariantSummary p = summarize_variant(prefix, notes);
   EXPECT_EQ(p.iterations, (std::vector<std::int64_t>{10, 20}));
-  EXPECT_DOUBLE_EQ(p.final_reward.mean, 4);   // 2 and 6
-  EXPECT_DOUBLE_EQ(p.best_reward.mean, 4);    // 2 and 6, not 9
+  EXPECT_DOUBLE_EQ(p.final_reward.mean, 4);  // 2 and 6
+  EXPECT_DOUBLE_EQ(p.best_reward.mean, 4);   // 2 and 6, not 9
   EXPECT_DOUBLE_EQ(p.auc.mean, (1.5 + 4.5) / 2);
 
   const VariantRuns disjoint = variant_of({{{10}, {1}, {0}}, {{20}, {1}, {0}}});
@@ -501,9 +507,11 @@ TEST(Figures, OnePerGroupAndArchitectureWithReferencesInEach) {
   const std::string gp = gnuplot_script(figures[0]);
   // The band only where there are 2+ seeds; the reference dashed; the PNG next to the script.
   EXPECT_NE(gp.find("set output 'g-consolidated.png'"), std::string::npos) << gp;
-  EXPECT_NE(gp.find("'data/g/C-DACN-S.dat' using 1:3:4 with filledcurves"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("'data/g/C-DACN-S.dat' using 1:3:4 with filledcurves"), std::string::npos)
+      << gp;
   EXPECT_EQ(gp.find("'data/g/DDPG.dat' using 1:3:4 with filledcurves"), std::string::npos) << gp;
-  EXPECT_NE(gp.find("'data/g/DDPG.dat' using 1:2 with points"), std::string::npos) << gp;  // 1 point
+  EXPECT_NE(gp.find("'data/g/DDPG.dat' using 1:2 with points"), std::string::npos)
+      << gp;  // 1 point
   EXPECT_NE(gp.find("dt 2"), std::string::npos) << gp;
   EXPECT_NE(gp.find("title 'C-DACN-S (2 seeds)'"), std::string::npos) << gp;
   EXPECT_NE(gp.find("'data/g/C-DACN-S.dat' using 1:5 with lines"), std::string::npos) << gp;
@@ -572,8 +580,8 @@ TEST(MakeReport, WritesPngsScriptsDataAndTableAndRefusesToOverwrite) {
 
   // Again: every file exists -> refused, nothing changed.
   const auto before = fs::last_write_time(out / "results.md");
-  expect_error([&] { make_report(o); },
-               {"'" + (out / "results.md").string() + "' already exists (use --force to overwrite it)"});
+  expect_error([&] { make_report(o); }, {"'" + (out / "results.md").string() +
+                                         "' already exists (use --force to overwrite it)"});
   EXPECT_EQ(fs::last_write_time(out / "results.md"), before);
   // Only some of the files exist (the others deleted): still refused.
   fs::remove_all(out / "data");
@@ -632,7 +640,8 @@ TEST(MakeReport, MissingOrFailingGnuplotIsAnErrorAndWritesNothingBrokenUnderItsN
   write(fake, "#!/bin/sh\necho 'warning: skipped' >&2\nprintf x > \"${1%.gp}.png\"\n");
   const ReportResult r = make_report(o);
   ASSERT_EQ(r.notes.size(), 2u);
-  EXPECT_NE(r.notes[0].find("g-consolidated.gp': warning: skipped"), std::string::npos) << r.notes[0];
+  EXPECT_NE(r.notes[0].find("g-consolidated.gp': warning: skipped"), std::string::npos)
+      << r.notes[0];
 }
 
 // A gnuplot that hangs is killed after the time limit, and the error names the figure.
@@ -649,9 +658,8 @@ TEST(MakeReport, AHungGnuplotIsKilledAfterTheTimeLimit) {
   o.gnuplot = fake.string();
   o.gnuplot_timeout = 0.5;
   const auto start = std::chrono::steady_clock::now();
-  expect_error([&] { make_report(o); },
-               {"gnuplot did not finish figure 'g-consolidated'", "within 0.5 s", "killed",
-                "CDACN_GNUPLOT_TIMEOUT"});
+  expect_error([&] { make_report(o); }, {"gnuplot did not finish figure 'g-consolidated'",
+                                         "within 0.5 s", "killed", "CDACN_GNUPLOT_TIMEOUT"});
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(10));
   EXPECT_FALSE(fs::exists(o.out / "g-consolidated.png"));
   EXPECT_FALSE(fs::exists(o.out / "results.md"));

@@ -18,9 +18,9 @@ using cdacn::testing::TempDir;
 const fs::path kSource = CDACN_SOURCE_DIR;
 
 Process structure(const fs::path& root, const TempDir& scratch) {
-  return run_process({"/usr/bin/python3", (kSource / "scripts/check-structure.py").string(),
-                      root.string()},
-                     scratch.path());
+  return run_process(
+      {"/usr/bin/python3", (kSource / "scripts/check-structure.py").string(), root.string()},
+      scratch.path());
 }
 
 Process format(const std::vector<std::string>& args, const TempDir& scratch) {
@@ -51,9 +51,9 @@ TEST(Structure, TheTreeKeepsTheSizeLimits) {
 TEST(Structure, ALongFunctionOrFileIsReportedAndTablesAreNot) {
   TempDir tree("cdacn-structure");
   write(tree.path() / "src/a/ok.cpp", "namespace x {\n" + function_of("int f(int a)", 80) + "}\n");
-  write(tree.path() / "src/a/long.cpp",
-        "namespace x {\nnamespace {\n" + function_of("int g(int a,\n      int b) const", 81) +
-            "}\n}\n");
+  write(tree.path() / "src/a/long.cpp", "namespace x {\nnamespace {\n" +
+                                            function_of("int g(int a,\n      int b) const", 81) +
+                                            "}\n}\n");
   write(tree.path() / "src/a/ctor.hpp",
         "struct S {\n" + function_of("  S(int v) : v_(v), w_{v}", 90) + "};\n");
   write(tree.path() / "src/train/train_config.cpp",
@@ -91,7 +91,8 @@ TEST(Format, AnUnformattedFileIsNamedAndFixed) {
   EXPECT_EQ(p.out.find("good.cpp"), std::string::npos) << p.out;
   p = format({"--fix", tree.path().string()}, scratch);
   EXPECT_EQ(p.status, 0) << p.err;
-  EXPECT_EQ(cdacn::testing::read_file(tree.path() / "tests/bad_test.cpp"), "int g() { return 2; }\n");
+  EXPECT_EQ(cdacn::testing::read_file(tree.path() / "tests/bad_test.cpp"),
+            "int g() { return 2; }\n");
   p = format({tree.path().string()}, scratch);
   EXPECT_EQ(p.status, 0) << p.out;
 }

@@ -8,14 +8,14 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <stdexcept>
-#include <iterator>
-#include <cstdio>
-#include <cstring>
 #include <string>
 #include <thread>
 #include <vector>

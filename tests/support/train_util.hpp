@@ -15,7 +15,7 @@ struct ShortRun {
   std::int64_t eval_every = 200;
   std::int64_t eval_steps = 50;
   std::int64_t warmup = 64;
-  std::optional<std::int64_t> batch_size;        // the preset's when unset
+  std::optional<std::int64_t> batch_size;  // the preset's when unset
   std::int64_t eps_decay = 400;
   std::optional<std::int64_t> target_period;     // C; applied only where the preset has C > 0
   std::optional<std::int64_t> random_steps_cap;  // at most this many uniform random steps

@@ -128,9 +128,12 @@ TEST(Demonstrations, InvalidDemonstrationsAreNotWritten) {
       {{{0, {}, 0.0}}, "scripted", "episode 1: no actions"},
       {{{0, {{0.5}, {nan}}, 0.0}}, "scripted", "episode 1: step 2: action value 1 is not finite"},
       {{{0, {{inf}}, 0.0}}, "scripted", "not finite"},
-      {{{0, {{0.5}}, 0.0}, {0, {{1.5}}, 0.0}}, "scripted",
+      {{{0, {{0.5}}, 0.0}, {0, {{1.5}}, 0.0}},
+       "scripted",
        "episode 2: step 1: action value 1 = 1.5 is outside [-1, 1]"},
-      {{{0, {{0.5}, {0.5, 0.5}}, 0.0}}, "scripted", "action has 2 value(s), the first action has 1"},
+      {{{0, {{0.5}, {0.5, 0.5}}, 0.0}},
+       "scripted",
+       "action has 2 value(s), the first action has 1"},
       {{{0, {{0.5}}, nan}}, "scripted", "total_reward is not finite"},
       {{{0, {{0.5}}, 0.0}}, "robot", "unknown teacher 'robot' (known: scripted, human)"},
   };
@@ -138,8 +141,8 @@ TEST(Demonstrations, InvalidDemonstrationsAreNotWritten) {
     Demonstrations d = bounce_demos(c.episodes);
     d.teacher = c.teacher;
     const std::string msg = error_of([&] { write_demonstrations(d, dir.file("x.jsonl"), false); });
-    EXPECT_NE(msg.find(c.expected), std::string::npos) << "expected '" << c.expected
-                                                        << "', got '" << msg << "'";
+    EXPECT_NE(msg.find(c.expected), std::string::npos)
+        << "expected '" << c.expected << "', got '" << msg << "'";
     EXPECT_TRUE(dir.names().empty()) << c.expected;
   }
 }
@@ -183,12 +186,15 @@ TEST(Demonstrations, EveryMalformedFileIsAnErrorNamingFileAndLine) {
       {"{\"format\":\"cdacn-demonstrations\",\"version\":2,\"env\":\"bounce\",\"env_config\":{},"
        "\"teacher\":\"human\"}\n",
        "line 1: unsupported version 2 (this build reads version 1)"},
-      {"{\"format\":\"cdacn-demonstrations\",\"version\":\"1\",\"env\":\"bounce\",\"env_config\":{},"
+      {"{\"format\":\"cdacn-demonstrations\",\"version\":\"1\",\"env\":\"bounce\",\"env_config\":{}"
+       ","
        "\"teacher\":\"human\"}\n",
        "line 1: unsupported version \"1\""},
-      {"{\"format\":\"cdacn-demonstrations\",\"version\":1,\"env_config\":{},\"teacher\":\"human\"}\n",
+      {"{\"format\":\"cdacn-demonstrations\",\"version\":1,\"env_config\":{},\"teacher\":\"human\"}"
+       "\n",
        "line 1: missing key 'env'"},
-      {"{\"format\":\"cdacn-demonstrations\",\"version\":1,\"env\":\"bounce\",\"teacher\":\"human\"}\n",
+      {"{\"format\":\"cdacn-demonstrations\",\"version\":1,\"env\":\"bounce\",\"teacher\":"
+       "\"human\"}\n",
        "line 1: missing key 'env_config'"},
       {"{\"format\":\"cdacn-demonstrations\",\"version\":1,\"env\":\"bounce\",\"env_config\":{}}\n",
        "line 1: missing key 'teacher'"},
@@ -212,8 +218,10 @@ TEST(Demonstrations, EveryMalformedFileIsAnErrorNamingFileAndLine) {
        "line 2: unknown key 'steps'"},
       {h + ep("{\"seed\":-1,\"actions\":[[1.0]],\"total_reward\":0}"),
        "line 2: \"seed\" must be an integer in [0, 2^64), got -1"},
-      {h + ep("{\"seed\":1.5,\"actions\":[[1.0]],\"total_reward\":0}"), "\"seed\" must be an integer"},
-      {h + ep("{\"seed\":\"3\",\"actions\":[[1.0]],\"total_reward\":0}"), "\"seed\" must be an integer"},
+      {h + ep("{\"seed\":1.5,\"actions\":[[1.0]],\"total_reward\":0}"),
+       "\"seed\" must be an integer"},
+      {h + ep("{\"seed\":\"3\",\"actions\":[[1.0]],\"total_reward\":0}"),
+       "\"seed\" must be an integer"},
       {h + ep("{\"seed\":18446744073709551616,\"actions\":[[1.0]],\"total_reward\":0}"),
        "\"seed\" must be an integer"},
       {h + ep("{\"seed\":3,\"actions\":[[1.0]],\"total_reward\":\"x\"}"),
@@ -221,12 +229,14 @@ TEST(Demonstrations, EveryMalformedFileIsAnErrorNamingFileAndLine) {
       {h + ep("{\"seed\":3,\"actions\":[[1.0]],\"total_reward\":1e999}"),
        "line 2: not valid JSON (number overflow parsing '1e999')"},
       {h + ep("{\"seed\":3,\"actions\":[[NaN]],\"total_reward\":0}"), "line 2: not valid JSON"},
-      {h + ep("{\"seed\":3,\"actions\":[[Infinity]],\"total_reward\":0}"), "line 2: not valid JSON"},
+      {h + ep("{\"seed\":3,\"actions\":[[Infinity]],\"total_reward\":0}"),
+       "line 2: not valid JSON"},
       {h + ep("{\"seed\":3,\"actions\":[[null]],\"total_reward\":0}"),
        "line 2: step 1 action value 1 is not a number: null"},
       {h + ep("{\"seed\":3,\"actions\":{},\"total_reward\":0}"),
        "line 2: \"actions\" must be an array of actions"},
-      {h + ep("{\"seed\":3,\"actions\":[],\"total_reward\":0}"), "line 2: the episode has no actions"},
+      {h + ep("{\"seed\":3,\"actions\":[],\"total_reward\":0}"),
+       "line 2: the episode has no actions"},
       {h + ep("{\"seed\":3,\"actions\":[0.5],\"total_reward\":0}"),
        "line 2: step 1: an action must be an array of numbers"},
       {h + ep("{\"seed\":3,\"actions\":[[0.5],[]],\"total_reward\":0}"),
@@ -242,13 +252,14 @@ TEST(Demonstrations, EveryMalformedFileIsAnErrorNamingFileAndLine) {
     const std::string path = dir.write("bad.jsonl", c.text);
     const std::string msg = error_of([&] { read_demonstrations(path); });
     EXPECT_NE(msg.find(c.expected), std::string::npos)
-        << "file:\n" << c.text.substr(0, 300) << "\nexpected '" << c.expected << "'\ngot '" << msg
-        << "'";
+        << "file:\n"
+        << c.text.substr(0, 300) << "\nexpected '" << c.expected << "'\ngot '" << msg << "'";
     EXPECT_NE(msg.find("'" + path + "'"), std::string::npos) << msg;  // names the file
     EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;              // one line
   }
-  EXPECT_NE(error_of([&] { read_demonstrations(dir.file("missing.jsonl")); })
-                .find("cannot read demonstrations file"),
+  EXPECT_NE(error_of([&] {
+              read_demonstrations(dir.file("missing.jsonl"));
+            }).find("cannot read demonstrations file"),
             std::string::npos);
   EXPECT_NE(error_of([&] { read_demonstrations(dir.file("")); }).find("is a directory"),
             std::string::npos);

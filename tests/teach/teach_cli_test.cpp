@@ -29,8 +29,8 @@
 #include <nlohmann/json.hpp>
 
 #include "env/registry.hpp"
-#include "test_util.hpp"
 #include "teach/demonstrations.hpp"
+#include "test_util.hpp"
 
 extern char** environ;
 
@@ -92,7 +92,8 @@ std::vector<Result> run_all(const Cases& cases) {
   std::vector<Result> results(cases.size());
   for (std::size_t i = 0; i < cases.size(); i += 2) {
     std::thread other;
-    if (i + 1 < cases.size()) other = std::thread([&, i] { results[i + 1] = run(cases[i + 1].first); });
+    if (i + 1 < cases.size())
+      other = std::thread([&, i] { results[i + 1] = run(cases[i + 1].first); });
     results[i] = run(cases[i].first);
     if (other.joinable()) other.join();
   }
@@ -124,8 +125,8 @@ void expect_replays(const Demonstrations& d, const Overrides& settings = {}) {
 TEST(RecordCli, WritesScriptedEpisodesThatReplayAndRefusesToOverwrite) {
   TempDir dir;
   const std::string out = dir.file("sub/bounce.jsonl");  // the folder is created
-  Result r = run({"record", "--env", "bounce", "--teacher", "scripted", "--episodes", "2",
-                  "--seed", "4", "--steps", "150", "--set", "paddle_speed=4", "--out", out});
+  Result r = run({"record", "--env", "bounce", "--teacher", "scripted", "--episodes", "2", "--seed",
+                  "4", "--steps", "150", "--set", "paddle_speed=4", "--out", out});
   ASSERT_EQ(r.status, 0) << describe(r);
   const auto lines = lines_of(r.out);
   ASSERT_EQ(lines.size(), 3u) << r.out;
@@ -167,7 +168,8 @@ TEST(RecordCli, BadInputIsOneErrorLineAndWritesNothing) {
       {{"record", "--env", "bounce", "--teacher", "human", "--out", out}, "cdacn play"},
       {{"record", "--env", "nope", "--out", out}, "unknown environment 'nope'"},
       {{"record", "--env", "bounce", "--episodes", "0", "--out", out}, "--episodes: 0 is outside"},
-      {{"record", "--env", "bounce", "--steps", "x", "--out", out}, "--steps: 'x' is not an integer"},
+      {{"record", "--env", "bounce", "--steps", "x", "--out", out},
+       "--steps: 'x' is not an integer"},
       {{"record", "--env", "bounce", "--set", "friction=-1", "--out", out}, "friction"},
       {{"record", "--env", "bounce"}, "--out is required"},
   };
@@ -272,8 +274,8 @@ TEST(PlayCli, APersonPlaysTwoEpisodesQuitsAndEveryEpisodeReplays) {
   TempDir dir;
   const std::string out = dir.file("human.jsonl");
   // Sticky keys (--hold 0) make the recorded actions independent of timing.
-  PlaySession s({"play", "bounce", "--episodes", "2", "--seed", "3", "--steps", "60", "--fps",
-                 "40", "--hold", "0", "--out", out},
+  PlaySession s({"play", "bounce", "--episodes", "2", "--seed", "3", "--steps", "60", "--fps", "40",
+                 "--hold", "0", "--out", out},
                 dir.file("err"));
   ASSERT_TRUE(s.wait_for("bounce  episode 1/2  seed 3  press space to start"))
       << s.screen().substr(0, 500);
@@ -304,7 +306,7 @@ TEST(PlayCli, APersonPlaysTwoEpisodesQuitsAndEveryEpisodeReplays) {
   EXPECT_EQ(d.episodes[1].seed, 4u);
   const auto& first = d.episodes[0].actions;
   const auto& second = d.episodes[1].actions;
-  ASSERT_EQ(first.size(), 60u);  // finished at --steps
+  ASSERT_EQ(first.size(), 60u);                       // finished at --steps
   EXPECT_EQ(first.back(), std::vector<double>{1.0});  // still right at the end
   EXPECT_GT(second.size(), 0u);
   EXPECT_LT(second.size(), 60u);  // quit during it
@@ -369,15 +371,33 @@ class VideoCli : public ::testing::Test {
   static std::string run_dir(const std::string& kind) {
     const std::string dir = file(kind);
     if (fs::exists(dir + "/model.pt")) return dir;
-    const std::vector<std::string> args =
-        kind == "state"
-            ? std::vector<std::string>{"train", "--preset", "quick", "--set", "run.iterations=300",
-                                       "--set", "run.eval_every=100", "--set", "run.eval_steps=50",
-                                       "--set", "agent.warmup=100", "--out", dir}
-            : std::vector<std::string>{"train", "--preset", "acrobot-pixels", "--set",
-                                       "run.iterations=40", "--set", "run.eval_every=40", "--set",
-                                       "run.eval_steps=10", "--set", "agent.warmup=32", "--out",
-                                       dir};
+    const std::vector<std::string> args = kind == "state"
+                                              ? std::vector<std::string>{"train",
+                                                                         "--preset",
+                                                                         "quick",
+                                                                         "--set",
+                                                                         "run.iterations=300",
+                                                                         "--set",
+                                                                         "run.eval_every=100",
+                                                                         "--set",
+                                                                         "run.eval_steps=50",
+                                                                         "--set",
+                                                                         "agent.warmup=100",
+                                                                         "--out",
+                                                                         dir}
+                                              : std::vector<std::string>{"train",
+                                                                         "--preset",
+                                                                         "acrobot-pixels",
+                                                                         "--set",
+                                                                         "run.iterations=40",
+                                                                         "--set",
+                                                                         "run.eval_every=40",
+                                                                         "--set",
+                                                                         "run.eval_steps=10",
+                                                                         "--set",
+                                                                         "agent.warmup=32",
+                                                                         "--out",
+                                                                         dir};
     const Result r = run(args);
     EXPECT_EQ(r.status, 0) << describe(r);
     return dir;
@@ -448,7 +468,8 @@ TEST_F(VideoCli, TheVideoPlaysTheEpisodeEvalMeasuresForStateAndPixels) {
     EXPECT_NE(r[0].out.find("(" + kind + ") greedy"), std::string::npos) << r[0].out;
     const double avg = nlohmann::json::parse(r[1].out)["avg_reward"].get<double>();
     EXPECT_NEAR(total_reward_of(r[0].out) / 25.0, avg, 1e-12 * std::abs(avg))
-        << kind << "\n" << r[0].out << r[1].out;
+        << kind << "\n"
+        << r[0].out << r[1].out;
     EXPECT_EQ(read_gif(file(kind + ".gif")).frames, 26);
   }
 }

@@ -1,6 +1,6 @@
-// Learning from a teacher (thesis section VII; docs/teachers.md): `train --demonstrations FILE` prefills
-// replay memory with the teacher's transitions and, with agent.demo_fraction, mixes them into
-// every minibatch; both resume exactly, and a wrong or changed file is a clear error.
+// Learning from a teacher (thesis section VII; docs/teachers.md): `train --demonstrations FILE`
+// prefills replay memory with the teacher's transitions and, with agent.demo_fraction, mixes them
+// into every minibatch; both resume exactly, and a wrong or changed file is a clear error.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -10,12 +10,12 @@
 #include <sstream>
 
 #include "core/error.hpp"
-#include "test_util.hpp"
-#include "train_util.hpp"
 #include "env/registry.hpp"
 #include "teach/demonstrations.hpp"
+#include "test_util.hpp"
 #include "train/presets.hpp"
 #include "train/trainer.hpp"
+#include "train_util.hpp"
 
 namespace cdacn::train {
 namespace {
@@ -59,8 +59,11 @@ std::string write_demos(const std::string& dir, double torque = 0.5,
 }
 
 TrainConfig small(const std::string& demos) {
-  TrainConfig c = cdacn::testing::short_run({.iterations = 300, .eval_every = 100,
-                                             .eval_steps = 50, .warmup = 400, .eps_decay = 300,
+  TrainConfig c = cdacn::testing::short_run({.iterations = 300,
+                                             .eval_every = 100,
+                                             .eval_steps = 50,
+                                             .warmup = 400,
+                                             .eps_decay = 300,
                                              .checkpoint_every = 0});
   c.set("run.demonstrations", demos);
   return c;

@@ -26,7 +26,9 @@ TEST(KeyParser, ArrowsLettersStopAndQuit) {
   // Other keys and sequences (up/down arrows, F5, Enter, digits) are ignored.
   EXPECT_EQ(p.feed("\x1b[A\x1b[B\x1b[15~\r7x"), std::vector<Key>{});
   // Esc alone is ignored, and does not swallow the key after it.
-  EXPECT_EQ(p.feed("\x1b" "d"), (std::vector<Key>{K::Right}));
+  EXPECT_EQ(p.feed("\x1b"
+                   "d"),
+            (std::vector<Key>{K::Right}));
 }
 
 TEST(KeyParser, CompletesAnEscapeSequenceSplitOverReads) {
@@ -42,20 +44,20 @@ TEST(PaddleControls, AKeyHoldsForHoldStepsAndStopCancels) {
   // Hold 3: a press moves for 3 steps (its own and two more), a repeat re-arms it, the last
   // key of a step wins, stop ends it at once.
   const std::vector<std::vector<Key>> keys = {
-      {},                    // 0
-      {K::Right},            // +1
-      {},                    // +1
-      {},                    // +1
-      {},                    // 0: hold ran out
-      {K::Left},             // -1
-      {K::Left},             // -1 (auto-repeat re-arms)
-      {},                    // -1
-      {K::Right, K::Left},   // -1: last wins
-      {K::Stop},             // 0
-      {},                    // 0
-      {K::Left, K::Stop},    // 0: stop after the press
-      {K::Stop, K::Right},   // +1: press after the stop
-      {K::Quit},             // +1: quit is not a control key
+      {},                   // 0
+      {K::Right},           // +1
+      {},                   // +1
+      {},                   // +1
+      {},                   // 0: hold ran out
+      {K::Left},            // -1
+      {K::Left},            // -1 (auto-repeat re-arms)
+      {},                   // -1
+      {K::Right, K::Left},  // -1: last wins
+      {K::Stop},            // 0
+      {},                   // 0
+      {K::Left, K::Stop},   // 0: stop after the press
+      {K::Stop, K::Right},  // +1: press after the stop
+      {K::Quit},            // +1: quit is not a control key
   };
   EXPECT_EQ(actions_for_keys(keys, 3),
             (std::vector<double>{0, 1, 1, 1, 0, -1, -1, -1, -1, 0, 0, 0, 1, 1}));
@@ -109,17 +111,17 @@ TEST(Frame, HalfBlocksWithColourCodesOnlyWhenTheyChange) {
     p[0] = c.r, p[1] = c.g, p[2] = c.b;
   };
   const render::Rgb red{255, 0, 0}, white{255, 255, 255};
-  set(0, 0, red);    // cell (0,0): red over black -> half block
-  set(1, 0, red);    // cell (1,0): red over red -> blank on red
+  set(0, 0, red);  // cell (0,0): red over black -> half block
+  set(1, 0, red);  // cell (1,0): red over red -> blank on red
   set(1, 1, red);
   set(2, 2, white);  // cell (2,1): white over (nothing) -> half block on black
   const std::string text = frame_to_ansi(img, fit_frame(3, 3, 10, 10, 1), 5);
   const std::string bg_black = "\x1b[48;2;0;0;0m", bg_red = "\x1b[48;2;255;0;0m";
   const std::string fg_red = "\x1b[38;2;255;0;0m", fg_white = "\x1b[38;2;255;255;255m";
   const std::string half = "\u2580", reset = "\x1b[0m";
-  const std::string expected =
-      "\x1b[5;1H" + bg_black + fg_red + half + bg_red + " " + bg_black + " " + reset +  //
-      "\x1b[6;1H" + bg_black + "  " + fg_white + half + reset;
+  const std::string expected = "\x1b[5;1H" + bg_black + fg_red + half + bg_red + " " + bg_black +
+                               " " + reset +  //
+                               "\x1b[6;1H" + bg_black + "  " + fg_white + half + reset;
   EXPECT_EQ(text, expected);
 }
 
@@ -151,8 +153,7 @@ TEST(Frame, TheBounceFrameFitsIn84By42CellsWithItsColours) {
 
 TEST(Hud, ShowsEpisodeStepReturnAndThePrompt) {
   HudInfo h{"bounce", 2, 3, 7, 120, 2000, 1.5, -1.0, false};
-  EXPECT_EQ(hud_line(h),
-            "bounce  episode 2/3  step 120/2000  return +1.5  <<");
+  EXPECT_EQ(hud_line(h), "bounce  episode 2/3  step 120/2000  return +1.5  <<");
   h.waiting = true;
   EXPECT_EQ(hud_line(h),
             "bounce  episode 2/3  seed 7  press space to start  "

@@ -10,10 +10,10 @@
 #include <vector>
 
 #include "test_util.hpp"
-#include "train_util.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
+#include "train_util.hpp"
 
 namespace cdacn::train {
 namespace {
@@ -24,9 +24,14 @@ using cdacn::testing::read_file;
 
 // A short pendulum run of the thesis's agent: updates from iteration 32 on.
 TrainConfig short_run() {
-  return cdacn::testing::short_run({.iterations = 300, .eval_every = 100, .eval_steps = 20,
-                                    .warmup = 32, .batch_size = 16, .eps_decay = 200,
-                                    .target_period = 64, .checkpoint_every = 0});
+  return cdacn::testing::short_run({.iterations = 300,
+                                    .eval_every = 100,
+                                    .eval_steps = 20,
+                                    .warmup = 32,
+                                    .batch_size = 16,
+                                    .eps_decay = 200,
+                                    .target_period = 64,
+                                    .checkpoint_every = 0});
 }
 
 bool same_parameters(nn::ActorCritic& a, nn::ActorCritic& b) {
@@ -69,8 +74,8 @@ TEST(Algorithm2, ReplayStoresAndTheUpdateUsesTheExecutedAction) {
   std::int64_t rows = 0, unmatched = 0;
   TrainHooks hooks;
   hooks.on_step = [&](std::int64_t, std::span<const double> a, const env::StepResult& r) {
-    by_action[static_cast<float>(a[0])] = {{a.begin(), a.end()}, r.reward, r.terminated,
-                                           r.truncated};
+    by_action[static_cast<float>(a[0])] = {
+        {a.begin(), a.end()}, r.reward, r.terminated, r.truncated};
   };
   hooks.on_iteration = [&](std::int64_t, agent::Learner&, const agent::TrainBatch* b) {
     if (!b) return;
@@ -101,16 +106,20 @@ TEST(Algorithm2, TerminationEndsBootstrappingAndTruncationDoesNot) {
   c.run.iterations = 800;
   c.learner.target_period = 100;
   c.run.eval_every = 400;
-  for (const auto& [k, v] : std::vector<std::pair<std::string, std::string>>{
-           {"block_rows", "1"}, {"block_cols", "1"}, {"red_fraction", "0"},
-           {"on_clear", "terminate"}, {"paddle_width", "70"}, {"max_episode_steps", "60"}})
+  for (const auto& [k, v] :
+       std::vector<std::pair<std::string, std::string>>{{"block_rows", "1"},
+                                                        {"block_cols", "1"},
+                                                        {"red_fraction", "0"},
+                                                        {"on_clear", "terminate"},
+                                                        {"paddle_width", "70"},
+                                                        {"max_episode_steps", "60"}})
     c.set("env." + k, v);
   std::map<float, Executed> by_action;
   std::int64_t terminated_steps = 0, truncated_steps = 0, terminal_rows = 0, truncated_rows = 0;
   TrainHooks hooks;
   hooks.on_step = [&](std::int64_t, std::span<const double> a, const env::StepResult& r) {
-    by_action[static_cast<float>(a[0])] = {{a.begin(), a.end()}, r.reward, r.terminated,
-                                           r.truncated};
+    by_action[static_cast<float>(a[0])] = {
+        {a.begin(), a.end()}, r.reward, r.terminated, r.truncated};
     terminated_steps += r.terminated;
     truncated_steps += r.truncated;
   };

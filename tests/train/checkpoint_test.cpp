@@ -1,5 +1,5 @@
-// Checkpoints and exact resume (docs/training.md): a run stopped (in-process, by SIGTERM, or killed with
-// SIGKILL) and resumed ends with the same metrics.csv and episodes.csv, byte for byte, as one
+// Checkpoints and exact resume (docs/training.md): a run stopped (in-process, by SIGTERM, or killed
+// with SIGKILL) and resumed ends with the same metrics.csv and episodes.csv, byte for byte, as one
 // run straight through; corrupt, truncated or mismatched checkpoints are clear errors that
 // change nothing on disk.
 #include <gtest/gtest.h>
@@ -12,9 +12,9 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
-#include <memory>
 #include <fstream>
 #include <functional>
+#include <memory>
 #include <sstream>
 #include <thread>
 
@@ -24,12 +24,12 @@
 #include "core/hash.hpp"
 #include "core/run_lock.hpp"
 #include "test_util.hpp"
-#include "train_util.hpp"
 #include "train/checkpoint.hpp"
 #include "train/config_file.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
+#include "train_util.hpp"
 
 namespace cdacn::train {
 namespace {
@@ -41,9 +41,14 @@ std::string read(const fs::path& p) { return cdacn::testing::read_file(p); }
 // 900 pendulum iterations: episodes of 200 steps, evaluations every 150, so a stop at 430 is
 // mid-episode and mid-interval.
 TrainConfig small(const std::string& preset_name = "quick") {
-  return cdacn::testing::short_run({.iterations = 900, .eval_every = 150, .eval_steps = 60,
-                                    .warmup = 100, .batch_size = 32, .eps_decay = 600,
-                                    .target_period = 64, .random_steps_cap = 100,
+  return cdacn::testing::short_run({.iterations = 900,
+                                    .eval_every = 150,
+                                    .eval_steps = 60,
+                                    .warmup = 100,
+                                    .batch_size = 32,
+                                    .eps_decay = 600,
+                                    .target_period = 64,
+                                    .random_steps_cap = 100,
                                     .checkpoint_every = 0},
                                    preset_name);
 }
@@ -222,7 +227,10 @@ TEST_F(BadCheckpoint, ProgressFieldsOutsideTheRunAreRejected) {
   std::ofstream(outside) << "precious";
   edit([&](nlohmann::json& j) { j["files"][outside] = 0; });
   expect_refused("\"files\" must name");
-  edit([&](nlohmann::json& j) { j["files"].erase("timing.csv"); j["files"]["../timing.csv"] = 0; });
+  edit([&](nlohmann::json& j) {
+    j["files"].erase("timing.csv");
+    j["files"]["../timing.csv"] = 0;
+  });
   expect_refused("\"files\" must name");
   EXPECT_EQ(read(outside), "precious");
   std::ofstream(ckpt("progress.json")) << original;
@@ -236,12 +244,12 @@ TEST_F(BadCheckpoint, AVersionOneManifestStillResumesCheckedBySize) {
   EXPECT_EQ(manifest["version"], 2);
   nlohmann::json sizes = nlohmann::json::object();
   for (const auto& [name, entry] : manifest["files"].items()) sizes[name] = entry["bytes"];
-  std::ofstream(ckpt("manifest.json")) << nlohmann::json{
-      {"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
+  std::ofstream(ckpt("manifest.json"))
+      << nlohmann::json{{"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
   fs::resize_file(ckpt("replay.bin"), fs::file_size(ckpt("replay.bin")) - 1);
   expect_refused("truncated");
-  std::ofstream(ckpt("manifest.json")) << nlohmann::json{
-      {"format", "cdacn-checkpoint"}, {"version", 7}, {"files", sizes}}.dump(1);
+  std::ofstream(ckpt("manifest.json"))
+      << nlohmann::json{{"format", "cdacn-checkpoint"}, {"version", 7}, {"files", sizes}}.dump(1);
   expect_refused("unsupported version");
 }
 
@@ -254,8 +262,8 @@ TEST(Resume, AVersionOneCheckpointResumesExactly) {
   auto manifest = nlohmann::json::parse(read(run / "checkpoint" / "manifest.json"));
   nlohmann::json sizes = nlohmann::json::object();
   for (const auto& [name, entry] : manifest["files"].items()) sizes[name] = entry["bytes"];
-  std::ofstream(run / "checkpoint" / "manifest.json") << nlohmann::json{
-      {"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
+  std::ofstream(run / "checkpoint" / "manifest.json")
+      << nlohmann::json{{"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
   ASSERT_TRUE(resume(run.string()).finished);
   expect_same_results(root + "/straight", run);
 }
@@ -365,10 +373,11 @@ TEST(Checkpoint, SwapKeepsTheOldOneUntilTheNewOneIsComplete) {
   ASSERT_TRUE(find_checkpoint(root).has_value());
   EXPECT_EQ(read(*find_checkpoint(root) / "state.pt"), "one");
   // A fill that fails leaves the previous checkpoint in place and no partial one.
-  EXPECT_THROW(write_checkpoint(root, [](const fs::path& d) {
-                 std::ofstream(d / "state.pt") << "two";
-                 throw Error("disk full");
-               }),
+  EXPECT_THROW(write_checkpoint(root,
+                                [](const fs::path& d) {
+                                  std::ofstream(d / "state.pt") << "two";
+                                  throw Error("disk full");
+                                }),
                Error);
   EXPECT_EQ(read(*find_checkpoint(root) / "state.pt"), "one");
   EXPECT_FALSE(fs::exists(root / "checkpoint.tmp"));
@@ -388,15 +397,15 @@ TEST(Checkpoint, SwapKeepsTheOldOneUntilTheNewOneIsComplete) {
 // (a checkpoint is written at once, exit status 128 + 15).
 std::string quick_args(const std::string& out) {
   return "--preset quick --set run.iterations=2500 --set run.eval_every=250 "
-         "--set run.eval_steps=100 --set run.checkpoint_every=300 --out " + out;
+         "--set run.eval_steps=100 --set run.checkpoint_every=300 --out " +
+         out;
 }
 
 // `env` is put before the command ("CDACN_PAUSE_AT=... ").
 pid_t spawn(const std::string& args, const std::string& log, const std::string& env = "") {
   const pid_t pid = fork();
   if (pid == 0) {
-    const std::string cmd = env + "exec " + CDACN_BINARY + " train " + args + " >" + log +
-                            " 2>&1";
+    const std::string cmd = env + "exec " + CDACN_BINARY + " train " + args + " >" + log + " 2>&1";
     execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
@@ -432,8 +441,8 @@ TEST(ResumeCli, KilledOrTerminatedRunsResumeToTheSameResult) {
   // SIGTERM at a known moment: the run waits after iteration 1,234 (CDACN_PAUSE_AT) until the
   // signal arrives, so it cannot finish first.
   const std::string marker = root + "/term.paused";
-  const pid_t term = spawn(quick_args(root + "/term"), root + "/term.log",
-                           "CDACN_PAUSE_AT=1234:" + marker + " ");
+  const pid_t term =
+      spawn(quick_args(root + "/term"), root + "/term.log", "CDACN_PAUSE_AT=1234:" + marker + " ");
   wait_for(marker);
   kill(term, SIGTERM);
   waitpid(term, &st, 0);
@@ -442,7 +451,8 @@ TEST(ResumeCli, KilledOrTerminatedRunsResumeToTheSameResult) {
   EXPECT_NE(read(root + "/term.log").find("stopped at iteration 1234"), std::string::npos)
       << read(root + "/term.log");
   EXPECT_NE(read(root + "/term.log").find("--resume"), std::string::npos);
-  EXPECT_EQ(nlohmann::json::parse(read(root + "/term/checkpoint/progress.json"))["iteration"], 1234);
+  EXPECT_EQ(nlohmann::json::parse(read(root + "/term/checkpoint/progress.json"))["iteration"],
+            1234);
   EXPECT_EQ(run_cli("train --resume " + root + "/term"), 0);
   expect_same_results(root + "/straight", root + "/term");
 
@@ -488,7 +498,8 @@ class FullDisk : public ::testing::Test {
     cdacn::testing::SmallDisk disk(64 << 20);
     if (!disk.mounted()) GTEST_SKIP() << disk.skip_reason();
     const std::string run = disk.file("run");
-    const std::string msg = cdacn::testing::error_of([&] { train(config, run, fill_when(disk, at)); });
+    const std::string msg =
+        cdacn::testing::error_of([&] { train(config, run, fill_when(disk, at)); });
     EXPECT_NE(msg.find(fragment), std::string::npos) << msg;
     EXPECT_NE(msg.find("No space left on device"), std::string::npos) << msg;
     EXPECT_EQ(msg.find('\n'), std::string::npos);
@@ -550,9 +561,7 @@ TEST_F(FullDisk, WhileWritingACheckpointTheLastOneIsKept) {
   expect_failure_then_resume(700, "no checkpoint at iteration 700", true);
 }
 
-TEST_F(FullDisk, WhileWritingTheModel) {
-  expect_failure_then_resume(950, "model.pt", true);
-}
+TEST_F(FullDisk, WhileWritingTheModel) { expect_failure_then_resume(950, "model.pt", true); }
 
 // ---- One writer per run (core/run_lock.hpp) ----
 TEST(RunLock, ASecondTrainOnAHeldDirectoryIsRefusedBeforeItLooks) {
@@ -564,7 +573,8 @@ TEST(RunLock, ASecondTrainOnAHeldDirectoryIsRefusedBeforeItLooks) {
     const RunLock held(run);  // as a concurrent `train --out` that has not written yet
     const std::string msg = cdacn::testing::error_of([&] { train(small(), run); });
     EXPECT_NE(msg.find("in use by another cdacn process (pid " + std::to_string(getpid())),
-              std::string::npos) << msg;
+              std::string::npos)
+        << msg;
     EXPECT_FALSE(fs::exists(fs::path(run) / "config.toml"));
   }
   ASSERT_FALSE(train(small(), run, stop_at(300)).finished);
@@ -583,7 +593,8 @@ TEST(ResumeCli, TwoResumesOfOneRunAtOnce) {
   ASSERT_EQ(run_cli("train " + quick_args(root + "/straight")), 0);
   const std::string run = root + "/run";
   const std::string marker1 = root + "/first.paused";
-  const pid_t first = spawn(quick_args(run), root + "/first.log", "CDACN_PAUSE_AT=700:" + marker1 + " ");
+  const pid_t first =
+      spawn(quick_args(run), root + "/first.log", "CDACN_PAUSE_AT=700:" + marker1 + " ");
   wait_for(marker1);
   kill(first, SIGTERM);
   int st = 0;
@@ -594,12 +605,14 @@ TEST(ResumeCli, TwoResumesOfOneRunAtOnce) {
   const pid_t a = spawn("--resume " + run, root + "/a.log", "CDACN_PAUSE_AT=1500:" + marker2 + " ");
   wait_for(marker2);
   const std::string b_log = root + "/b.log";
-  const int rc = std::system((std::string(CDACN_BINARY) + " train --resume " + run + " >" +
-                              b_log + " 2>&1").c_str());
+  const int rc = std::system(
+      (std::string(CDACN_BINARY) + " train --resume " + run + " >" + b_log + " 2>&1").c_str());
   EXPECT_EQ(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, 2);
   const std::string b = read(b_log);
-  EXPECT_NE(b.find("cdacn: error: run directory '" + run + "' is in use by another cdacn process (pid " +
-                   std::to_string(a) + ")"), std::string::npos) << b;
+  EXPECT_NE(b.find("cdacn: error: run directory '" + run +
+                   "' is in use by another cdacn process (pid " + std::to_string(a) + ")"),
+            std::string::npos)
+      << b;
   EXPECT_EQ(std::count(b.begin(), b.end(), '\n'), 1) << b;
   // A fresh run into the same directory is refused the same way, before anything is printed.
   EXPECT_EQ(run_cli("train " + quick_args(run)), 2);
@@ -630,8 +643,9 @@ TEST(ResumeCli, StoppedOnAFullDisk) {
   EXPECT_EQ(log.find("checkpoint written"), std::string::npos) << log;
   EXPECT_NE(log.find("cdacn: error: no checkpoint at iteration 1234"), std::string::npos) << log;
   EXPECT_NE(log.find("No space left on device"), std::string::npos) << log;
-  EXPECT_EQ(nlohmann::json::parse(read(fs::path(run) / "checkpoint" / "progress.json"))["iteration"],
-            1200);
+  EXPECT_EQ(
+      nlohmann::json::parse(read(fs::path(run) / "checkpoint" / "progress.json"))["iteration"],
+      1200);
   disk.free_up();
   EXPECT_EQ(run_cli("train --resume " + run), 0);
   expect_same_results(root + "/straight", run);
@@ -650,8 +664,8 @@ TEST(ResumeCli, EvalRefusesAFlippedModel) {
   bytes[bytes.size() / 2] = static_cast<char>(bytes[bytes.size() / 2] ^ 1);
   std::ofstream(model, std::ios::binary) << bytes;
   const std::string log = root + "/eval.log";
-  const int rc = std::system((std::string(CDACN_BINARY) + " eval --run " + root + "/run >" + log +
-                              " 2>&1").c_str());
+  const int rc = std::system(
+      (std::string(CDACN_BINARY) + " eval --run " + root + "/run >" + log + " 2>&1").c_str());
   EXPECT_EQ(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, 2);
   const std::string said = read(log);
   EXPECT_NE(said.find("does not match its checksum"), std::string::npos) << said;

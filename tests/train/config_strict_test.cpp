@@ -72,7 +72,8 @@ TEST(TomlTypes, EveryKeyNeedsAValueOfItsType) {
       {"[agent]\nexploration = true\n", {"(agent.exploration): true is a boolean, not a string"}},
       {"[run]\nenv = 2.5\n", {"(run.env): 2.5 is a float, not a string"}},
       {"[run]\ndemonstrations = 3\n", {"(run.demonstrations): 3 is an integer, not a string"}},
-      {"[run]\nseed = 2020-01-01\n", {"(run.seed): expected a number, string or boolean, got a date"}},
+      {"[run]\nseed = 2020-01-01\n",
+       {"(run.seed): expected a number, string or boolean, got a date"}},
       // [env] settings are typed by the environment [run] chose (the quick preset: pendulum).
       {"[env]\nmax_episode_steps = 100.0\n",
        {"line 2 (env.max_episode_steps): 100.0 is a float, not an integer"}},
@@ -85,11 +86,11 @@ TEST(TomlTypes, EveryKeyNeedsAValueOfItsType) {
   for (const auto& c : cases) expect_parts(toml_error(dir, c.text), c.says, c.text);
 
   // The right types: an integer is a fine real, and each value lands where it should.
-  const std::string ok = dir.write(
-      "ok.toml",
-      "[run]\nenv = \"acrobot\"\niterations = 3000\n[agent]\ngamma = 1\nactor_lr = 1e-4\n"
-      "consolidated = false\nrule = \"TD\"\n[env]\ndt = 1\nmax_episode_steps = 100\n"
-      "dynamics = \"nips\"\n");
+  const std::string ok =
+      dir.write("ok.toml",
+                "[run]\nenv = \"acrobot\"\niterations = 3000\n[agent]\ngamma = 1\nactor_lr = 1e-4\n"
+                "consolidated = false\nrule = \"TD\"\n[env]\ndt = 1\nmax_episode_steps = 100\n"
+                "dynamics = \"nips\"\n");
   TrainConfig c = preset("quick");
   load_toml(c, ok);
   EXPECT_EQ(c.run.iterations, 3000);
@@ -118,8 +119,7 @@ TEST(RecordedConfig, AnEmptyOrIncompleteRunConfigurationIsRefused) {
   EXPECT_EQ(load_recorded_config_text(text, "rec").to_toml(), text);  // complete: accepted
 
   EXPECT_EQ(error_of([&] { load_recorded_config(dir.write("config.toml", "")); }),
-            "config " + dir.file("config.toml") +
-                " is empty (not a recorded run configuration)");
+            "config " + dir.file("config.toml") + " is empty (not a recorded run configuration)");
   EXPECT_EQ(error_of([&] { load_recorded_config_text("# only a comment\n\n", "p.json"); }),
             "config p.json is empty (not a recorded run configuration)");
   // The first missing key in the order config.toml lists them.
@@ -137,8 +137,8 @@ TEST(RecordedConfig, AnEmptyOrIncompleteRunConfigurationIsRefused) {
   expect_parts(error_of([&] { load_recorded_config_text(without("g = 10.0\n"), "rec"); }),
                {"config rec: env.g is missing"}, "no env.g");
   std::string no_env = text.substr(0, text.find("\n[env]"));
-  expect_parts(error_of([&] { load_recorded_config_text(no_env, "rec"); }),
-               {"is missing", "env."}, "no [env]");
+  expect_parts(error_of([&] { load_recorded_config_text(no_env, "rec"); }), {"is missing", "env."},
+               "no [env]");
   // Wrong types are refused in recorded configs as well.
   std::string wrong = text;
   wrong.replace(wrong.find("iterations = 15000"), 18, "iterations = \"15000\"");
@@ -146,8 +146,8 @@ TEST(RecordedConfig, AnEmptyOrIncompleteRunConfigurationIsRefused) {
                {"(run.iterations): \"15000\" is a string, not an integer"}, "string iterations");
 
   // A config written before a key existed lacks it, and reads as what ran then.
-  const TrainConfig old = load_recorded_config_text(
-      without("torso_update = \"two-adam\"\n"), "rec");
+  const TrainConfig old =
+      load_recorded_config_text(without("torso_update = \"two-adam\"\n"), "rec");
   EXPECT_EQ(old.learner.torso_update, cdacn::agent::TorsoUpdate::Summed);
   std::string oldest = text;
   for (const auto& [key, value] : legacy_values()) {
@@ -188,18 +188,26 @@ TEST(RecordedConfig, AnEmptyOrIncompleteRunConfigurationIsRefused) {
 // these pairs (order aside: each sets its own key), and no key twice. A key added later with a
 // legacy value adds its pair here: a recorded config may lack exactly these keys.
 TEST(RecordedConfig, LegacyValuesAreTheOnesListedBeforeTheKeyTableCarriedThem) {
-  const std::map<std::string, std::string> listed{
-      {"run.checkpoint_every", "10000"},  {"run.channels_last", "true"},
-      {"run.precision", "fp32"},          {"agent.torso_update", "summed"},
-      {"run.learner", "libtorch"},
-      {"agent.features", "256"},          {"agent.head_hidden", "128"},
-      {"agent.exploration", "epsilon"},   {"agent.noise_sigma", "0.1"},
-      {"agent.ou_theta", "0.15"},         {"agent.ou_dt", "1"},
-      {"agent.random_steps", "0"},        {"agent.tau", "0"},
-      {"agent.twin_critics", "false"},    {"agent.policy_delay", "1"},
-      {"agent.target_noise", "0"},        {"agent.target_noise_clip", "0.5"},
-      {"agent.critic_weight_decay", "0"}, {"agent.demo_fraction", "0"},
-      {"agent.action_l2", "0"}};
+  const std::map<std::string, std::string> listed{{"run.checkpoint_every", "10000"},
+                                                  {"run.channels_last", "true"},
+                                                  {"run.precision", "fp32"},
+                                                  {"agent.torso_update", "summed"},
+                                                  {"run.learner", "libtorch"},
+                                                  {"agent.features", "256"},
+                                                  {"agent.head_hidden", "128"},
+                                                  {"agent.exploration", "epsilon"},
+                                                  {"agent.noise_sigma", "0.1"},
+                                                  {"agent.ou_theta", "0.15"},
+                                                  {"agent.ou_dt", "1"},
+                                                  {"agent.random_steps", "0"},
+                                                  {"agent.tau", "0"},
+                                                  {"agent.twin_critics", "false"},
+                                                  {"agent.policy_delay", "1"},
+                                                  {"agent.target_noise", "0"},
+                                                  {"agent.target_noise_clip", "0.5"},
+                                                  {"agent.critic_weight_decay", "0"},
+                                                  {"agent.demo_fraction", "0"},
+                                                  {"agent.action_l2", "0"}};
   const cdacn::Overrides& derived = legacy_values();
   const std::map<std::string, std::string> as_map(derived.begin(), derived.end());
   EXPECT_EQ(as_map, listed);
@@ -289,7 +297,8 @@ TEST(FailureMessage, LibTorchErrorsLoseTheirBacktraceAndAllocationFailuresSayOut
   try {
     // As LibTorch's CPU allocator reports it: "[enforce fail at alloc_cpu.cpp:75] err == 0. ..."
     const int err = 12;
-    CAFFE_ENFORCE(err == 0, "DefaultCPUAllocator: can't allocate memory: you tried to allocate 8 bytes.");
+    CAFFE_ENFORCE(err == 0,
+                  "DefaultCPUAllocator: can't allocate memory: you tried to allocate 8 bytes.");
     FAIL() << "no throw";
   } catch (const c10::Error& e) {
     const std::string m = cdacn::cli::failure_message(e);

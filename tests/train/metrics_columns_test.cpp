@@ -28,7 +28,7 @@ MetricsRow distinct_row() {
   r.eval.avg_reward = -0.5;
   r.eval.avg_q = 1.0 / 3.0;  // 10 significant digits
   r.eval.avg_return = std::numeric_limits<double>::quiet_NaN();
-  r.eval.episodes = 99;      // not a metrics column (the evaluation's own count)
+  r.eval.episodes = 99;  // not a metrics column (the evaluation's own count)
   r.eval.mean_abs_action = 0.25;
   r.eval.saturated_fraction = 1;
   r.epsilon = 0.1;
@@ -52,8 +52,7 @@ TEST(MetricsColumns, RowTextFollowsTheHeader) {
             "123456789012,-0.5,0.3333333333,nan,0.1,7,-12.75,2e-07,3,0.125,42,0.25,1\n");
   EXPECT_EQ(metrics_row_text(distinct_row(), MetricsLayout::WithoutActions),
             "123456789012,-0.5,0.3333333333,nan,0.1,7,-12.75,2e-07,3,0.125,42\n");
-  EXPECT_EQ(metrics_row_text(MetricsRow{}, MetricsLayout::Current),
-            "0,0,0,0,0,0,0,0,0,0,0,0,0\n");
+  EXPECT_EQ(metrics_row_text(MetricsRow{}, MetricsLayout::Current), "0,0,0,0,0,0,0,0,0,0,0,0,0\n");
 }
 
 TEST(MetricsColumns, LayoutOfAHeader) {
@@ -97,8 +96,8 @@ TEST(MetricsColumns, LogNumbers) {
 // docs/training.md lists every column, in file order, as "- `name`" items (several names on
 // one item allowed): the first list after "`metrics.csv` columns", up to its blank line.
 TEST(MetricsColumns, DocsListEveryColumnInOrder) {
-  const std::string doc = cdacn::testing::read_file(std::filesystem::path(CDACN_SOURCE_DIR) /
-                                                    "docs" / "training.md");
+  const std::string doc =
+      cdacn::testing::read_file(std::filesystem::path(CDACN_SOURCE_DIR) / "docs" / "training.md");
   const auto heading = doc.find("`metrics.csv` columns");
   ASSERT_NE(heading, std::string::npos) << "docs/training.md has no '`metrics.csv` columns' list";
   const auto begin = doc.find("\n- ", heading);

@@ -11,8 +11,8 @@
 #include "bench/bench.hpp"
 #include "core/error.hpp"
 #include "env/registry.hpp"
-#include "test_util.hpp"
 #include "grid/plan.hpp"
+#include "test_util.hpp"
 #include "train/presets.hpp"
 
 namespace cdacn::train {
@@ -68,8 +68,10 @@ std::vector<TrainConfig> old_grid_configs(const GridSpec& spec) {
       }
       for (const auto& name : spec.baselines) {
         TrainConfig c = base;
-        if (env == "pendulum" && spec.observation == Observation::State) c = preset(name);
-        else apply_baseline(c, name);
+        if (env == "pendulum" && spec.observation == Observation::State)
+          c = preset(name);
+        else
+          apply_baseline(c, name);
         add(c, seed);
       }
     }

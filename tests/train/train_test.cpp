@@ -17,13 +17,13 @@
 #include "core/error.hpp"
 #include "env/registry.hpp"
 #include "test_util.hpp"
-#include "train_util.hpp"
 #include "train/config_file.hpp"
-#include "train/presets.hpp"
-#include "train/train_config.hpp"
 #include "train/loop_state.hpp"
+#include "train/presets.hpp"
 #include "train/run_log.hpp"
+#include "train/train_config.hpp"
 #include "train/trainer.hpp"
+#include "train_util.hpp"
 
 namespace cdacn::train {
 namespace {
@@ -55,9 +55,13 @@ std::vector<std::string> csv_fields(const std::string& row) {
 
 // A tiny pendulum run: 600 iterations, evaluations every 200.
 TrainConfig tiny(const std::string& rule = "G", bool consolidated = true) {
-  TrainConfig c = cdacn::testing::short_run({.iterations = 600, .eval_every = 200,
-                                             .eval_steps = 50, .warmup = 64, .batch_size = 32,
-                                             .eps_decay = 400, .target_period = 100});
+  TrainConfig c = cdacn::testing::short_run({.iterations = 600,
+                                             .eval_every = 200,
+                                             .eval_steps = 50,
+                                             .warmup = 64,
+                                             .batch_size = 32,
+                                             .eps_decay = 400,
+                                             .target_period = 100});
   c.learner.rule = agent::parse_actor_rule(rule);
   c.net.consolidated = consolidated;
   return c;
@@ -80,14 +84,14 @@ TEST(TrainConfig, DefaultsAreTheThesisHyperParameters) {
   EXPECT_EQ(c.exploration.eps_end, 0.0);
   EXPECT_EQ(c.exploration.eps_decay, 100'000);
   EXPECT_EQ(c.replay.capacity, 100'000);  // not in the thesis: the project's default
-  EXPECT_EQ(c.replay.warmup, 32);                // updates once replay holds one batch
+  EXPECT_EQ(c.replay.warmup, 32);         // updates once replay holds one batch
   EXPECT_EQ(c.run.iterations, 100'000);
   EXPECT_EQ(c.learner.rule, agent::ActorRule::Gradient);
   EXPECT_TRUE(c.net.consolidated);
   EXPECT_EQ(c.net.routing, nn::TorsoRouting::Both);
   EXPECT_EQ(c.learner.torso_update, agent::TorsoUpdate::TwoAdam);  // steps 6 and 7: two Adams
   EXPECT_EQ(c.exploration.kind, agent::Exploration::Epsilon);
-  EXPECT_EQ(c.learner.tau, 0.0);                  // hard copies only
+  EXPECT_EQ(c.learner.tau, 0.0);  // hard copies only
   EXPECT_FALSE(c.net.twin_critics);
   EXPECT_EQ(c.net.frames, 4);
   EXPECT_EQ(c.net.features, 256);
@@ -127,11 +131,13 @@ TEST(TrainConfig, VariantNamesFollowTheThesis) {
   c.net.consolidated = false;
   c.learner.rule = agent::ActorRule::Hybrid;
   EXPECT_EQ(c.variant().to_string(), "DACN-H");
-  c.learner.torso_update = agent::TorsoUpdate::Summed;  // no shared torso: the mode changes nothing, nor the name
+  c.learner.torso_update =
+      agent::TorsoUpdate::Summed;  // no shared torso: the mode changes nothing, nor the name
   EXPECT_EQ(c.variant().to_string(), "DACN-H");
   c.net.consolidated = true;
   EXPECT_EQ(c.variant().to_string(), "C-DACN-H-summed");
-  c.net.routing = nn::TorsoRouting::CriticOnly;  // only the critic's loss trains the torso: one Adam either way
+  c.net.routing =
+      nn::TorsoRouting::CriticOnly;  // only the critic's loss trains the torso: one Adam either way
   EXPECT_EQ(c.variant().to_string(), "C-DACN-H");
 }
 
@@ -143,8 +149,8 @@ TEST(TrainConfig, SetValidatesKeysTypesAndRanges) {
   EXPECT_EQ(c.learner.rule, agent::ActorRule::TemporalDifference);
   EXPECT_EQ(c.run.seed, 9);
   ASSERT_EQ(c.env_settings.size(), 1u);
-  EXPECT_THROW(c.set("agent.rule", "X"), Error);         // unknown rule
-  EXPECT_THROW(c.set("agent.actor_lr", "0"), Error);     // lr <= 0
+  EXPECT_THROW(c.set("agent.rule", "X"), Error);      // unknown rule
+  EXPECT_THROW(c.set("agent.actor_lr", "0"), Error);  // lr <= 0
   EXPECT_THROW(c.set("agent.critic_lr", "-1"), Error);
   EXPECT_THROW(c.set("agent.batch_size", "many"), Error);  // wrong type
   EXPECT_THROW(c.set("agent.learning_rate", "1"), Error);  // unknown key
@@ -181,7 +187,7 @@ TEST(TrainConfig, TomlRoundTripAndErrors) {
       EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
     }
   };
-  expect_error("[agent]\nrule = \"G\"\ngamma = \n", "line 3");             // malformed
+  expect_error("[agent]\nrule = \"G\"\ngamma = \n", "line 3");  // malformed
   expect_error("[agnet]\nrule = \"G\"\n", "unknown table 'agnet'");
   expect_error("[agent]\nlearning_rate = 0.1\n", "unknown training setting");
   expect_error("[agent]\nbatch_size = \"big\"\n", "not an integer");
@@ -209,7 +215,7 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   const double mean_abs = std::stod(cols[11]), saturated = std::stod(cols[12]);
   EXPECT_TRUE(mean_abs > 0 && mean_abs <= 1) << cols[11];
   EXPECT_TRUE(saturated >= 0 && saturated <= 1) << cols[12];
-  EXPECT_EQ(cols[5], "3");  // three 200-step pendulum episodes
+  EXPECT_EQ(cols[5], "3");    // three 200-step pendulum episodes
   EXPECT_EQ(cols[3], "nan");  // 50 evaluation steps finish no 200-step pendulum episode
   // Wall-clock time lives in timing.csv, so metrics.csv is a pure function of the config.
   const auto timing = lines(read(fs::path(dir) / "timing.csv"));
@@ -421,8 +427,8 @@ TEST(TrainCli, BadConfigsAreOneLineErrorsAndCreateNothing) {
   write(root + "/bad.toml", "[agent]\nrule = \"Q\"\n");
   for (const std::string& args : std::vector<std::string>{
            "--set agent.rule=X", "--set agent.actor_lr=0", "--set agent.batch_size=ten",
-        "--set agent.no_such_key=1", "--set env.no_such_setting=1", "--preset nope",
-        "--config " + root + "/bad.toml", "--config " + root + "/missing.toml"}) {
+           "--set agent.no_such_key=1", "--set env.no_such_setting=1", "--preset nope",
+           "--config " + root + "/bad.toml", "--config " + root + "/missing.toml"}) {
     const Ran r = run_cli("train " + args + " --out " + root + "/out", root);
     EXPECT_EQ(r.status, 2) << args;
     EXPECT_EQ(r.err.rfind("cdacn: error: ", 0), 0u) << args << ": " << r.err;
@@ -457,7 +463,8 @@ TEST(TrainCli, TrainThenEvalPrintsBothFigures) {
   const std::string root = tmp.path().string();
   const std::string quick_args =
       "--set run.iterations=300 --set run.eval_every=150 --set run.eval_steps=20 "
-      "--set agent.warmup=64 --out " + root + "/run";
+      "--set agent.warmup=64 --out " +
+      root + "/run";
   Ran r = run_cli("train " + quick_args, root);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(lines(read(root + "/run/metrics.csv")).size(), 4u);
@@ -529,9 +536,9 @@ TEST(TrainConfig, EachKeySetsTheFieldItsModuleReads) {
   EXPECT_FALSE(c.net_config(3, 1).channels_last);
   // The recorded config names them by the same words.
   const std::string toml = c.to_toml();
-  for (const char* line : {"rule = \"S\"", "routing = \"actor\"", "torso_update = \"summed\"",
-                           "exploration = \"ou\"", "precision = \"bf16\"",
-                           "observation = \"pixels\""})
+  for (const char* line :
+       {"rule = \"S\"", "routing = \"actor\"", "torso_update = \"summed\"", "exploration = \"ou\"",
+        "precision = \"bf16\"", "observation = \"pixels\""})
     EXPECT_NE(toml.find(line), std::string::npos) << line;
 }
 

@@ -49,7 +49,7 @@ TEST(VideoView, DelayAndLengthFollowTheSpec) {
   EXPECT_EQ(frame_delay_cs(env::env_spec("acrobot")), 5);  // dt 0.05 s
   EXPECT_EQ(frame_delay_cs(env::env_spec("acrobot", {{"dt", "0.2"}})), 20);
   EXPECT_EQ(frame_delay_cs(env::env_spec("acrobot", {{"dt", "0.001"}})), 2);  // at least 2 cs
-  EXPECT_EQ(default_video_steps(env::env_spec("acrobot")), 500);  // its time limit
+  EXPECT_EQ(default_video_steps(env::env_spec("acrobot")), 500);              // its time limit
   EXPECT_EQ(default_video_steps(env::env_spec("acrobot", {{"max_episode_steps", "5000"}})), 1000);
 }
 

@@ -66,8 +66,8 @@ EnvSpec Acrobot::spec_of(Config c) {
   s.name = c.name;
   const double v1 = float_ceiling(c.max_vel1), v2 = float_ceiling(c.max_vel2);
   s.observation = {{-1.0, -1.0, -1.0, -1.0, -v1, -v2}, {1.0, 1.0, 1.0, 1.0, v1, v2}};
-  s.observation_names = {"cos_theta1", "sin_theta1", "cos_theta2", "sin_theta2",
-                         "dtheta1",    "dtheta2"};
+  s.observation_names = {"cos_theta1", "sin_theta1", "cos_theta2",
+                         "sin_theta2", "dtheta1",    "dtheta2"};
   s.action_dim = 1;
   s.max_episode_steps = c.max_episode_steps;
   s.physical_state_names = {"theta1", "theta2", "dtheta1", "dtheta2"};
@@ -110,12 +110,11 @@ Acrobot::Accel Acrobot::accelerations(const State& s, const Trig& t, double tau)
   const double d2 = k_.d2_const + k_.d2_cos * t.c2;
   const double h = k_.d2_cos;  // m2 l1 lc2
   const double phi2 = k_.grav2 * s12;
-  const double phi1 = -h * s.dtheta2 * s.dtheta2 * t.s2 -
-                      2.0 * h * s.dtheta2 * s.dtheta1 * t.s2 + k_.grav1 * t.s1 + phi2;
+  const double phi1 = -h * s.dtheta2 * s.dtheta2 * t.s2 - 2.0 * h * s.dtheta2 * s.dtheta1 * t.s2 +
+                      k_.grav1 * t.s1 + phi2;
   const double centrifugal = book_ ? h * s.dtheta1 * s.dtheta1 * t.s2 : 0.0;
   const double inv_d1 = 1.0 / d1;
-  const double dd2 =
-      (tau + d2 * inv_d1 * phi1 - centrifugal - phi2) / (k_.m22 - d2 * d2 * inv_d1);
+  const double dd2 = (tau + d2 * inv_d1 * phi1 - centrifugal - phi2) / (k_.m22 - d2 * d2 * inv_d1);
   const double dd1 = -(d2 * dd2 + phi1) * inv_d1;
   return {dd1, dd2};
 }
@@ -132,8 +131,8 @@ Acrobot::Deriv Acrobot::derivative(const State& s, const Trig& t, double tau) co
 // Classic RK4 with the torque held; `t` is trig_of(s), so the first stage costs no sincos.
 Acrobot::State Acrobot::rk4_step(const State& s, const Trig& t, double tau, double h) const {
   auto along = [&s](const Deriv& k, double w) {
-    return State{s.theta1 + w * k.dtheta1, s.theta2 + w * k.dtheta2,
-                 s.dtheta1 + w * k.ddtheta1, s.dtheta2 + w * k.ddtheta2};
+    return State{s.theta1 + w * k.dtheta1, s.theta2 + w * k.dtheta2, s.dtheta1 + w * k.ddtheta1,
+                 s.dtheta2 + w * k.ddtheta2};
   };
   auto stage = [&](const State& x) { return derivative(x, trig_of(x), tau); };
   const double h2 = h / 2.0;
@@ -207,9 +206,7 @@ double Acrobot::thesis_reward(const State& s) const { return thesis_reward_of(tr
 
 // Gymnasium's -cos(t1) - cos(t1 + t2) > 1, i.e. the tip above height l1 (= 1) for unit links.
 bool Acrobot::gymnasium_terminal_of(const Trig& t) const { return tip_height_of(t) > cfg_.l1; }
-bool Acrobot::gymnasium_terminal(const State& s) const {
-  return gymnasium_terminal_of(trig_of(s));
-}
+bool Acrobot::gymnasium_terminal(const State& s) const { return gymnasium_terminal_of(trig_of(s)); }
 
 void Acrobot::reset_impl() {
   const double r = cfg_.init_range;

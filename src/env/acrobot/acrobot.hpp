@@ -33,11 +33,11 @@ class Acrobot final : public Env {
     double lc1 = 0.5, lc2 = 0.5;
     double I1 = 1.0, I2 = 1.0;
     double g = 9.8;
-    double dt = 0.05;             // control step (s): the torque is held over it
-    std::int64_t substeps = 1;    // classic RK4 steps per control step
-    double torque_scale = 5.0;    // tau = torque_scale * a
+    double dt = 0.05;                       // control step (s): the torque is held over it
+    std::int64_t substeps = 1;              // classic RK4 steps per control step
+    double torque_scale = 5.0;              // tau = torque_scale * a
     double max_vel1 = 5.0, max_vel2 = 5.0;  // velocity clip after each step (rad/s)
-    double init_range = 0.1;      // reset: each state value uniform in [-init_range, init_range]
+    double init_range = 0.1;        // reset: each state value uniform in [-init_range, init_range]
     std::string dynamics = "book";  // "book" | "nips" (drops the dtheta1^2 term)
     std::string reward = "thesis";  // "thesis" (height, no termination) | "gymnasium" (-1/0)
     std::int64_t max_episode_steps = 500;
@@ -126,8 +126,8 @@ class Acrobot final : public Env {
   bool book_ = true;         // dynamics == "book"
   bool gym_reward_ = false;  // reward == "gymnasium"
   State s_;
-  Trig trig_{0, 1, 0, 1};    // trig_of(s_), kept in step with s_: the next step's first RK4
-                             // stage and this step's reward share it
+  Trig trig_{0, 1, 0, 1};  // trig_of(s_), kept in step with s_: the next step's first RK4
+                           // stage and this step's reward share it
 };
 
 std::unique_ptr<Env> make_acrobot(const Overrides& overrides);

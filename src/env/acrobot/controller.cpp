@@ -149,8 +149,8 @@ double bang_bang_torque(const Acrobot::State& s, double e_missing, double torque
 
 struct Plan {
   Lqr lqr;
-  double e_target;   // energy the swing-up aims for
-  bool shaping;      // the motor can hold link 2 against gravity: energy shaping is possible
+  double e_target;  // energy the swing-up aims for
+  bool shaping;     // the motor can hold link 2 against gravity: energy shaping is possible
 };
 
 Plan plan_for(const Acrobot& env, const AcrobotControllerGains& g) {
@@ -167,8 +167,9 @@ Plan plan_for(const Acrobot& env, const AcrobotControllerGains& g) {
 
 Controller make_acrobot_controller_with_gains(const Env& env, const AcrobotControllerGains& gains) {
   const auto* acrobot = dynamic_cast<const Acrobot*>(&env);
-  if (!acrobot) throw Error("the acrobot controller needs an acrobot environment, got '" +
-                            env.spec().name + "'");
+  if (!acrobot)
+    throw Error("the acrobot controller needs an acrobot environment, got '" + env.spec().name +
+                "'");
   auto plan = std::make_shared<const Plan>(plan_for(*acrobot, gains));
   return [plan, gains](const Env& e, std::span<double> action) {
     const auto* a = dynamic_cast<const Acrobot*>(&e);

@@ -56,8 +56,8 @@ void Acrobot::render_gray(std::span<std::uint8_t> out) const {
 render::RgbImage Acrobot::render_rgb() const {
   render::RgbImage img(spec().rgb_width, spec().rgb_height);
   auto c = render::canvas_of(img);
-  const Look<render::Rgb> look{{255, 255, 255}, {40, 40, 48}, {220, 30, 30}, {130, 130, 130},
-                               0.02, 0.035, 0.02, gym_reward_, {170, 170, 170}};
+  const Look<render::Rgb> look{{255, 255, 255}, {40, 40, 48}, {220, 30, 30}, {130, 130, 130}, 0.02,
+                               0.035,           0.02,         gym_reward_,   {170, 170, 170}};
   draw_acrobot<render::Rgb>(c, cfg_, s_, look);
   return img;
 }

@@ -65,8 +65,8 @@ void validate(const Bounce::Config& c) {
   require(2 * r < c.width, "the ball (2 * ball_radius = " + num(2 * r) +
                                ") must be narrower than the box (width " + num(c.width) + ")");
   require(c.paddle_width < c.width, "the paddle (paddle_width " + num(c.paddle_width) +
-                                        ") must be narrower than the box (width " +
-                                        num(c.width) + ")");
+                                        ") must be narrower than the box (width " + num(c.width) +
+                                        ")");
   require(c.paddle_y + c.paddle_height <= c.height,
           "the paddle (paddle_y + paddle_height = " + num(c.paddle_y + c.paddle_height) +
               ") must lie inside the box (height " + num(c.height) + ")");
@@ -81,15 +81,14 @@ void validate(const Bounce::Config& c) {
               num(c.height / 2 - r) + ")");
   const double cell_w = c.width / static_cast<double>(c.block_cols);
   require(c.block_gap < cell_w && c.block_gap < c.block_height,
-          "block_gap " + num(c.block_gap) + " must be smaller than a cell (" + num(cell_w) +
-              " x " + num(c.block_height) + ")");
-  require(c.serve_vy_min <= c.serve_vy_max, "serve_vy_min " + num(c.serve_vy_min) +
-                                                " exceeds serve_vy_max " +
-                                                num(c.serve_vy_max));
+          "block_gap " + num(c.block_gap) + " must be smaller than a cell (" + num(cell_w) + " x " +
+              num(c.block_height) + ")");
+  require(c.serve_vy_min <= c.serve_vy_max,
+          "serve_vy_min " + num(c.serve_vy_min) + " exceeds serve_vy_max " + num(c.serve_vy_max));
   require(c.serve_vx_max < c.serve_vy_min,
           "the serve's sideways speed (serve_vx_max " + num(c.serve_vx_max) +
-              ") must be smaller than its downward speed (serve_vy_min " +
-              num(c.serve_vy_min) + ")");
+              ") must be smaller than its downward speed (serve_vy_min " + num(c.serve_vy_min) +
+              ")");
   const auto n = c.block_rows * c.block_cols;
   const auto n_red = static_cast<std::int64_t>(std::llround(c.red_fraction * n));
   require(n_red < n, "red_fraction " + num(c.red_fraction) + " leaves no green block");
@@ -290,8 +289,8 @@ void Bounce::consider_blocks(double horizon, Contact& best) const {
   if (hi_y <= band_.y0 || lo_y >= band_.y1 || hi_x <= band_.x0 || lo_x >= band_.x1) return;
   const auto rows = cfg_.block_rows, cols = cfg_.block_cols;
   auto cell = [](double v, double origin, double size, std::int64_t n) {
-    return std::clamp(static_cast<std::int64_t>(std::floor((v - origin) / size)),
-                      std::int64_t{0}, n - 1);
+    return std::clamp(static_cast<std::int64_t>(std::floor((v - origin) / size)), std::int64_t{0},
+                      n - 1);
   };
   const auto r0 = cell(lo_y, cfg_.block_top, cfg_.block_height, rows);
   const auto r1 = cell(hi_y, cfg_.block_top, cfg_.block_height, rows);
@@ -309,8 +308,10 @@ void Bounce::consider_blocks(double horizon, Contact& best) const {
 }
 
 void Bounce::hit_block(std::size_t i, int axis, Outcome& out) {
-  if (axis == 0) vx_ = -vx_;
-  else vy_ = -vy_;
+  if (axis == 0)
+    vx_ = -vx_;
+  else
+    vy_ = -vy_;
   if (blocks_[i] == kGreen) {
     out.reward += cfg_.reward_green;
     ++stats_.greens_hit;
@@ -338,14 +339,9 @@ Env::Outcome Bounce::step_impl(std::span<const double> action) {
     y_ += vy_ * dt;
     t += dt;
     switch (c.kind) {
-      case Kind::kNone:
-        break;
-      case Kind::kWallSide:
-        vx_ = -vx_;
-        break;
-      case Kind::kWallTop:
-        vy_ = -vy_;
-        break;
+      case Kind::kNone: break;
+      case Kind::kWallSide: vx_ = -vx_; break;
+      case Kind::kWallTop: vy_ = -vy_; break;
       case Kind::kPaddle: {
         const Velocity v = paddle_bounce({vx_, vy_}, paddle_vx, cfg_);
         vx_ = v.vx;
@@ -354,9 +350,7 @@ Env::Outcome Bounce::step_impl(std::span<const double> action) {
         maybe_new_wall();
         break;
       }
-      case Kind::kBlock:
-        hit_block(c.block, c.axis, out);
-        break;
+      case Kind::kBlock: hit_block(c.block, c.axis, out); break;
       case Kind::kLost:
         out.reward += cfg_.reward_lost;
         ++stats_.balls_lost;

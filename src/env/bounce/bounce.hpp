@@ -33,8 +33,8 @@ class Bounce final : public Env {
     double wall_thickness = 2.0;
     // The ball is a square of side 2 * ball_radius (Breakout's ball is square).
     double ball_radius = 1.0;
-    double ball_speed = 2.0;        // speed after every paddle contact (units per step)
-    double serve_vy_min = 1.0;      // serve: vy uniform in [serve_vy_min, serve_vy_max] (down)
+    double ball_speed = 2.0;    // speed after every paddle contact (units per step)
+    double serve_vy_min = 1.0;  // serve: vy uniform in [serve_vy_min, serve_vy_max] (down)
     double serve_vy_max = 1.6;
     double serve_vx_max = 0.8;      // and vx uniform in [-serve_vx_max, serve_vx_max]
     double min_vy_fraction = 0.35;  // after a paddle contact |vy| >= this * ball_speed
@@ -42,8 +42,8 @@ class Bounce final : public Env {
     double paddle_width = 12.0;
     double paddle_height = 2.0;
     double paddle_y = 76.0;
-    double paddle_speed = 3.0;      // units per step for |a| = 1
-    double friction = 0.5;          // ball vx += friction * paddle vx on contact
+    double paddle_speed = 3.0;  // units per step for |a| = 1
+    double friction = 0.5;      // ball vx += friction * paddle vx on contact
     // The wall of blocks: block_rows x block_cols cells of (width / block_cols) x block_height
     // from y = block_top; each block is its cell inset by block_gap / 2 on every side.
     std::int64_t block_rows = 4;
@@ -51,7 +51,7 @@ class Bounce final : public Env {
     double block_top = 10.0;
     double block_height = 4.0;
     double block_gap = 1.0;
-    double red_fraction = 0.25;     // round(red_fraction * blocks) red, placed at random
+    double red_fraction = 0.25;         // round(red_fraction * blocks) red, placed at random
     std::string on_clear = "new_wall";  // all green gone: "new_wall" | "terminate"
     double reward_green = 0.5;
     double reward_red = -0.5;
@@ -73,8 +73,7 @@ class Bounce final : public Env {
 
   // Per-episode event counts (diagnostics, not part of the physical state).
   struct Stats {
-    std::int64_t greens_hit = 0, reds_hit = 0, balls_lost = 0, paddle_hits = 0,
-                 walls_built = 0;
+    std::int64_t greens_hit = 0, reds_hit = 0, balls_lost = 0, paddle_hits = 0, walls_built = 0;
   };
 
   struct Velocity {
@@ -131,9 +130,9 @@ class Bounce final : public Env {
  private:
   enum class Kind { kNone, kWallSide, kWallTop, kPaddle, kBlock, kLost };
   struct Contact {
-    double t;       // time of the contact from now, in steps
+    double t;  // time of the contact from now, in steps
     Kind kind;
-    int axis;       // for blocks: 0 the ball hits a side (vx flips), 1 top/bottom (vy flips)
+    int axis;  // for blocks: 0 the ball hits a side (vx flips), 1 top/bottom (vy flips)
     std::size_t block;
   };
 
@@ -149,8 +148,8 @@ class Bounce final : public Env {
   double max_speed_ = 0;
   double cell_width_ = 0;
   std::int64_t n_red_ = 0;
-  std::vector<Rect> rects_;         // each block's rectangle (row-major from the top left)
-  Rect band_{};                     // the rectangle around all blocks
+  std::vector<Rect> rects_;  // each block's rectangle (row-major from the top left)
+  Rect band_{};              // the rectangle around all blocks
   std::vector<std::uint8_t> blocks_;
   std::vector<std::uint32_t> order_;  // scratch for the random layout (no allocation later)
   std::int64_t greens_left_ = 0;

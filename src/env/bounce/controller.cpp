@@ -90,13 +90,11 @@ double scripted_action(const Bounce& b) {
 
 Controller make_bounce_controller(const Env& env) {
   if (!dynamic_cast<const Bounce*>(&env))
-    throw Error("the bounce controller needs a bounce environment, got '" + env.spec().name +
-                "'");
+    throw Error("the bounce controller needs a bounce environment, got '" + env.spec().name + "'");
   return [](const Env& e, std::span<double> action) {
     const auto* b = dynamic_cast<const Bounce*>(&e);
     if (!b)
-      throw Error("the bounce controller needs a bounce environment, got '" + e.spec().name +
-                  "'");
+      throw Error("the bounce controller needs a bounce environment, got '" + e.spec().name + "'");
     action[0] = scripted_action(*b);
   };
 }

@@ -13,12 +13,12 @@ Bounce::Palette Bounce::palette() {
   // Chosen for their BT.601 luma, which the agent sees: 0, 68, 112, 154, 212, 255, at
   // least 40 levels apart pairwise, red darker than the wall and green brighter.
   return {
-      .background = {0, 0, 0},      // luma 0
-      .wall = {112, 112, 112},      // luma 112
-      .green = {60, 220, 60},       // luma 154
-      .red = {180, 20, 20},         // luma 68
-      .paddle = {210, 210, 230},    // luma 212
-      .ball = {255, 255, 255},      // luma 255
+      .background = {0, 0, 0},    // luma 0
+      .wall = {112, 112, 112},    // luma 112
+      .green = {60, 220, 60},     // luma 154
+      .red = {180, 20, 20},       // luma 68
+      .paddle = {210, 210, 230},  // luma 212
+      .ball = {255, 255, 255},    // luma 255
   };
 }
 
@@ -36,7 +36,7 @@ Levels<render::Rgb> rgb_levels() {
 
 Levels<std::uint8_t> gray_levels() {
   const auto p = Bounce::palette();
-  return {render::luma(p.background), render::luma(p.wall), render::luma(p.green),
+  return {render::luma(p.background), render::luma(p.wall),   render::luma(p.green),
           render::luma(p.red),        render::luma(p.paddle), render::luma(p.ball)};
 }
 
@@ -56,8 +56,8 @@ View view_of(const Bounce::Config& c, int w, int h) {
 }
 
 template <class Pixel>
-void fill(render::Canvas<Pixel>& canvas, const View& v, double x0, double y0, double x1,
-          double y1, Pixel p) {
+void fill(render::Canvas<Pixel>& canvas, const View& v, double x0, double y0, double x1, double y1,
+          Pixel p) {
   canvas.fill_rect(v.px(x0), v.py(y0), v.px(x1), v.py(y1), p);
 }
 
@@ -67,9 +67,9 @@ void draw_static(const Bounce& b, render::Canvas<Pixel>& canvas, const View& v,
   const auto& c = b.config();
   const double t = c.wall_thickness;
   canvas.clear(l.background);
-  fill(canvas, v, -t, -t, 0.0, c.height, l.wall);                   // left
-  fill(canvas, v, c.width, -t, c.width + t, c.height, l.wall);      // right
-  fill(canvas, v, -t, -t, c.width + t, 0.0, l.wall);                // top
+  fill(canvas, v, -t, -t, 0.0, c.height, l.wall);               // left
+  fill(canvas, v, c.width, -t, c.width + t, c.height, l.wall);  // right
+  fill(canvas, v, -t, -t, c.width + t, 0.0, l.wall);            // top
   for (std::size_t i = 0; i < b.block_count(); ++i) {
     if (b.block(i) == Bounce::kBroken) continue;
     const auto& r = b.block_rect(i);

@@ -59,8 +59,8 @@ void Pendulum::reset_impl() {
 Env::Outcome Pendulum::step_impl(std::span<const double> action) {
   const double u = cfg_.max_torque * action[0];
   const double r = reward(theta_, theta_dot_, u);
-  const double acc = 3.0 * cfg_.g / (2.0 * cfg_.l) * std::sin(theta_) +
-                     3.0 / (cfg_.m * cfg_.l * cfg_.l) * u;
+  const double acc =
+      3.0 * cfg_.g / (2.0 * cfg_.l) * std::sin(theta_) + 3.0 / (cfg_.m * cfg_.l * cfg_.l) * u;
   theta_dot_ = std::clamp(theta_dot_ + acc * cfg_.dt, -cfg_.max_speed, cfg_.max_speed);
   theta_ += theta_dot_ * cfg_.dt;
   return {r, false};
