@@ -169,7 +169,7 @@ void add_metrics_row(const ReportColumns& c, const std::string& row, const std::
 }  // namespace
 
 Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
-  const std::string name = "'" + csv.string() + "'";
+  const std::string name = "'" + printable(csv.string()) + "'";
   std::error_code ec;
   if (fs::is_directory(csv, ec)) throw Error(name + " is a directory, not a metrics file");
   if (fs::exists(csv, ec) && !fs::is_regular_file(csv, ec))
@@ -230,10 +230,22 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
   Grid grid;
   grid.dir = dir;
   std::size_t seed_dirs = 0;
+  // A name with a control character (a newline, say) cannot be shown in a figure, a table or a
+  // one-line note, and a newline is where a script's next command would start: such a folder
+  // is left out with a note that writes the character out (docs/report.md).
+  const auto unshowable = [&](const fs::path& d) {
+    if (!has_control_character(d.filename().string())) return false;
+    grid.notes.push_back("skipping '" + printable(d.string()) +
+                         "': its name has a control character (a newline, say), which no figure "
+                         "or table can show");
+    return true;
+  };
   for (const fs::path& group_dir : subdirectories(dir, exclude)) {
+    if (unshowable(group_dir)) continue;
     const std::string group = group_dir.filename().string();
     std::vector<VariantRuns> variants;
     for (const fs::path& variant_dir : subdirectories(group_dir, exclude)) {
+      if (unshowable(variant_dir)) continue;
       VariantRuns v;
       v.group = group;
       v.name = variant_dir.filename().string();
@@ -241,25 +253,25 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
       for (const fs::path& run_dir : subdirectories(variant_dir, exclude)) {
         const auto number = seed_number(run_dir.filename().string());
         if (!number) {
-          grid.notes.push_back("skipping '" + run_dir.string() + "': not a seed<K> directory");
+          grid.notes.push_back("skipping '" + printable(run_dir.string()) + "': not a seed<K> directory");
           continue;
         }
         ++seed_dirs;
         const fs::path csv = run_dir / "metrics.csv";
         if (!fs::exists(csv, ec)) {
-          grid.notes.push_back("skipping '" + run_dir.string() +
+          grid.notes.push_back("skipping '" + printable(run_dir.string()) +
                                "': no metrics.csv (not started?)");
           continue;
         }
         SeedRun run{run_dir.filename().string(), *number, run_dir, read_metrics(csv, &grid.notes)};
         if (run.curve.size() == 0) {
-          grid.notes.push_back("skipping '" + run_dir.string() + "': metrics.csv has no rows yet");
+          grid.notes.push_back("skipping '" + printable(run_dir.string()) + "': metrics.csv has no rows yet");
           continue;
         }
         v.runs.push_back(std::move(run));
       }
       if (v.runs.empty()) {
-        grid.notes.push_back("skipping '" + variant_dir.string() + "': no run with rows");
+        grid.notes.push_back("skipping '" + printable(variant_dir.string()) + "': no run with rows");
         continue;
       }
       std::sort(v.runs.begin(), v.runs.end(),

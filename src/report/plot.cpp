@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "core/error.hpp"
+#include "core/text.hpp"
 #include "core/subprocess.hpp"
 
 namespace cdacn::report {
@@ -29,11 +30,24 @@ std::string rule_colour(agent::ActorRule rule) {
 const std::vector<std::string> kReferenceColours = {"#000000", "#ff7f0e", "#7f7f7f",
                                                     "#8c564b", "#17becf", "#bcbd22"};
 
-// A gnuplot single-quoted string ('' stands for a quote inside).
+// Every string from a folder name reaches gnuplot through one of these two, as data: never as
+// script. (scan_grid already leaves out names with control characters; these hold even so.)
+// A gnuplot single-quoted string: '' stands for a quote inside, backslashes and gnuplot's words
+// are literal there, and a control character (a newline would end the command) becomes '?'.
 std::string quote(const std::string& s) {
   std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("''") : std::string(1, c);
+  for (char c : s) q += c == '\'' ? std::string("''") : std::string(1, is_control(c) ? '?' : c);
   return q + "'";
+}
+
+// A "# ..." comment line of a script or data file, newline included: control characters become
+// '?', and a backslash at its end (which would continue the comment onto the next line) is
+// followed by a space.
+std::string comment(const std::string& s) {
+  std::string line = "# ";
+  for (char c : s) line += is_control(c) ? '?' : c;
+  if (line.back() == '\\') line += ' ';
+  return line + "\n";
 }
 
 std::string num(double v) {
@@ -121,8 +135,8 @@ fs::path data_file(const VariantSummary& s) {
 std::string data_text(const VariantSummary& s) {
   std::string seeds;
   for (const auto& seed : s.seeds) seeds += " " + seed;
-  std::string t = "# cdacn report: " + s.group + "/" + s.name + ", " +
-                  std::to_string(s.seeds_used()) + " seed(s):" + seeds + "\n" +
+  std::string t = comment("cdacn report: " + s.group + "/" + s.name + ", " +
+                          std::to_string(s.seeds_used()) + " seed(s):" + seeds) +
                   "# mean over seeds and its 95% confidence interval (Student's t); "
                   "lower = upper = mean with one seed\n"
                   "# iteration reward_mean reward_lower reward_upper q_mean q_lower q_upper\n";
@@ -138,8 +152,8 @@ std::string data_text(const VariantSummary& s) {
 std::string gnuplot_script(const Figure& f) {
   const std::string png = f.stem + ".png";
   std::string g;
-  g += "# " + f.title + " (made by cdacn report; see docs/report.md)\n";
-  g += "# Draw again from this folder: gnuplot " + f.stem + ".gp\n";
+  g += comment(f.title + " (made by cdacn report; see docs/report.md)");
+  g += comment("Draw again from this folder: gnuplot " + f.stem + ".gp");
   // pngcairo draws antialiased lines and transparent bands; plain png (libgd) is the fallback.
   g += "if (strstrt(GPVAL_TERMINALS, ' pngcairo ') > 0) {\n"
        "  set terminal pngcairo size 1650,600 font 'sans,11' noenhanced\n"

@@ -1,6 +1,7 @@
 #include "report/table.hpp"
 
 #include <cstdio>
+#include <string>
 
 namespace cdacn::report {
 
@@ -12,6 +13,24 @@ std::string fixed4(double v) {
   std::string s = buf;
   if (s == "-0.0000") s = "0.0000";  // a tiny negative mean prints as zero, without a sign
   return s;
+}
+
+// Names from folder names are text in the Markdown, never markup: a table cell's '|' would
+// split the row, a caption's ']' end the link text, a space or ')' end the link's target.
+std::string md_escape(const std::string& s, const std::string& special) {
+  std::string out;
+  for (char c : s) {
+    if (c == '\\' || special.find(c) != std::string::npos) out += '\\';
+    out += c;
+  }
+  return out;
+}
+
+std::string md_cell(const std::string& s) { return md_escape(s, "|"); }
+
+std::string md_link_target(const std::string& path) {
+  if (path.find_first_of(" ()<>\\") == std::string::npos) return path;
+  return "<" + md_escape(path, "<>") + ">";
 }
 
 }  // namespace
@@ -31,7 +50,7 @@ std::string markdown_table(const std::vector<VariantSummary>& summaries) {
       std::string(saturation ? " final share of actions at the bound |" : "") + "\n" +
       "|---|---|---:|---:|---:|---:|---:|" + (saturation ? "---:|" : "") + "\n";
   for (const VariantSummary& s : summaries) {
-    t += "| " + s.group + " | " + s.name + " | " + std::to_string(s.seeds_used()) + " | " +
+    t += "| " + md_cell(s.group) + " | " + md_cell(s.name) + " | " + std::to_string(s.seeds_used()) + " | " +
          std::to_string(s.iterations.back()) + " | " + format_estimate(s.final_reward) + " | " +
          format_estimate(s.best_reward) + " | " + format_estimate(s.auc) + " |";
     if (saturation)
@@ -60,7 +79,7 @@ std::string results_markdown(const std::string& grid_label,
       md += "\n## " + f.group + "\n";
       group = f.group;
     }
-    md += "\n![" + f.caption + "](" + f.png + ")\n";
+    md += "\n![" + md_escape(f.caption, "[]") + "](" + md_link_target(f.png) + ")\n";
   }
   return md;
 }

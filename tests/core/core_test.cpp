@@ -7,6 +7,7 @@
 #include "core/error.hpp"
 #include "core/params.hpp"
 #include "core/rng.hpp"
+#include "core/text.hpp"
 #include "test_util.hpp"
 
 namespace cdacn {
@@ -153,6 +154,16 @@ TEST(ParseOverride, SplitsAtTheFirstEquals) {
   EXPECT_EQ(parse_override("a="), std::make_pair(std::string("a"), std::string("")));
   EXPECT_THROW(parse_override("novalue"), Error);
   EXPECT_THROW(parse_override("=1"), Error);
+}
+
+TEST(Text, ControlCharactersAreFoundAndWrittenOut) {
+  EXPECT_FALSE(cdacn::has_control_character("acrobot-state 'q' \\ | #"));
+  EXPECT_FALSE(cdacn::has_control_character("\xc3\xa9t\xc3\xa9"));  // UTF-8 is not control
+  EXPECT_TRUE(cdacn::has_control_character(std::string("a\0b", 3)));
+  for (char c : {'\n', '\r', '\t', '\x1b', '\x7f'})
+    EXPECT_TRUE(cdacn::has_control_character(std::string("x") + c)) << int(c);
+  EXPECT_EQ(cdacn::printable("a\nb\rc\td\x1b" "e\x7f"), "a\\nb\\rc\\td\\x1be\\x7f");
+  EXPECT_EQ(cdacn::printable("plain \\ 'text'"), "plain \\ 'text'");
 }
 
 TEST(Rng, SameSeedSameStreamDifferentSeedsDiffer) {

@@ -644,6 +644,54 @@ TEST(MakeReport, MissingOrFailingGnuplotIsAnErrorAndWritesNothingBrokenUnderItsN
       << r.notes[0];
 }
 
+// Folder names are data, never script (issue 28 item 1): a newline in a group's name once
+// became a gnuplot command. Such names are left out with a note; quotes, backslashes, '|' and
+// gnuplot's own words are drawn and tabled as text.
+TEST(MakeReport, NamesAreDataNeverScript) {
+  TempDir dir;
+  const fs::path grid = dir.path() / "grid";
+  const std::string run = metrics({{10, 0.1, 1}, {20, 0.3, 2}});
+  write(grid / "acrobot-state\nsystem \"touch PWNED\"\n#" / "C-DACN-S/seed0/metrics.csv", run);
+  write(grid / "g/C-DACN-\rG/seed0/metrics.csv", run);
+  const std::string words = "set output 'x.png'; system 'touch PWNED2' # q'' \\";
+  write(grid / words / "C-DACN-G/seed0/metrics.csv", run);
+  write(grid / "g/C-DACN-S/seed0/metrics.csv", run);
+  write(grid / "g/ref|x \\/seed0/metrics.csv", run);
+  ReportOptions o;
+  o.grid = grid;
+  o.out = dir.path() / "out";
+  const ReportResult r = make_report(o);
+  for (const auto& f : fs::recursive_directory_iterator(dir.path()))
+    EXPECT_EQ(f.path().filename().string().find("PWNED"), std::string::npos) << f.path();
+  EXPECT_FALSE(fs::exists("PWNED"));
+  EXPECT_FALSE(fs::exists("PWNED2"));
+  ASSERT_EQ(r.notes.size(), 2u) << r.notes[0];
+  EXPECT_EQ(r.notes[0], "skipping '" + grid.string() +
+                            "/acrobot-state\\nsystem \"touch PWNED\"\\n#': its name has a control "
+                            "character (a newline, say), which no figure or table can show");
+  EXPECT_NE(r.notes[1].find("/g/C-DACN-\\rG': its name has a control character"),
+            std::string::npos)
+      << r.notes[1];
+  for (const auto& n : r.notes) EXPECT_EQ(n.find_first_of("\n\r"), std::string::npos) << n;
+  // The group of gnuplot words is drawn: its title is one quoted string in the script.
+  EXPECT_EQ(r.figures, 2u);  // words' consolidated; g's consolidated, with ref|x as a reference
+  const fs::path png = o.out / (words + "-consolidated.png");
+  EXPECT_TRUE(has_png_signature(png)) << png;
+  const std::string gp = slurp(o.out / (words + "-consolidated.gp"));
+  EXPECT_NE(gp.find("title 'set output ''x.png''; system ''touch PWNED2'' # q'''' \\: "
+                    "consolidated networks"),
+            std::string::npos)
+      << gp;
+  EXPECT_EQ(gp.rfind("# set output 'x.png'; system 'touch PWNED2' # q'' \\: consolidated", 0), 0u)
+      << gp;
+  // The table's cells and the figure links stay Markdown text.
+  EXPECT_NE(r.markdown.find("| g | ref\\|x \\\\ | 1 | 20 |"), std::string::npos) << r.markdown;
+  EXPECT_NE(r.markdown.find("](<set output 'x.png'; system 'touch PWNED2' # q'' "
+                            "\\\\-consolidated.png>)"),
+            std::string::npos)
+      << r.markdown;
+}
+
 // A gnuplot that hangs is killed after the time limit, and the error names the figure.
 TEST(MakeReport, AHungGnuplotIsKilledAfterTheTimeLimit) {
   TempDir dir;
