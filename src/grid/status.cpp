@@ -10,6 +10,8 @@
 #include <set>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "grid/backend.hpp"
@@ -78,6 +80,20 @@ Progress progress_of(const fs::path& dir) {
   return p;
 }
 
+// The iteration a stopped run resumes from: its checkpoint's (progress.json, read without the
+// checksums a resume verifies), which is later than the last metrics row when the run was
+// stopped between evaluations. nullopt when there is none or it cannot be read.
+std::optional<std::int64_t> checkpoint_iteration(const fs::path& dir) {
+  for (const char* name : {"checkpoint", "checkpoint.old"}) {
+    std::ifstream in(dir / name / "progress.json");
+    if (!in) continue;
+    const auto j = nlohmann::json::parse(in, nullptr, false);
+    if (j.is_object() && j.contains("iteration") && j["iteration"].is_number_integer())
+      return j["iteration"].get<std::int64_t>();
+  }
+  return std::nullopt;
+}
+
 // The last line of the run's log that reports an error, if any.
 std::string last_error(const fs::path& log) {
   std::string found;
@@ -140,8 +156,10 @@ std::pair<std::string, std::string> run_status(const std::string& dir, const Run
   if (const std::string err = last_error(dir + ".log"); !err.empty())
     return {"failed", "failed: " + err};
   if (fs::exists(d / "config.toml")) {
-    line << "stopped at iteration " << std::max<std::int64_t>(p.iteration, 0)
-         << " (resumable: run the grid again)";
+    const auto resumes_at = checkpoint_iteration(d);
+    line << "stopped at iteration " << resumes_at.value_or(std::max<std::int64_t>(p.iteration, 0))
+         << (resumes_at ? " (its checkpoint; resumable: run the grid again)"
+                        : " (resumable: run the grid again)");
     return {"stopped", line.str()};
   }
   return {"not started", "not started"};

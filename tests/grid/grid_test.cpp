@@ -172,15 +172,29 @@ TEST(GridStatus, ReadsMetricsByNameAndSurvivesBadLines) {
   std::ofstream(runs[2].dir + "/metrics.csv")
       << "iteration,avg_reward,avg_q\n0,1,1\n2000,1,1\n4000,0.";
   record_grid_runs(grid.path().string(), runs);
+  {
+    // seed3: stopped (SIGTERM, scancel) after its checkpoint at 1500, its last row at 1000.
+    GridSpec more = spec;
+    more.seeds = {3};
+    const auto extra = plan_grid(more, grid.path().string());
+    fs::create_directories(extra[0].dir + "/checkpoint");
+    std::ofstream(extra[0].dir + "/config.toml") << extra[0].config.to_toml();
+    std::ofstream(extra[0].dir + "/metrics.csv") << "iteration,avg_reward,avg_q\n0,1,1\n1000,1,1\n";
+    std::ofstream(extra[0].dir + "/checkpoint/progress.json") << R"({"iteration": 1500})";
+    record_grid_runs(grid.path().string(), extra);
+  }
   std::ostringstream out, log;
   ASSERT_NO_THROW(print_grid_status(grid.path().string(), out, log));
   const auto lines = cdacn::testing::lines_of(out.str());
-  ASSERT_EQ(lines.size(), 4u) << out.str();
+  ASSERT_EQ(lines.size(), 5u) << out.str();
   EXPECT_EQ(lines[0], runs[0].dir + "  finished, avg reward -0.25");
   EXPECT_EQ(lines[1], runs[1].dir + "  damaged: '" + runs[1].dir +
                           "/metrics.csv' line 2: 2 fields, the header has 3");
   EXPECT_EQ(lines[2], runs[2].dir + "  stopped at iteration 2000 (resumable: run the grid again)");
-  EXPECT_EQ(lines[3], "3 runs: 1 finished 1 stopped 1 damaged");
+  EXPECT_EQ(lines[3], (fs::path(runs[2].dir).parent_path() / "seed3").string() +
+                          "  stopped at iteration 1500 (its checkpoint; resumable: run the grid "
+                          "again)");
+  EXPECT_EQ(lines[4], "4 runs: 1 finished 2 stopped 1 damaged");
 }
 
 TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {
