@@ -59,6 +59,17 @@ class EnvSpec:
     nondeterministic: bool = False
 
 
+def integer_argument(key: str, value) -> int:
+    """An integer argument of the native side (a C int): ValueError naming it otherwise, before
+    pybind11 would give a TypeError for one beyond its range. The native side checks the
+    argument's own range."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{key} must be an integer (got {value!r})")
+    if not -2**31 <= int(value) < 2**31:
+        raise ValueError(f"{key} = {int(value)} is out of range")
+    return int(value)
+
+
 def render_fps(config: dict) -> float:
     dt = config.get("dt")
     return 1.0 / float(dt) if dt else 25.0
@@ -86,8 +97,7 @@ class CdacnEnv(_Base):
                  frames: int = 4, **settings):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be None or one of {RENDER_MODES} (got {render_mode!r})")
-        if isinstance(frames, bool) or not isinstance(frames, numbers.Integral):
-            raise ValueError(f"frames must be an integer (got {frames!r})")
+        integer_argument("frames", frames)
         self._native = _envs.NativeEnv(str(name), str(observation), int(frames),
                                        settings_list(settings))
         spec = self._native.spec()

@@ -46,9 +46,12 @@ def _path(p, what: str) -> str:
     if p is None:
         return ""
     try:
-        return os.fspath(p)
+        path = os.fspath(p)
     except TypeError:
         raise ValueError(f"{what} must be a path (got {type(p).__name__})") from None
+    if path in ("", b""):
+        raise ValueError(f"{what} must be a path (got an empty one)")
+    return path
 
 
 @dataclasses.dataclass

@@ -37,8 +37,7 @@ class VectorEnv(_Base):
                  frames: int = 4, autoreset_mode: str = "next_step",
                  render_mode: str | None = None, **settings):
         for key, value in (("num_envs", num_envs), ("threads", threads), ("frames", frames)):
-            if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-                raise ValueError(f"{key} must be an integer (got {value!r})")
+            integer_argument(key, value)
         if autoreset_mode not in AUTORESET_MODES:
             raise ValueError(
                 f"autoreset_mode must be one of {list(AUTORESET_MODES)} (got {autoreset_mode!r})")

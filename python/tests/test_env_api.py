@@ -105,11 +105,34 @@ def test_first_reset_without_seed_draws_from_entropy():
 
 def test_bad_seeds_are_value_errors():
     env = cdacn.make("acrobot")
-    for seed in (-1, 2**64, 1.5, "3", True):
+    for seed in (-1, 2**64, 1.5, "3", True, np.arange(4), np.array([1.5])):
         with pytest.raises(ValueError, match="seed must be None or an integer"):
             env.reset(seed=seed)
     env.reset(seed=2**64 - 1)
     env.reset(seed=np.int64(5))
+
+
+def test_huge_integer_arguments_are_value_errors():
+    """Beyond a C int pybind11 gave a TypeError with its signature dump; now one line."""
+    for kwargs in ({"frames": 10**20}, {"frames": -10**20}):
+        with pytest.raises(ValueError, match=r"frames = -?1(0)+ is out of range"):
+            cdacn.make("acrobot", observation="pixels", **kwargs)
+    for kwargs in ({"threads": 10**20}, {"frames": 10**20}, {"num_envs": 10**20}):
+        key = next(iter(kwargs))
+        with pytest.raises(ValueError, match=f"{key} = 1(0)+ is out of range"):
+            cdacn.vector.make("acrobot", **({"num_envs": 2} | kwargs))
+
+
+def test_a_state_that_overflows_the_physics_is_an_error_not_nan():
+    """A huge state set by hand overflows acrobot's arithmetic: step() says so (as cdacn
+    rollout does) instead of returning NaN; a reset goes on as usual."""
+    env = cdacn.make("acrobot")
+    env.reset(seed=0, options={"state": [1e308] * 4})
+    with pytest.raises(ValueError, match=r"step\(\): the state .*became non-finite .*"
+                                         r"arithmetic overflowed"):
+        env.step(np.zeros(1))
+    obs, _ = env.reset(seed=0)
+    assert np.all(np.isfinite(env.step(np.zeros(1))[0]))
 
 
 def test_options_state_sets_the_physical_state():

@@ -182,6 +182,11 @@ def test_out_is_required_and_never_overwritten(tmp_path):
     assert (taken / "notes.txt").read_text() == "mine"
     with pytest.raises(ValueError, match="resume= continues"):
         cdacn.train("quick", resume=taken, out=tmp_path / "x")
+    for empty in ("", b""):
+        with pytest.raises(ValueError, match="resume must be a path \\(got an empty one\\)"):
+            cdacn.train(resume=empty)
+        with pytest.raises(ValueError, match="out must be a path \\(got an empty one\\)"):
+            cdacn.train("quick", out=empty)
 
 
 def test_callback_error_checkpoints_and_resume_finishes_identically(tiny_run, tmp_path):

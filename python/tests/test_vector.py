@@ -174,3 +174,36 @@ def test_render_returns_each_envs_frame():
     venv.reset(seed=0)
     frames = venv.render()
     assert len(frames) == 2 and frames[0].shape == (336, 336, 3)
+
+
+def test_two_threads_stepping_one_vector_env_take_turns():
+    """A step releases the GIL; two Python threads stepping one vector env used to hang in its
+    worker pool (issue 28 item 4). Calls now take turns: none hangs, none is lost or torn, and
+    the env ends where one thread making all the calls leaves it."""
+    import threading
+
+    zeros = np.zeros((64, 1))
+    venv = cdacn.vector.make("acrobot", 64, threads=2)
+    venv.reset(seed=0)
+    errors = []
+
+    def worker():
+        try:
+            for _ in range(1500):
+                obs, rew, term, trunc, _ = venv.step(zeros)
+                assert obs.shape == (64, 6) and rew.shape == (64,)
+        except Exception as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=worker, daemon=True) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not any(t.is_alive() for t in threads), "a concurrent step hung"
+    assert errors == []
+    one = cdacn.vector.make("acrobot", 64, threads=2)
+    one.reset(seed=0)
+    for _ in range(3000):
+        one.step(zeros)
+    np.testing.assert_array_equal(venv.step(zeros)[0], one.step(zeros)[0])

@@ -72,29 +72,6 @@ void print_step(std::ostream& out, std::int64_t t, const env::Env& env, const en
   out << j.dump() << '\n';
 }
 
-// JSON has no NaN or infinity (nlohmann would print null): a step whose state or reward is not
-// finite (the physics overflowed, e.g. from a huge --state) ends the rollout with an error
-// naming the step and the values, after the steps before it.
-void check_finite(std::int64_t t, const env::Env& env, const env::StepResult& r) {
-  const std::vector<double> state = env.physical_state();
-  const auto& names = env.spec().physical_state_names;
-  std::string values;
-  const auto add = [&](const std::string& name, double v) {
-    values += (values.empty() ? "" : ", ") + name + " = " + format_real(v);
-  };
-  for (std::size_t i = 0; i < state.size(); ++i)
-    if (!std::isfinite(state[i]))
-      add(i < names.size() ? names[i] : "state value " + std::to_string(i + 1), state[i]);
-  const bool bad_state = !values.empty(), bad_reward = !std::isfinite(r.reward);
-  if (bad_reward) add("reward", r.reward);
-  if (!bad_state && !bad_reward) return;
-  const std::string what = bad_state && bad_reward ? "the state and the reward"
-                           : bad_state             ? "the state"
-                                                   : "the reward";
-  throw Error("step " + std::to_string(t) + ": " + what + " became non-finite (" + values +
-              "): the environment's arithmetic overflowed");
-}
-
 int run(const RolloutOptions& o) {
   const auto env = o.env.make();
   const std::uint64_t seed = o.env.seed_value();
@@ -114,7 +91,10 @@ int run(const RolloutOptions& o) {
     const env::StepResult r = env->step(actions[i]);  // the env clips to [-1, 1]
     const auto t = static_cast<std::int64_t>(i) + 1;
     try {
-      check_finite(t, *env, r);
+      // JSON has no NaN or infinity (nlohmann would print null): a step whose state or reward
+      // is not finite (the physics overflowed, e.g. from a huge --state) ends the rollout with
+      // an error naming the step and the values, after the steps before it.
+      env::require_finite_step(*env, r, "step " + std::to_string(t));
     } catch (const Error&) {
       std::cout.flush();  // the steps before it, then the one error line
       throw;

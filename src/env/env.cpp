@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "core/params.hpp"
 
 namespace cdacn::env {
 
@@ -67,6 +68,26 @@ void Env::set_physical_state(std::span<const double> state) {
   set_physical_state_impl(state);
   started_ = true;
   over_ = false;
+}
+
+void require_finite_step(const Env& env, const StepResult& r, const std::string& where) {
+  const std::vector<double> state = env.physical_state();
+  const auto& names = env.spec().physical_state_names;
+  std::string values;
+  const auto add = [&](const std::string& name, double v) {
+    values += (values.empty() ? "" : ", ") + name + " = " + format_real(v);
+  };
+  for (std::size_t i = 0; i < state.size(); ++i)
+    if (!std::isfinite(state[i]))
+      add(i < names.size() ? names[i] : "state value " + std::to_string(i + 1), state[i]);
+  const bool bad_state = !values.empty(), bad_reward = !std::isfinite(r.reward);
+  if (bad_reward) add("reward", r.reward);
+  if (!bad_state && !bad_reward) return;
+  const std::string what = bad_state && bad_reward ? "the state and the reward"
+                           : bad_state             ? "the state"
+                                                   : "the reward";
+  throw Error(where + ": " + what + " became non-finite (" + values +
+              "): the environment's arithmetic overflowed");
 }
 
 }  // namespace cdacn::env

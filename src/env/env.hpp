@@ -114,4 +114,9 @@ class Env {
   bool over_ = false;
 };
 
+// After a step: Error "<where>: the state [and the reward] became non-finite (name = value,
+// ...): the environment's arithmetic overflowed" when the physical state or the reward is not
+// finite (a huge state set by hand overflows the physics), else nothing.
+void require_finite_step(const Env& env, const StepResult& r, const std::string& where);
+
 }  // namespace cdacn::env

@@ -23,7 +23,10 @@ std::optional<std::uint64_t> seed_from(py::handle seed, const std::string& what)
   if (PyBool_Check(seed.ptr()) || !PyIndex_Check(seed.ptr()))
     throw Error(bad + " (got " + std::string(py::str(py::type::of(seed).attr("__name__"))) + ")");
   const py::int_ value = py::reinterpret_steal<py::int_>(PyNumber_Index(seed.ptr()));
-  if (!value) throw py::error_already_set();
+  if (!value) {  // has __index__ but refuses: a numpy array of more than one element, say
+    PyErr_Clear();
+    throw Error(bad + " (got " + std::string(py::str(py::type::of(seed).attr("__name__"))) + ")");
+  }
   const unsigned long long v = PyLong_AsUnsignedLongLong(value.ptr());
   if (PyErr_Occurred()) {  // negative or too large
     PyErr_Clear();

@@ -141,7 +141,16 @@ std::vector<std::optional<std::uint64_t>> vector_seeds(const VectorEnv& v, py::h
   return seeds;
 }
 
+// One call at a time per vector env (VectorEnv::calls): a second thread's call waits for the
+// first. The wait happens with the GIL released, so the first call can take the GIL back to
+// build its arrays while the second waits.
+std::unique_lock<std::mutex> one_call_at_a_time(VectorEnv& v) {
+  py::gil_scoped_release released;
+  return std::unique_lock<std::mutex>(v.calls());
+}
+
 py::tuple vector_step(VectorEnv& v, py::handle actions) {
+  const auto serialised = one_call_at_a_time(v);
   const auto a = real_array(actions, {v.size(), v.action_dim()}, "actions");
   {
     py::gil_scoped_release released;
@@ -277,6 +286,7 @@ PYBIND11_MODULE(_envs, m) {
       .def(
           "reset",
           [](VectorEnv& v, py::handle seed) {
+            const auto serialised = one_call_at_a_time(v);
             const auto seeds = vector_seeds(v, seed);
             {
               py::gil_scoped_release released;
@@ -287,12 +297,16 @@ PYBIND11_MODULE(_envs, m) {
           py::arg("seed") = py::none())
       .def("step", &vector_step)
       .def("render_rgb",
-           [](const VectorEnv& v) {
+           [](VectorEnv& v) {
+             const auto serialised = one_call_at_a_time(v);
              py::list frames;
              for (int i = 0; i < v.size(); ++i) frames.append(image(v.env(i).render_rgb()));
              return py::tuple(frames);
            })
-      .def("close", &VectorEnv::close);
+      .def("close", [](VectorEnv& v) {
+        const auto serialised = one_call_at_a_time(v);
+        v.close();
+      });
 }
 
 }  // namespace cdacn::python

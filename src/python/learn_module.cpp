@@ -48,13 +48,14 @@ py::dict run_training(const std::string& preset, const std::string& config,
       raised.emplace(std::move(e));
     }
   };
-  hooks.stop_requested = [&](std::int64_t) {
+  hooks.interrupt_requested = [&] {
     if (raised) return true;
     py::gil_scoped_acquire gil;
     if (PyErr_CheckSignals() == 0) return false;
     raised.emplace();  // fetches the exception the signal handler raised
     return true;
   };
+  hooks.stop_requested = [&](std::int64_t) { return hooks.interrupt_requested(); };
   train::TrainOutcome outcome;
   if (resume.empty()) {
     const train::TrainConfig cfg = train::resolve_config(preset, config, overrides);

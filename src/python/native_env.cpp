@@ -48,13 +48,18 @@ void NativeEnv::reset(std::optional<std::uint64_t> seed) {
     env_->reset();
   }
   started_ = true;
+  state_set_by_hand_ = false;
 }
 
 env::StepResult NativeEnv::step(std::span<const double> action) {
   require_started("step()");
   if (env_->episode_over())
     throw CallOrderError("step() after the episode ended (terminated or truncated): call reset()");
-  return stack_ ? stack_->step(action) : env_->step(action);
+  const env::StepResult r = stack_ ? stack_->step(action) : env_->step(action);
+  // Only a state set by hand (reset(options={"state": ...})) can overflow the physics; the
+  // check (which copies the state) is skipped otherwise, for the vector env's sake.
+  if (state_set_by_hand_) env::require_finite_step(*env_, r, "step()");
+  return r;
 }
 
 void NativeEnv::observe(std::span<float> out) const {
@@ -76,6 +81,7 @@ std::vector<double> NativeEnv::physical_state() const {
 void NativeEnv::set_physical_state(std::span<const double> state) {
   require_started("set_physical_state()");
   env_->set_physical_state(state);
+  state_set_by_hand_ = true;
   if (stack_) stack_->refill();
 }
 

@@ -70,6 +70,7 @@ class NativeEnv {
   std::unique_ptr<env::Env> env_;
   std::unique_ptr<env::FrameStack> stack_;
   bool seeded_ = false, started_ = false, closed_ = false;
+  bool state_set_by_hand_ = false;  // since the last reset
 };
 
 }  // namespace cdacn::python

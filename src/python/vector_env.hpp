@@ -95,6 +95,11 @@ class VectorEnv {
 
   void close();
 
+  // Held for the whole of each call from Python (reset, step, render, close): the buffers and
+  // the worker pool serve one call at a time, and a step releases the GIL, so two Python
+  // threads could otherwise enter at once (the pool is not reentrant: they hung).
+  std::mutex& calls() { return calls_; }
+
  private:
   void observe_into(std::size_t i, bool final_row);
   void step_one(std::size_t i, std::span<const double> action);
@@ -107,6 +112,7 @@ class VectorEnv {
   std::vector<std::uint8_t> pixel_obs_, final_pixels_;
   std::vector<double> rewards_;
   std::vector<std::uint8_t> terminated_, truncated_, ended_;
+  std::mutex calls_;
 };
 
 }  // namespace cdacn::python
