@@ -121,6 +121,7 @@ train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
     if (pause && done == pause->iteration) wait_for_signal(pause->marker);
     return g_stop_signal != 0;
   };
+  hooks.interrupt_requested = [] { return g_stop_signal != 0; };  // within an evaluation too
   return hooks;
 }
 
@@ -131,8 +132,13 @@ int report(const train::TrainOutcome& outcome, const std::string& out) {
     std::cerr << "cdacn train: done; metrics in " << out << "/metrics.csv\n";
     return kExitOk;
   }
-  std::cerr << "cdacn train: stopped at iteration " << outcome.iterations
-            << "; checkpoint written, continue with: cdacn train --resume " << out << "\n";
+  if (outcome.iterations == 0)
+    std::cerr << "cdacn train: stopped during the untrained policy's evaluation (nothing to "
+                 "keep); start it again with: cdacn train --resume "
+              << out << "\n";
+  else
+    std::cerr << "cdacn train: stopped at iteration " << outcome.iterations
+              << "; checkpoint written, continue with: cdacn train --resume " << out << "\n";
   return 128 + static_cast<int>(g_stop_signal);
 }
 

@@ -113,4 +113,18 @@ void sync_directory(const fs::path& dir) {
   if (rc != 0) throw Error("cannot sync directory '" + d.string() + "': " + system_reason(saved));
 }
 
+void require_regular_input(const std::filesystem::path& path, const std::string& what) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (ec || std::filesystem::is_regular_file(st)) return;  // missing or unreadable: the caller's
+                                                           // own open says so
+  const char* kind = std::filesystem::is_directory(st) ? "a directory"
+                     : std::filesystem::is_fifo(st)    ? "a FIFO, which would block its reader"
+                     : std::filesystem::is_socket(st)  ? "a socket"
+                     : std::filesystem::is_block_file(st) || std::filesystem::is_character_file(st)
+                         ? "a device"
+                         : "not a file";
+  throw Error(what + " '" + path.string() + "' is not a regular file (" + kind + ")");
+}
+
 }  // namespace cdacn

@@ -68,6 +68,12 @@ class AppendFile {
 // directory on failure.
 void sync_directory(const std::filesystem::path& dir);
 
+// An input file that must be a regular file: a FIFO would block its reader forever, a device
+// or socket never end. Error "<what> '<path>' is not a regular file (...)" for anything else
+// that exists there (a symbolic link to a regular file is fine); a missing path is left to the
+// caller's own message.
+void require_regular_input(const std::filesystem::path& path, const std::string& what);
+
 // Writes all of `bytes` to `fd`, retrying on EINTR and short writes. 0 or the failing errno.
 int write_all(int fd, const char* bytes, std::size_t n);
 

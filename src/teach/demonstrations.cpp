@@ -8,6 +8,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/file_io.hpp"
 #include "core/params.hpp"
 
 namespace cdacn::teach {
@@ -214,6 +215,7 @@ void write_demonstrations(const Demonstrations& d, const std::string& path, bool
 
 Demonstrations read_demonstrations(const std::string& path) {
   if (fs::is_directory(path)) throw Error("demonstrations file '" + path + "' is a directory");
+  require_regular_input(path, "demonstrations file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error("cannot read demonstrations file '" + path + "'");
   Demonstrations d;

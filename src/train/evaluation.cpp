@@ -32,12 +32,18 @@ double ActionStats::saturated_fraction() const {
 }
 
 EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps, std::uint64_t seed) {
+  return *evaluate(learner, o, steps, seed, {});
+}
+
+std::optional<EvalResult> evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
+                                   std::uint64_t seed, const std::function<bool()>& interrupted) {
   o.reset(seed);
   EvalResult e;
   double reward = 0, q = 0, episode_return = 0, returns = 0;
   std::vector<double> action;
   ActionStats actions;
   for (std::int64_t i = 0; i < steps; ++i) {
+    if (interrupted && i % kInterruptCheckSteps == 0 && i > 0 && interrupted()) return std::nullopt;
     const auto out = learner.act_and_value(o.tensor());
     q += out.q.item<double>();
     action = to_doubles(out.action);

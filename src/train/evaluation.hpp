@@ -3,6 +3,8 @@
 // without exploration or learning, on an environment instance of its own, scored by the
 // average reward per step and the critic's average Q(s, pi(s)) over the visited states.
 #include <cstdint>
+#include <functional>
+#include <optional>
 
 #include "agent/learner.hpp"
 #include "train/observer.hpp"
@@ -22,6 +24,13 @@ struct ActionStats {
 // Runs `steps` greedy steps from reset(seed), resetting at episode ends.
 EvalResult evaluate(agent::Learner& learner, Observer& observer, std::int64_t steps,
                     std::uint64_t seed);
+// The same, asking `interrupted` every kInterruptCheckSteps steps: nullopt as soon as it says
+// true (a SIGTERM during a long evaluation is answered within a few dozen steps). Nothing the
+// run keeps depends on an evaluation that did not finish: the next one starts from reset(seed).
+std::optional<EvalResult> evaluate(agent::Learner& learner, Observer& observer,
+                                   std::int64_t steps, std::uint64_t seed,
+                                   const std::function<bool()>& interrupted);
+inline constexpr std::int64_t kInterruptCheckSteps = 64;
 
 // The seed of an evaluation: the k-th evaluation after iteration 0 (k = 0, 1, ...) starts from
 // seed + 1e6 + k, and the one at iteration 0 from the same state as the first, so the untrained

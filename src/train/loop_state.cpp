@@ -15,7 +15,7 @@ std::string progress_to_json(const Progress& p) {
   const RowAccumulator& a = s.since_last_row;
   nlohmann::json files = nlohmann::json::object();
   for (const auto& [name, bytes] : p.log_sizes) files[name] = bytes;
-  const nlohmann::json j = {
+  nlohmann::json j = {
       {"config", p.config},
       {"iteration", s.iteration},
       {"episode_count", s.episodes},
@@ -33,6 +33,8 @@ std::string progress_to_json(const Progress& p) {
       {"wall_seconds", p.wall_seconds},
       {"demonstrations_fingerprint", p.demonstrations_fingerprint},
       {"files", files}};
+  // Only when true: a checkpoint without an interrupted evaluation reads as before.
+  if (s.evaluation_pending) j["evaluation_pending"] = true;
   return j.dump();
 }
 
@@ -65,6 +67,8 @@ Progress progress_from_json(const std::string& text, const std::string& name) {
     p.learner_updates = j.at("learner_updates");
     p.wall_seconds = j.at("wall_seconds");
     p.demonstrations_fingerprint = j.at("demonstrations_fingerprint").get<std::uint64_t>();
+    if (j.contains("evaluation_pending"))
+      s.evaluation_pending = j.at("evaluation_pending").get<bool>();
     for (const auto& [file, bytes] : j.at("files").items())
       p.log_sizes.emplace_back(file, bytes.get<std::uintmax_t>());
     return p;
@@ -86,10 +90,16 @@ void check_progress(const Progress& p, const ProgressBounds& b, const std::strin
     if (!std::isfinite(v)) bad(std::string(field) + " is not finite");
   };
   const LoopState& s = p.loop;
-  // A checkpoint is written after an iteration and never at the last one.
-  within("iteration", s.iteration, 1, b.iterations - 1);
+  // A checkpoint is written after an iteration and never at the last one, unless the last
+  // one's evaluation was interrupted; an interrupted evaluation is one the protocol holds at
+  // that iteration, and not yet counted.
+  within("iteration", s.iteration, 1, s.evaluation_pending ? b.iterations : b.iterations - 1);
+  if (s.evaluation_pending && s.iteration % b.eval_every != 0)
+    bad("evaluation_pending at iteration " + std::to_string(s.iteration) +
+        ", which has no evaluation (eval_every " + std::to_string(b.eval_every) + ")");
   within("episode_count", s.episodes, 0, s.iteration);
-  within("eval_index", s.evaluations, s.iteration / b.eval_every, s.iteration / b.eval_every);
+  const std::int64_t done_evaluations = s.iteration / b.eval_every - (s.evaluation_pending ? 1 : 0);
+  within("eval_index", s.evaluations, done_evaluations, done_evaluations);
   within("episode_length", s.episode_length, 0,
          b.max_episode_steps > 0 ? std::min(b.max_episode_steps, s.iteration) : s.iteration);
   if (static_cast<std::int64_t>(s.episode_actions.size()) != s.episode_length)

@@ -24,6 +24,9 @@ struct LoopState {
   // Replaying them rebuilds the environment and its frame stack exactly.
   Rng::State episode_rng{};
   std::vector<std::vector<double>> episode_actions;
+  // The evaluation at `iteration` was stopped part-way (a SIGTERM during it): the resume runs
+  // it before the next iteration. Its row and `evaluations` count only once it finishes.
+  bool evaluation_pending = false;
 };
 
 // A checkpoint's progress.json: the loop state and the RNGs and counters of the other parts.

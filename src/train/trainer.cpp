@@ -9,6 +9,7 @@
 #include "core/allocator.hpp"
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/file_io.hpp"
 #include "core/hash.hpp"
 #include "core/rng.hpp"
 #include "core/run_lock.hpp"
@@ -31,14 +32,21 @@ RunLock claim_output_dir(const std::string& dir) {
   fs::create_directories(dir, ec);
   if (ec) throw Error("cannot create output directory '" + dir + "': " + ec.message());
   // Locked before the emptiness check: of two runs started on one directory at once, one gets
-  // the lock and the other an error, instead of both finding it empty.
-  RunLock lock(dir);
-  for (const auto& entry : fs::directory_iterator(dir, ec))
-    if (entry.path().filename() != RunLock::kFileName)
+  // the lock and the other an error, instead of both finding it empty. Nothing is written
+  // into a directory that is refused: the pid goes into .lock only once it is ours.
+  RunLock lock(dir, "run directory", false);
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const bool lock_file = entry.path().filename() == RunLock::kFileName;
+    if (!lock_file)
       throw Error("output directory '" + dir +
                   "' already exists and is not empty (refusing to "
                   "overwrite; choose another --out)");
+    if (!RunLock::is_cdacn_lock_file(entry.path()))
+      throw Error("output directory '" + dir + "' holds a " + RunLock::kFileName +
+                  " that is not cdacn's (refusing to overwrite it; choose another --out)");
+  }
   if (ec) throw Error("cannot read output directory '" + dir + "': " + ec.message());
+  lock.record_pid();
   return lock;
 }
 
@@ -103,7 +111,12 @@ class Run {
       memory.start(latest_frame<T>(obs_));
     log_.emplace(out_, checkpoint.has_value());
     start_ = std::chrono::steady_clock::now();
-    if (!checkpoint) evaluate_now(0);  // the untrained policy is the curve's first point
+    // The untrained policy is the curve's first point.
+    if (!checkpoint && !evaluate_now(0)) return {false, 0, false};
+    if (s_.evaluation_pending) {  // stopped during this iteration's evaluation: run it first
+      if (!evaluate_now(s_.iteration)) return stop_in_evaluation(memory, s_.iteration);
+      s_.evaluation_pending = false;
+    }
 
     std::vector<double> action(static_cast<std::size_t>(action_dim_)), greedy;
     for (; s_.iteration < cfg_.run.iterations; ++s_.iteration) {
@@ -171,7 +184,8 @@ class Run {
   template <class T>
   std::optional<TrainOutcome> after_iteration(std::int64_t done, double epsilon,
                                               Experience<T>& memory) {
-    if (done % cfg_.run.eval_every == 0) evaluate_now(done);
+    if (done % cfg_.run.eval_every == 0 && !evaluate_now(done))
+      return stop_in_evaluation(memory, done);
     if (hooks_.on_progress && done % 250 == 0)
       hooks_.on_progress(done, seconds(), epsilon, last_ ? &*last_ : nullptr);
     const bool stop = hooks_.stop_requested && hooks_.stop_requested(done);
@@ -182,11 +196,24 @@ class Run {
     return std::nullopt;
   }
 
-  void evaluate_now(std::int64_t iteration) {
+  // A checkpoint at `done` that owes the evaluation a stop cut short (TrainHooks).
+  template <class T>
+  TrainOutcome stop_in_evaluation(Experience<T>& memory, std::int64_t done) {
+    s_.evaluation_pending = true;
+    save_checkpoint(memory, done);
+    return {false, done, false};
+  }
+
+  // The evaluation at `iteration` and its metrics row; false (nothing logged or counted) when
+  // a stop request cut it short.
+  bool evaluate_now(std::int64_t iteration) {
     MetricsRow row;
     row.iteration = iteration;
-    row.eval = evaluate(*learner_, eval_obs_, cfg_.run.eval_steps,
-                        evaluation_seed(cfg_.run.seed, s_.evaluations));
+    const auto eval = evaluate(*learner_, eval_obs_, cfg_.run.eval_steps,
+                               evaluation_seed(cfg_.run.seed, s_.evaluations),
+                               hooks_.interrupt_requested);
+    if (!eval) return false;
+    row.eval = *eval;
     if (iteration > 0) ++s_.evaluations;
     row.epsilon = cfg_.exploration.epsilon(iteration);
     row.episodes = s_.episodes;
@@ -197,6 +224,7 @@ class Run {
     s_.since_last_row = RowAccumulator{};
     last_ = row;
     if (hooks_.on_eval) hooks_.on_eval(row);
+    return true;
   }
 
   double seconds() const {
@@ -357,6 +385,7 @@ LoadedRun load_run(const std::string& run_dir) {
   const fs::path model = fs::path(run_dir) / "model.pt";
   if (!fs::exists(cfg_path)) throw Error("no config.toml in run directory '" + run_dir + "'");
   if (!fs::exists(model)) throw Error("no model.pt in run directory '" + run_dir + "'");
+  require_regular_input(model, "model");
   LoadedRun r;
   r.config = load_recorded_config(cfg_path.string());
   r.config.validate();
@@ -366,13 +395,33 @@ LoadedRun load_run(const std::string& run_dir) {
   const std::int64_t obs_dim = static_cast<std::int64_t>(spec.observation.size());
   r.learner = std::make_unique<agent::Learner>(r.config.net_config(obs_dim, spec.action_dim),
                                                r.config.learner_config());
+  // LibTorch's loader replaces a parameter whose stored shape differs instead of failing, so
+  // a config.toml whose widths (features, head_hidden) differ from model.pt's would load
+  // networks of model.pt's shape under config.toml's name: the shapes are compared after.
+  std::vector<std::pair<std::string, std::vector<std::int64_t>>> built;
+  for (const auto& p : r.learner->online()->named_parameters())
+    built.emplace_back(p.key(), p.value().sizes().vec());
+  const std::string describes = "the networks its config.toml describes (" + r.config.run.env +
+                                ", " + r.config.variant().to_string() + ")";
   try {
     torch::load(r.learner->online(), model.string());
   } catch (const c10::Error& e) {
     std::string what = e.what_without_backtrace();
-    throw Error("cannot load " + model.string() + " into the networks its config.toml describes (" +
-                r.config.run.env + ", " + r.config.variant().to_string() +
-                "): " + what.substr(0, what.find('\n')));
+    throw Error("cannot load " + model.string() + " into " + describes + ": " +
+                what.substr(0, what.find('\n')));
+  }
+  const auto shape = [](const std::vector<std::int64_t>& sizes) {
+    std::string text;
+    for (const auto n : sizes) text += (text.empty() ? "" : "x") + std::to_string(n);
+    return "[" + text + "]";
+  };
+  const auto loaded = r.learner->online()->named_parameters();
+  for (const auto& [name, sizes] : built) {
+    const torch::Tensor* t = loaded.find(name);
+    if (t && t->sizes().vec() == sizes) continue;
+    throw Error(model.string() + " does not fit " + describes + ": its " + name + " is " +
+                (t ? shape(t->sizes().vec()) : std::string("missing")) + ", the config's is " +
+                shape(sizes) + " (config.toml and model.pt are not from the same run)");
   }
   return r;
 }

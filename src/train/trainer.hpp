@@ -29,6 +29,12 @@ struct TrainHooks {
   // Asked after every iteration (with the number done); true: write a checkpoint and return
   // (a signal handler's flag, or a test stopping a run on purpose).
   std::function<bool(std::int64_t)> stop_requested;
+  // Asked during an evaluation, every kInterruptCheckSteps greedy steps (a signal handler's
+  // flag: set it with stop_requested). True stops the run there: the checkpoint is of the
+  // iteration whose evaluation it cut short, and the resume runs that evaluation first, so the
+  // logs are as if it had never stopped. A stop during the untrained policy's evaluation keeps
+  // nothing (the resume starts the run again).
+  std::function<bool()> interrupt_requested;
   // Probes for tests (unset in normal runs). on_step: after step 2 of iteration `iteration`
   // (0-based), the executed action and the environment's answer. on_iteration: after the
   // update and the target copy of the iteration that made `done` iterations, with the

@@ -185,6 +185,44 @@ TEST(RunLock, AKilledHolderLeavesNoLock) {
   EXPECT_NO_THROW(RunLock mine(dir.path()));
 }
 
+// The lock is the directory's: deleting RUN/.lock (by hand, by a cleanup script) while a run
+// holds it lets no second writer in, in this process or another.
+TEST(RunLock, DeletingTheLockFileLetsNoSecondWriterIn) {
+  TempDir dir;
+  RunLock held(dir.path());
+  ASSERT_TRUE(fs::remove(dir.path() / RunLock::kFileName));
+  const std::string msg = error_of([&] { RunLock second(dir.path()); });
+  EXPECT_NE(msg.find("is in use by another cdacn process"), std::string::npos) << msg;
+  EXPECT_EQ(RunLock::holder(dir.path()), 0);  // held; its pid is no longer recorded
+  const pid_t child = fork();
+  if (child == 0) {
+    try {
+      RunLock other(dir.path());
+      _exit(0);
+    } catch (const Error&) {
+      _exit(3);
+    }
+  }
+  int st = 0;
+  waitpid(child, &st, 0);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 3);
+  EXPECT_FALSE(fs::exists(dir.path() / RunLock::kFileName));  // the refused wrote nothing
+}
+
+TEST(RunLock, ItsOwnLockFileIsAPidAndANewline) {
+  TempDir dir;
+  EXPECT_TRUE(RunLock::is_cdacn_lock_file(dir.write("empty", "")));
+  EXPECT_TRUE(RunLock::is_cdacn_lock_file(dir.write("pid", "12345\n")));
+  EXPECT_FALSE(RunLock::is_cdacn_lock_file(dir.write("no-newline", "12345")));
+  EXPECT_FALSE(RunLock::is_cdacn_lock_file(dir.write("newline", "\n")));
+  EXPECT_FALSE(RunLock::is_cdacn_lock_file(dir.write("text", "make 1.2\n")));
+  EXPECT_FALSE(RunLock::is_cdacn_lock_file(dir.write("long", std::string(40, '1') + "\n")));
+  fs::create_symlink(dir.file("pid"), dir.file("link"));
+  EXPECT_FALSE(RunLock::is_cdacn_lock_file(dir.file("link")));
+  EXPECT_FALSE(RunLock::is_cdacn_lock_file(dir.path()));
+  EXPECT_FALSE(RunLock::is_cdacn_lock_file(dir.file("absent")));
+}
+
 TEST(RunLock, MissingDirectoryIsAnError) {
   TempDir dir;
   EXPECT_NE(error_of([&] { RunLock l(dir.path() / "absent"); }).find("cannot lock"),

@@ -4,6 +4,8 @@
 // and line), and refusing demonstrations from another environment or other settings.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -166,6 +168,19 @@ TEST(Demonstrations, ReadsValidFilesWithBlankLinesAndWindowsLineEnds) {
   EXPECT_EQ(d.episodes[1].seed, 3u);
   EXPECT_EQ(d.episodes[1].actions, (std::vector<std::vector<double>>{{1.0}, {-1.0}, {0.25}}));
   EXPECT_EQ(total_steps(d), 6);
+}
+
+// A FIFO, socket or device as the demonstrations file would block or never end: refused unread.
+TEST(Demonstrations, ANonRegularFileIsRefusedUnread) {
+  TempDir dir;
+  ASSERT_EQ(::mkfifo(dir.file("fifo").c_str(), 0644), 0);
+  EXPECT_NE(error_of([&] { read_demonstrations(dir.file("fifo")); })
+                .find("demonstrations file '" + dir.file("fifo") +
+                      "' is not a regular file (a FIFO, which would block its reader)"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { read_demonstrations("/dev/zero"); })
+                .find("'/dev/zero' is not a regular file (a device)"),
+            std::string::npos);
 }
 
 TEST(Demonstrations, EveryMalformedFileIsAnErrorNamingFileAndLine) {

@@ -25,6 +25,7 @@
 #include "core/run_lock.hpp"
 #include "test_util.hpp"
 #include "train/checkpoint.hpp"
+#include "train/evaluation.hpp"
 #include "train/config_file.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
@@ -222,6 +223,17 @@ TEST_F(BadCheckpoint, ProgressFieldsOutsideTheRunAreRejected) {
   expect_refused("all zeros");
   edit([](nlohmann::json& j) { j["files"]["metrics.csv"] = 3; });
   expect_refused("metrics.csv does not hold");
+  // An owed evaluation (a stop during it) is counted only once it ran, and only exists at an
+  // evaluation's iteration.
+  edit([](nlohmann::json& j) { j["evaluation_pending"] = true; });
+  expect_refused("inconsistent: eval_index");
+  edit([](nlohmann::json& j) {
+    j["evaluation_pending"] = true;
+    j["iteration"] = 301;
+  });
+  expect_refused("inconsistent: evaluation_pending at iteration 301, which has no evaluation");
+  edit([](nlohmann::json& j) { j["evaluation_pending"] = "yes"; });
+  expect_refused("malformed");
   // A file outside the run named in "files": refused, and never truncated.
   const std::string outside = root_ + "/outside.txt";
   std::ofstream(outside) << "precious";
@@ -563,6 +575,75 @@ TEST_F(FullDisk, WhileWritingACheckpointTheLastOneIsKept) {
 
 TEST_F(FullDisk, WhileWritingTheModel) { expect_failure_then_resume(950, "model.pt", true); }
 
+// ---- A stop during an evaluation (TrainHooks::interrupt_requested) ----
+// A stop request that comes while an evaluation runs cuts it short; the checkpoint owes that
+// evaluation and the resume runs it first: the logs equal a straight run's, whether the stop
+// came in a middle evaluation, in the last iteration's or in the untrained policy's.
+class StopInEvaluation : public ::testing::TestWithParam<std::int64_t> {};
+
+TEST_P(StopInEvaluation, ResumesToTheStraightRunsLogs) {
+  const std::int64_t at = GetParam();
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  TrainConfig c = small();
+  c.run.eval_steps = 3 * kInterruptCheckSteps + 5;  // asked three times per evaluation
+  ASSERT_TRUE(train(c, (tmp.path() / "straight").string()).finished);
+  const std::string run = (tmp.path() / "run").string();
+  bool signalled = false;
+  int asked = 0;
+  TrainHooks h;
+  h.on_iteration = [&](std::int64_t done, agent::Learner&, const agent::TrainBatch*) {
+    if (done == at) signalled = true;  // the signal lands just before this evaluation
+  };
+  h.on_start = [&] { signalled = at == 0; };
+  h.interrupt_requested = [&] {
+    ++asked;
+    return signalled;
+  };
+  const TrainOutcome stopped = train(c, run, h);
+  EXPECT_FALSE(stopped.finished);
+  EXPECT_EQ(stopped.iterations, at);
+  const std::string metrics = read(fs::path(run) / "metrics.csv");
+  const auto rows = std::count(metrics.begin(), metrics.end(), '\n') - 1;
+  EXPECT_EQ(rows, at == 0 ? 0 : at / c.run.eval_every);  // the cut evaluation has no row
+  if (at == 0) {
+    EXPECT_FALSE(fs::exists(fs::path(run) / "checkpoint"));  // nothing to keep
+  } else {
+    const std::string progress = read(fs::path(run) / "checkpoint" / "progress.json");
+    EXPECT_NE(progress.find("\"evaluation_pending\":true"), std::string::npos) << progress;
+    EXPECT_NE(progress.find("\"iteration\":" + std::to_string(at)), std::string::npos);
+  }
+  EXPECT_GT(asked, 0);
+  ASSERT_TRUE(resume(run).finished);
+  expect_same_results(tmp.path() / "straight", run);
+  EXPECT_TRUE(fs::exists(fs::path(run) / "model.pt"));
+}
+
+// 450: a middle evaluation; 900: the last iteration's (the checkpoint is at run.iterations);
+// 0: the untrained policy's.
+INSTANTIATE_TEST_SUITE_P(Iterations, StopInEvaluation, ::testing::Values(450, 900, 0));
+
+// The real binary: SIGTERM in an evaluation that would last for hours is answered at once.
+TEST(ResumeCli, SigtermDuringAnEndlessEvaluationIsAnsweredAtOnce) {
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string run = (tmp.path() / "run").string();
+  const pid_t p = spawn("--preset quick --set run.eval_steps=1000000000000 --out " + run,
+                        (tmp.path() / "log").string());
+  // Wait until it is in the untrained policy's evaluation (config.toml and the log headers).
+  wait_for(fs::path(run) / "metrics.csv");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const auto sent = std::chrono::steady_clock::now();
+  kill(p, SIGTERM);
+  int st = 0;
+  waitpid(p, &st, 0);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+  EXPECT_LT(seconds, 5.0);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 128 + SIGTERM) << read(tmp.path() / "log");
+  EXPECT_NE(read(tmp.path() / "log").find("stopped during the untrained policy's evaluation"),
+            std::string::npos)
+      << read(tmp.path() / "log");
+}
+
 // ---- One writer per run (core/run_lock.hpp) ----
 TEST(RunLock, ASecondTrainOnAHeldDirectoryIsRefusedBeforeItLooks) {
   const cdacn::testing::TempDir tmp("cdacn-ckpt");
@@ -583,6 +664,35 @@ TEST(RunLock, ASecondTrainOnAHeldDirectoryIsRefusedBeforeItLooks) {
     EXPECT_NE(cdacn::testing::error_of([&] { resume(run); }).find("in use"), std::string::npos);
   }
   ASSERT_TRUE(resume(run).finished);
+}
+
+// A refused `train --out DIR` leaves DIR as it was: no .lock is made in a folder it refuses,
+// and another tool's .lock is never overwritten; a lone .lock of cdacn's (a fresh run that
+// died before writing anything) is taken over.
+TEST(RunLock, ARefusedOutputDirectoryIsLeftAsItWas) {
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const fs::path busy = tmp.path() / "busy";
+  fs::create_directories(busy);
+  std::ofstream(busy / "notes.txt") << "mine";
+  EXPECT_NE(cdacn::testing::error_of([&] { train(small(), busy.string()); }).find("not empty"),
+            std::string::npos);
+  EXPECT_FALSE(fs::exists(busy / RunLock::kFileName));
+  std::ofstream(busy / RunLock::kFileName) << "another tool\n";
+  EXPECT_NE(cdacn::testing::error_of([&] { train(small(), busy.string()); }).find("refusing"),
+            std::string::npos);
+  EXPECT_EQ(read(busy / RunLock::kFileName), "another tool\n");
+  const fs::path foreign = tmp.path() / "foreign";
+  fs::create_directories(foreign);
+  std::ofstream(foreign / RunLock::kFileName) << "locked by make\n";
+  EXPECT_NE(cdacn::testing::error_of([&] { train(small(), foreign.string()); })
+                .find("holds a .lock that is not cdacn's"),
+            std::string::npos);
+  EXPECT_EQ(read(foreign / RunLock::kFileName), "locked by make\n");
+  const fs::path crashed = tmp.path() / "crashed";
+  fs::create_directories(crashed);
+  std::ofstream(crashed / RunLock::kFileName) << "12345\n";
+  EXPECT_FALSE(train(small(), crashed.string(), stop_at(150)).finished);
+  EXPECT_EQ(read(crashed / RunLock::kFileName), std::to_string(getpid()) + "\n");
 }
 
 // The real binary: a resume while another resume of the same run is paused mid-run is refused
@@ -616,6 +726,13 @@ TEST(ResumeCli, TwoResumesOfOneRunAtOnce) {
   EXPECT_EQ(std::count(b.begin(), b.end(), '\n'), 1) << b;
   // A fresh run into the same directory is refused the same way, before anything is printed.
   EXPECT_EQ(run_cli("train " + quick_args(run)), 2);
+  // Deleting RUN/.lock lets no second writer in: the lock is on the directory itself.
+  fs::remove(fs::path(run) / RunLock::kFileName);
+  const int rc2 = std::system(
+      (std::string(CDACN_BINARY) + " train --resume " + run + " >" + b_log + " 2>&1").c_str());
+  EXPECT_EQ(WIFEXITED(rc2) ? WEXITSTATUS(rc2) : -1, 2);
+  EXPECT_NE(read(b_log).find("is in use by another cdacn process"), std::string::npos)
+      << read(b_log);
   kill(a, SIGTERM);
   waitpid(a, &st, 0);
   EXPECT_EQ(run_cli("train --resume " + run), 0);

@@ -2,6 +2,7 @@
 // evaluation protocol, determinism, and refusing to clobber results.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -240,8 +241,31 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   const auto two = evaluate(*run.learner, o, 400, 0);
   EXPECT_EQ(two.episodes, 2);
   EXPECT_NEAR(two.avg_return, 200 * two.avg_reward, 1e-9);
+  // A config.toml whose widths differ from model.pt's (LibTorch's loader would take model.pt's
+  // shapes without a word): an error naming the tensor and both shapes.
+  const std::string config = read(fs::path(dir) / "config.toml");
+  for (const char* key : {"features", "head_hidden"}) {
+    const auto at = config.find(std::string("\n") + key + " = ");
+    ASSERT_NE(at, std::string::npos) << key;
+    const auto end = config.find('\n', at + 1);
+    write(fs::path(dir) / "config.toml",
+          config.substr(0, at) + "\n" + key + " = 17" + config.substr(end));
+    const std::string msg = cdacn::testing::error_of([&] { load_run(dir); });
+    EXPECT_NE(msg.find("model.pt does not fit the networks its config.toml describes"),
+              std::string::npos)
+        << key << ": " << msg;
+    EXPECT_NE(msg.find("the config's is [17x"), std::string::npos) << key << ": " << msg;
+  }
+  write(fs::path(dir) / "config.toml", config);
+  EXPECT_NO_THROW(load_run(dir));
   write(fs::path(dir) / "model.pt", "not a model");
   EXPECT_THROW(load_run(dir), Error);
+  // A FIFO as model.pt would block the checksum's reader forever: refused unread.
+  fs::remove(fs::path(dir) / "model.pt");
+  ASSERT_EQ(::mkfifo((fs::path(dir) / "model.pt").c_str(), 0644), 0);
+  EXPECT_NE(cdacn::testing::error_of([&] { load_run(dir); })
+                .find("model.pt' is not a regular file (a FIFO, which would block its reader)"),
+            std::string::npos);
   fs::remove(fs::path(dir) / "model.pt");
   EXPECT_THROW(load_run(dir), Error);
 }
