@@ -21,7 +21,7 @@ bad=0
 for f in "${files[@]}"; do
   if ! diff -q "$f" <(clang-format --style=file "$f") >/dev/null; then
     echo "check-format: $f is not formatted (scripts/check-format.sh --fix); first difference:"
-    diff "$f" <(clang-format --style=file "$f") | head -6 | sed 's/^/  /'
+    diff "$f" <(clang-format --style=file "$f") | head -6 | sed 's/^/  /' || true
     bad=1
   fi
 done

@@ -253,7 +253,8 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
       for (const fs::path& run_dir : subdirectories(variant_dir, exclude)) {
         const auto number = seed_number(run_dir.filename().string());
         if (!number) {
-          grid.notes.push_back("skipping '" + printable(run_dir.string()) + "': not a seed<K> directory");
+          grid.notes.push_back("skipping '" + printable(run_dir.string()) +
+                               "': not a seed<K> directory");
           continue;
         }
         ++seed_dirs;
@@ -265,13 +266,15 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
         }
         SeedRun run{run_dir.filename().string(), *number, run_dir, read_metrics(csv, &grid.notes)};
         if (run.curve.size() == 0) {
-          grid.notes.push_back("skipping '" + printable(run_dir.string()) + "': metrics.csv has no rows yet");
+          grid.notes.push_back("skipping '" + printable(run_dir.string()) +
+                               "': metrics.csv has no rows yet");
           continue;
         }
         v.runs.push_back(std::move(run));
       }
       if (v.runs.empty()) {
-        grid.notes.push_back("skipping '" + printable(variant_dir.string()) + "': no run with rows");
+        grid.notes.push_back("skipping '" + printable(variant_dir.string()) +
+                             "': no run with rows");
         continue;
       }
       std::sort(v.runs.begin(), v.runs.end(),

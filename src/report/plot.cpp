@@ -7,8 +7,8 @@
 #include <cstdlib>
 
 #include "core/error.hpp"
-#include "core/text.hpp"
 #include "core/subprocess.hpp"
+#include "core/text.hpp"
 
 namespace cdacn::report {
 

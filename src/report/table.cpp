@@ -50,9 +50,10 @@ std::string markdown_table(const std::vector<VariantSummary>& summaries) {
       std::string(saturation ? " final share of actions at the bound |" : "") + "\n" +
       "|---|---|---:|---:|---:|---:|---:|" + (saturation ? "---:|" : "") + "\n";
   for (const VariantSummary& s : summaries) {
-    t += "| " + md_cell(s.group) + " | " + md_cell(s.name) + " | " + std::to_string(s.seeds_used()) + " | " +
-         std::to_string(s.iterations.back()) + " | " + format_estimate(s.final_reward) + " | " +
-         format_estimate(s.best_reward) + " | " + format_estimate(s.auc) + " |";
+    t += "| " + md_cell(s.group) + " | " + md_cell(s.name) + " | " +
+         std::to_string(s.seeds_used()) + " | " + std::to_string(s.iterations.back()) + " | " +
+         format_estimate(s.final_reward) + " | " + format_estimate(s.best_reward) + " | " +
+         format_estimate(s.auc) + " |";
     if (saturation)
       t +=
           " " + (s.final_saturated ? format_estimate(*s.final_saturated) : std::string("-")) + " |";

@@ -27,9 +27,8 @@ EvalResult evaluate(agent::Learner& learner, Observer& observer, std::int64_t st
 // The same, asking `interrupted` every kInterruptCheckSteps steps: nullopt as soon as it says
 // true (a SIGTERM during a long evaluation is answered within a few dozen steps). Nothing the
 // run keeps depends on an evaluation that did not finish: the next one starts from reset(seed).
-std::optional<EvalResult> evaluate(agent::Learner& learner, Observer& observer,
-                                   std::int64_t steps, std::uint64_t seed,
-                                   const std::function<bool()>& interrupted);
+std::optional<EvalResult> evaluate(agent::Learner& learner, Observer& observer, std::int64_t steps,
+                                   std::uint64_t seed, const std::function<bool()>& interrupted);
 inline constexpr std::int64_t kInterruptCheckSteps = 64;
 
 // The seed of an evaluation: the k-th evaluation after iteration 0 (k = 0, 1, ...) starts from

@@ -209,9 +209,9 @@ class Run {
   bool evaluate_now(std::int64_t iteration) {
     MetricsRow row;
     row.iteration = iteration;
-    const auto eval = evaluate(*learner_, eval_obs_, cfg_.run.eval_steps,
-                               evaluation_seed(cfg_.run.seed, s_.evaluations),
-                               hooks_.interrupt_requested);
+    const auto eval =
+        evaluate(*learner_, eval_obs_, cfg_.run.eval_steps,
+                 evaluation_seed(cfg_.run.seed, s_.evaluations), hooks_.interrupt_requested);
     if (!eval) return false;
     row.eval = *eval;
     if (iteration > 0) ++s_.evaluations;

@@ -162,7 +162,9 @@ TEST(Text, ControlCharactersAreFoundAndWrittenOut) {
   EXPECT_TRUE(cdacn::has_control_character(std::string("a\0b", 3)));
   for (char c : {'\n', '\r', '\t', '\x1b', '\x7f'})
     EXPECT_TRUE(cdacn::has_control_character(std::string("x") + c)) << int(c);
-  EXPECT_EQ(cdacn::printable("a\nb\rc\td\x1b" "e\x7f"), "a\\nb\\rc\\td\\x1be\\x7f");
+  EXPECT_EQ(cdacn::printable("a\nb\rc\td\x1b"
+                             "e\x7f"),
+            "a\\nb\\rc\\td\\x1be\\x7f");
   EXPECT_EQ(cdacn::printable("plain \\ 'text'"), "plain \\ 'text'");
 }
 

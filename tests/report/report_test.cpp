@@ -669,8 +669,7 @@ TEST(MakeReport, NamesAreDataNeverScript) {
   EXPECT_EQ(r.notes[0], "skipping '" + grid.string() +
                             "/acrobot-state\\nsystem \"touch PWNED\"\\n#': its name has a control "
                             "character (a newline, say), which no figure or table can show");
-  EXPECT_NE(r.notes[1].find("/g/C-DACN-\\rG': its name has a control character"),
-            std::string::npos)
+  EXPECT_NE(r.notes[1].find("/g/C-DACN-\\rG': its name has a control character"), std::string::npos)
       << r.notes[1];
   for (const auto& n : r.notes) EXPECT_EQ(n.find_first_of("\n\r"), std::string::npos) << n;
   // The group of gnuplot words is drawn: its title is one quoted string in the script.

@@ -83,10 +83,13 @@ TEST(Format, AnUnformattedFileIsNamedAndFixed) {
   fs::copy_file(kSource / ".clang-format", tree.path() / ".clang-format");
   write(tree.path() / "src/good.cpp", "int f() { return 1; }\n");
   write(tree.path() / "tests/bad_test.cpp", "int  g( ){return 2;}\n");
+  write(tree.path() / "src/z/worse.hpp", "int  h( ) ;\n");  // every file is named, not the first
   TempDir scratch("cdacn-format");
   Process p = format({tree.path().string()}, scratch);
   EXPECT_EQ(p.status, 1);
   EXPECT_NE(p.out.find("check-format: tests/bad_test.cpp is not formatted"), std::string::npos)
+      << p.out;
+  EXPECT_NE(p.out.find("check-format: src/z/worse.hpp is not formatted"), std::string::npos)
       << p.out;
   EXPECT_EQ(p.out.find("good.cpp"), std::string::npos) << p.out;
   p = format({"--fix", tree.path().string()}, scratch);

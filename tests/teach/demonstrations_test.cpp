@@ -178,8 +178,9 @@ TEST(Demonstrations, ANonRegularFileIsRefusedUnread) {
                 .find("demonstrations file '" + dir.file("fifo") +
                       "' is not a regular file (a FIFO, which would block its reader)"),
             std::string::npos);
-  EXPECT_NE(error_of([&] { read_demonstrations("/dev/zero"); })
-                .find("'/dev/zero' is not a regular file (a device)"),
+  EXPECT_NE(error_of([&] {
+              read_demonstrations("/dev/zero");
+            }).find("'/dev/zero' is not a regular file (a device)"),
             std::string::npos);
 }
 

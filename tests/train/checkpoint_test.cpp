@@ -25,8 +25,8 @@
 #include "core/run_lock.hpp"
 #include "test_util.hpp"
 #include "train/checkpoint.hpp"
-#include "train/evaluation.hpp"
 #include "train/config_file.hpp"
+#include "train/evaluation.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
@@ -684,8 +684,9 @@ TEST(RunLock, ARefusedOutputDirectoryIsLeftAsItWas) {
   const fs::path foreign = tmp.path() / "foreign";
   fs::create_directories(foreign);
   std::ofstream(foreign / RunLock::kFileName) << "locked by make\n";
-  EXPECT_NE(cdacn::testing::error_of([&] { train(small(), foreign.string()); })
-                .find("holds a .lock that is not cdacn's"),
+  EXPECT_NE(cdacn::testing::error_of([&] {
+              train(small(), foreign.string());
+            }).find("holds a .lock that is not cdacn's"),
             std::string::npos);
   EXPECT_EQ(read(foreign / RunLock::kFileName), "locked by make\n");
   const fs::path crashed = tmp.path() / "crashed";

@@ -263,8 +263,9 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   // A FIFO as model.pt would block the checksum's reader forever: refused unread.
   fs::remove(fs::path(dir) / "model.pt");
   ASSERT_EQ(::mkfifo((fs::path(dir) / "model.pt").c_str(), 0644), 0);
-  EXPECT_NE(cdacn::testing::error_of([&] { load_run(dir); })
-                .find("model.pt' is not a regular file (a FIFO, which would block its reader)"),
+  EXPECT_NE(cdacn::testing::error_of([&] {
+              load_run(dir);
+            }).find("model.pt' is not a regular file (a FIFO, which would block its reader)"),
             std::string::npos);
   fs::remove(fs::path(dir) / "model.pt");
   EXPECT_THROW(load_run(dir), Error);
