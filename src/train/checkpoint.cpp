@@ -46,6 +46,17 @@ void validate(const fs::path& dir) {
       j.value("version", nlohmann::json()).is_number_integer() ? j["version"].get<int>() : 0;
   if (version != 1 && version != kVersion)
     throw Error("checkpoint " + manifest.string() + " has an unsupported version");
+  // Never downgraded: a version 1 manifest (sizes only) over a progress.json that records the
+  // logs' SHA-256, which only writers of version 2 do, was rewritten, and would skip every
+  // checksum of this run's checkpoint.
+  if (version == 1) {
+    std::ifstream progress(dir / "progress.json");
+    const auto p = nlohmann::json::parse(progress, nullptr, false);
+    if (p.is_object() && p.contains("files_sha256"))
+      throw Error("checkpoint " + manifest.string() +
+                  " says version 1 (sizes only), but the checkpoint was written with version 2 "
+                  "checksums: the manifest was rewritten; refusing to skip its checks");
+  }
   for (const char* required : kCheckpointFiles)
     if (!j["files"].contains(required))
       throw Error("checkpoint " + manifest.string() + " does not list " + required);

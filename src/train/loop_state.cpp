@@ -35,6 +35,11 @@ std::string progress_to_json(const Progress& p) {
       {"files", files}};
   // Only when true: a checkpoint without an interrupted evaluation reads as before.
   if (s.evaluation_pending) j["evaluation_pending"] = true;
+  if (!p.log_sha256.empty()) {
+    nlohmann::json sums = nlohmann::json::object();
+    for (const auto& [name, sum] : p.log_sha256) sums[name] = sum;
+    j["files_sha256"] = sums;
+  }
   return j.dump();
 }
 
@@ -71,6 +76,9 @@ Progress progress_from_json(const std::string& text, const std::string& name) {
       s.evaluation_pending = j.at("evaluation_pending").get<bool>();
     for (const auto& [file, bytes] : j.at("files").items())
       p.log_sizes.emplace_back(file, bytes.get<std::uintmax_t>());
+    if (j.contains("files_sha256"))
+      for (const auto& [file, sum] : j.at("files_sha256").items())
+        p.log_sha256.emplace_back(file, sum.get<std::string>());
     return p;
   } catch (const nlohmann::json::exception& e) {
     throw Error("checkpoint " + name + " is malformed: " + e.what());
@@ -127,11 +135,14 @@ void check_progress(const Progress& p, const ProgressBounds& b, const std::strin
   for (const Rng::State* r : {&p.agent_rng, &p.noise_rng, &s.episode_rng})
     if (std::all_of(r->begin(), r->end(), [](std::uint64_t w) { return w == 0; }))
       bad("an RNG state is all zeros (xoshiro256** cannot run from it)");
-  std::set<std::string> logs;
+  std::set<std::string> logs, summed;
   for (const auto& [file, bytes] : p.log_sizes) logs.insert(file);
+  for (const auto& [file, sum] : p.log_sha256) summed.insert(file);
   if (logs != std::set<std::string>(std::begin(kLogNames), std::end(kLogNames)) ||
       logs.size() != p.log_sizes.size())
     bad("\"files\" must name metrics.csv, episodes.csv and timing.csv, each once");
+  if (!p.log_sha256.empty() && (summed != logs || summed.size() != p.log_sha256.size()))
+    bad("\"files_sha256\" must name the files of \"files\", each once");
 }
 
 }  // namespace cdacn::train

@@ -40,6 +40,9 @@ struct Progress {
   double wall_seconds = 0;
   std::uint64_t demonstrations_fingerprint = 0;
   std::vector<std::pair<std::string, std::uintmax_t>> log_sizes;  // RunLog::sizes()
+  // The SHA-256 of each log's first log_sizes bytes (RunLog::prefix_sha256): a digit changed
+  // inside them is refused on resume. Empty in checkpoints from before it (line counts only).
+  std::vector<std::pair<std::string, std::string>> log_sha256;
 };
 
 std::string progress_to_json(const Progress& p);  // one line

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "core/hash.hpp"
 
 namespace cdacn::train {
 
@@ -90,9 +91,32 @@ std::vector<std::pair<std::string, std::uintmax_t>> RunLog::sizes() {
   return out;
 }
 
+namespace {
+// The first `bytes` bytes of a log; Error when it is shorter or unreadable.
+std::string log_prefix(const fs::path& f, const std::string& name, std::uintmax_t bytes) {
+  std::error_code ec;
+  const auto actual = fs::file_size(f, ec);
+  if (ec || actual < bytes) throw Error(name + " is shorter than when the checkpoint was written");
+  std::ifstream is(f, std::ios::binary);
+  std::string prefix(bytes, '\0');
+  if (!is.read(prefix.data(), static_cast<std::streamsize>(bytes)))
+    throw Error("cannot read " + f.string());
+  return prefix;
+}
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> RunLog::prefix_sha256(
+    const fs::path& run_dir, const std::vector<std::pair<std::string, std::uintmax_t>>& sizes) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& [name, bytes] : sizes)
+    out.emplace_back(name, sha256_hex(log_prefix(run_dir / name, name, bytes)));
+  return out;
+}
+
 void RunLog::check_rows(const fs::path& run_dir,
                         const std::vector<std::pair<std::string, std::uintmax_t>>& sizes,
-                        std::int64_t evaluations, std::int64_t episodes) {
+                        std::int64_t evaluations, std::int64_t episodes,
+                        const std::vector<std::pair<std::string, std::string>>& sha256) {
   for (const auto& [name, bytes] : sizes) {
     const bool is_episodes = name == kLogNames[1];
     const bool is_metrics = name == kLogNames[0];
@@ -100,15 +124,7 @@ void RunLog::check_rows(const fs::path& run_dir,
       throw Error("'" + name + "' is not one of the run's logs");
     // Header, the row of iteration 0 and one per later evaluation; or one per episode.
     const std::int64_t rows = is_episodes ? 1 + episodes : 2 + evaluations;
-    const fs::path f = run_dir / name;
-    std::error_code ec;
-    const auto actual = fs::file_size(f, ec);
-    if (ec || actual < bytes)
-      throw Error(name + " is shorter than when the checkpoint was written");
-    std::ifstream is(f, std::ios::binary);
-    std::string prefix(bytes, '\0');
-    if (!is.read(prefix.data(), static_cast<std::streamsize>(bytes)))
-      throw Error("cannot read " + f.string());
+    const std::string prefix = log_prefix(run_dir / name, name, bytes);
     const auto lines = std::count(prefix.begin(), prefix.end(), '\n');
     const std::string first = prefix.substr(0, prefix.find('\n'));
     const bool header_ok = is_metrics    ? metrics_layout_of(first).has_value()
@@ -117,6 +133,10 @@ void RunLog::check_rows(const fs::path& run_dir,
     if (lines != rows || prefix.back() != '\n' || !header_ok)
       throw Error(name + " does not hold the " + std::to_string(rows) +
                   " lines the checkpoint's counters imply (the log or the checkpoint was edited)");
+    for (const auto& [summed, sum] : sha256)
+      if (summed == name && sha256_hex(prefix) != sum)
+        throw Error(name + " differs from the rows the checkpoint recorded (its SHA-256): the "
+                           "log was edited");
   }
 }
 

@@ -54,9 +54,16 @@ class RunLog {
   // file is missing or shorter, or a name is not one of the logs.
   // Checks that the first `sizes` bytes of each log are its header and exactly the rows a
   // checkpoint with these counters implies, each complete; Error otherwise. Reads only.
+  // With `sha256` (a checkpoint's files_sha256; empty for one from before it) each prefix must
+  // also hash to its recorded SHA-256: a digit changed inside a row is refused too.
   static void check_rows(const std::filesystem::path& run_dir,
                          const std::vector<std::pair<std::string, std::uintmax_t>>& sizes,
-                         std::int64_t evaluations, std::int64_t episodes);
+                         std::int64_t evaluations, std::int64_t episodes,
+                         const std::vector<std::pair<std::string, std::string>>& sha256 = {});
+  // The SHA-256 (hex) of each log's first `bytes` bytes, for a checkpoint to record.
+  static std::vector<std::pair<std::string, std::string>> prefix_sha256(
+      const std::filesystem::path& run_dir,
+      const std::vector<std::pair<std::string, std::uintmax_t>>& sizes);
   static void cut_back(const std::filesystem::path& run_dir,
                        const std::vector<std::pair<std::string, std::uintmax_t>>& sizes);
 

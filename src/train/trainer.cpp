@@ -247,6 +247,7 @@ class Run {
     p.demonstrations_fingerprint = demo_fingerprint_;
     try {
       p.log_sizes = log_->sizes();
+      p.log_sha256 = RunLog::prefix_sha256(out_, p.log_sizes);
       write_checkpoint(out_, [&](const fs::path& dir) {
         save_learner_state(*learner_, dir / "state.pt");
         write_file_atomically(dir / "replay.bin",
@@ -282,7 +283,7 @@ class Run {
                   "(environment, network or settings differ from " +
                   out_ + "/config.toml)");
     try {
-      RunLog::check_rows(out_, p.log_sizes, p.loop.evaluations, p.loop.episodes);
+      RunLog::check_rows(out_, p.log_sizes, p.loop.evaluations, p.loop.episodes, p.log_sha256);
     } catch (const Error& e) {
       throw Error("cannot resume from " + dir.string() + ": " + e.what());
     }

@@ -75,6 +75,19 @@ void reseal(const fs::path& checkpoint, const std::string& name) {
   std::ofstream(checkpoint / "manifest.json") << manifest.dump(1) << '\n';
 }
 
+// What a checkpoint of a binary from before the manifest's checksums looks like: a version 1
+// manifest (sizes only) and a progress.json without the logs' SHA-256.
+void to_version_one(const fs::path& checkpoint) {
+  auto progress = nlohmann::json::parse(read(checkpoint / "progress.json"));
+  progress.erase("files_sha256");
+  std::ofstream(checkpoint / "progress.json") << progress.dump() << '\n';
+  nlohmann::json sizes = nlohmann::json::object();
+  for (const auto& e : fs::directory_iterator(checkpoint))
+    if (e.path().filename() != "manifest.json") sizes[e.path().filename().string()] = e.file_size();
+  std::ofstream(checkpoint / "manifest.json")
+      << nlohmann::json{{"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
+}
+
 class Resume : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(Resume, StoppedAndResumedEqualsStraightThrough) {
@@ -256,8 +269,12 @@ TEST_F(BadCheckpoint, AVersionOneManifestStillResumesCheckedBySize) {
   EXPECT_EQ(manifest["version"], 2);
   nlohmann::json sizes = nlohmann::json::object();
   for (const auto& [name, entry] : manifest["files"].items()) sizes[name] = entry["bytes"];
+  // A version 2 checkpoint's manifest rewritten as version 1: never downgraded.
   std::ofstream(ckpt("manifest.json"))
       << nlohmann::json{{"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
+  expect_refused("the manifest was rewritten; refusing to skip its checks");
+  // A real version 1 checkpoint (an older binary's) is checked by size.
+  to_version_one(fs::path(run_) / "checkpoint");
   fs::resize_file(ckpt("replay.bin"), fs::file_size(ckpt("replay.bin")) - 1);
   expect_refused("truncated");
   std::ofstream(ckpt("manifest.json"))
@@ -271,13 +288,26 @@ TEST(Resume, AVersionOneCheckpointResumesExactly) {
   ASSERT_TRUE(train(small(), root + "/straight").finished);
   const fs::path run = root + "/old";
   ASSERT_FALSE(train(small(), run.string(), stop_at(430)).finished);
-  auto manifest = nlohmann::json::parse(read(run / "checkpoint" / "manifest.json"));
-  nlohmann::json sizes = nlohmann::json::object();
-  for (const auto& [name, entry] : manifest["files"].items()) sizes[name] = entry["bytes"];
-  std::ofstream(run / "checkpoint" / "manifest.json")
-      << nlohmann::json{{"format", "cdacn-checkpoint"}, {"version", 1}, {"files", sizes}}.dump(1);
+  to_version_one(run / "checkpoint");
   ASSERT_TRUE(resume(run.string()).finished);
   expect_same_results(root + "/straight", run);
+}
+
+// A digit changed inside the rows the checkpoint covers (same length, same line count): the
+// logs' SHA-256 in progress.json refuses it, and the file is left as it was.
+TEST_F(BadCheckpoint, ARowEditedInsideTheCheckpointedLogs) {
+  std::string edited = metrics_;
+  const auto digit = edited.find_first_of("123456789", edited.find('\n') + 1);
+  ASSERT_NE(digit, std::string::npos);
+  edited[digit] = edited[digit] == '9' ? '8' : static_cast<char>(edited[digit] + 1);
+  std::ofstream(fs::path(run_) / "metrics.csv", std::ios::binary) << edited;
+  const std::string msg = cdacn::testing::error_of([&] { resume(run_); });
+  EXPECT_NE(msg.find("metrics.csv differs from the rows the checkpoint recorded"),
+            std::string::npos)
+      << msg;
+  EXPECT_EQ(read(fs::path(run_) / "metrics.csv"), edited);
+  std::ofstream(fs::path(run_) / "metrics.csv", std::ios::binary) << metrics_;
+  ASSERT_TRUE(resume(run_).finished);
 }
 
 TEST_F(BadCheckpoint, MissingManifest) {
