@@ -35,6 +35,7 @@ std::string progress_to_json(const Progress& p) {
       {"files", files}};
   // Only when true: a checkpoint without an interrupted evaluation reads as before.
   if (s.evaluation_pending) j["evaluation_pending"] = true;
+  if (!p.learner.empty()) j["learner"] = p.learner;
   if (!p.log_sha256.empty()) {
     nlohmann::json sums = nlohmann::json::object();
     for (const auto& [name, sum] : p.log_sha256) sums[name] = sum;
@@ -76,6 +77,7 @@ Progress progress_from_json(const std::string& text, const std::string& name) {
       s.evaluation_pending = j.at("evaluation_pending").get<bool>();
     for (const auto& [file, bytes] : j.at("files").items())
       p.log_sizes.emplace_back(file, bytes.get<std::uintmax_t>());
+    if (j.contains("learner")) p.learner = j.at("learner").get<std::string>();
     if (j.contains("files_sha256"))
       for (const auto& [file, sum] : j.at("files_sha256").items())
         p.log_sha256.emplace_back(file, sum.get<std::string>());
@@ -132,6 +134,13 @@ void check_progress(const Progress& p, const ProgressBounds& b, const std::strin
         std::to_string(b.action_dim));
   for (double v : p.ou_state) finite("ou_state", v);
   if (!std::isfinite(p.wall_seconds) || p.wall_seconds < 0) bad("wall_seconds is not a duration");
+  if (!p.learner.empty()) {
+    bool backend = false;
+    for (const agent::Implementation i : agent::implementation_names().values())
+      backend = backend || (i != agent::Implementation::Auto &&
+                            agent::implementation_names().name(i) == p.learner);
+    if (!backend) bad("learner '" + p.learner + "' is not a learner backend (libtorch, fused)");
+  }
   for (const Rng::State* r : {&p.agent_rng, &p.noise_rng, &s.episode_rng})
     if (std::all_of(r->begin(), r->end(), [](std::uint64_t w) { return w == 0; }))
       bad("an RNG state is all zeros (xoshiro256** cannot run from it)");

@@ -39,6 +39,9 @@ struct Progress {
   std::int64_t learner_updates = 0;
   double wall_seconds = 0;
   std::uint64_t demonstrations_fingerprint = 0;
+  // The learner backend the run trained with ("libtorch", "fused"): a resume of a run.learner =
+  // auto run keeps it whatever this CPU would pick. Empty in checkpoints from before it.
+  std::string learner;
   std::vector<std::pair<std::string, std::uintmax_t>> log_sizes;  // RunLog::sizes()
   // The SHA-256 of each log's first log_sizes bytes (RunLog::prefix_sha256): a digit changed
   // inside them is refused on resume. Empty in checkpoints from before it (line counts only).

@@ -64,8 +64,11 @@ std::string read_file(const fs::path& path) {
 // the members, so a checkpoint holds it and a resumed run continues exactly where it stopped.
 class Run {
  public:
+  // `learner`: the backend a resumed run trained with (its checkpoint's), instead of what
+  // run.learner = auto would pick on this CPU.
   Run(const TrainConfig& cfg, const std::string& out, const TrainHooks& hooks,
-      std::optional<teach::Demonstrations> demos)
+      std::optional<teach::Demonstrations> demos,
+      std::optional<agent::Implementation> learner = std::nullopt)
       : cfg_(cfg),
         out_(out),
         hooks_(hooks),
@@ -80,8 +83,16 @@ class Run {
     env_->rng().reseed(static_cast<std::uint64_t>(cfg.run.seed));
     begin_episode();
     if (demos_) demo_fingerprint_ = file_fingerprint(cfg.run.demonstrations);
-    learner_ = std::make_unique<agent::Learner>(cfg.net_config(obs_.obs_dim(), action_dim_),
-                                                cfg.learner_config());
+    agent::LearnerConfig lc = cfg.learner_config();
+    if (learner) lc.implementation = *learner;
+    try {
+      learner_ = std::make_unique<agent::Learner>(cfg.net_config(obs_.obs_dim(), action_dim_), lc);
+    } catch (const Error& e) {
+      if (!learner) throw;
+      throw Error("this run trained with the " + agent::to_string(*learner) +
+                  " learner (run.learner = auto chose it where it started) and resumes with it, "
+                  "but it cannot run here: " + e.what());
+    }
   }
 
   TrainOutcome run(bool resume) {
@@ -245,6 +256,7 @@ class Run {
     p.learner_updates = learner_->updates();
     p.wall_seconds = seconds();
     p.demonstrations_fingerprint = demo_fingerprint_;
+    p.learner = agent::to_string(learner_->implementation());
     try {
       p.log_sizes = log_->sizes();
       p.log_sha256 = RunLog::prefix_sha256(out_, p.log_sizes);
@@ -363,6 +375,19 @@ TrainOutcome train(const TrainConfig& config, const std::string& out_dir, const 
   return run.run(false);
 }
 
+namespace {
+// The backend a run.learner = auto run trained with, from its checkpoint (nullopt for an
+// explicit run.learner, or a checkpoint from before it was recorded: auto as before).
+std::optional<agent::Implementation> recorded_learner(const fs::path& checkpoint,
+                                                      const TrainConfig& config) {
+  if (config.learner_config().implementation != agent::Implementation::Auto) return std::nullopt;
+  const fs::path file = checkpoint / "progress.json";
+  const Progress p = progress_from_json(read_file(file), file.string());
+  if (p.learner.empty()) return std::nullopt;
+  return agent::implementation_names().parse(p.learner);
+}
+}  // namespace
+
 TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks) {
   const fs::path cfg_path = fs::path(run_dir) / "config.toml";
   if (!fs::is_directory(run_dir)) throw Error("run directory '" + run_dir + "' does not exist");
@@ -372,12 +397,14 @@ TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks) {
   const TrainConfig config = load_recorded_config(cfg_path.string());
   config.validate();
   if (fs::exists(fs::path(run_dir) / "model.pt")) return {true, config.run.iterations, true};
-  find_checkpoint(run_dir);  // a corrupt checkpoint is an error before anything is touched
+  // A corrupt checkpoint is an error before anything is touched.
+  const auto checkpoint = find_checkpoint(run_dir);
+  const auto learner = checkpoint ? recorded_learner(*checkpoint, config) : std::nullopt;
   auto demos = demonstrations_of(config);
   if (hooks.on_start) hooks.on_start();
   configure_compute(config);
   torch::manual_seed(static_cast<std::uint64_t>(config.run.seed));
-  Run run(config, run_dir, hooks, std::move(demos));
+  Run run(config, run_dir, hooks, std::move(demos), learner);
   return run.run(true);
 }
 

@@ -23,6 +23,7 @@
 #include "core/error.hpp"
 #include "core/hash.hpp"
 #include "core/run_lock.hpp"
+#include "nn/dense.hpp"
 #include "test_util.hpp"
 #include "train/checkpoint.hpp"
 #include "train/config_file.hpp"
@@ -307,6 +308,32 @@ TEST_F(BadCheckpoint, ARowEditedInsideTheCheckpointedLogs) {
       << msg;
   EXPECT_EQ(read(fs::path(run_) / "metrics.csv"), edited);
   std::ofstream(fs::path(run_) / "metrics.csv", std::ios::binary) << metrics_;
+  ASSERT_TRUE(resume(run_).finished);
+}
+
+// run.learner = auto picks the fused learner where the CPU has AVX-512: the checkpoint records
+// the backend the run trained with, and the resume keeps it (a mixed cluster must not switch a
+// run's arithmetic halfway), or says why it cannot.
+TEST_F(BadCheckpoint, AnAutoRunResumesWithTheLearnerItTrainedWith) {
+  const std::string original = read(ckpt("progress.json"));
+  auto j = nlohmann::json::parse(original);
+  const std::string here = nn::dense::available() ? "fused" : "libtorch";
+  ASSERT_TRUE(j.contains("learner"));
+  EXPECT_EQ(j["learner"], here);
+  const auto write_learner = [&](const std::string& name) {
+    j["learner"] = name;
+    std::ofstream(ckpt("progress.json")) << j.dump() << '\n';
+    reseal(fs::path(run_) / "checkpoint", "progress.json");
+  };
+  write_learner("auto");
+  expect_refused("learner 'auto' is not a learner backend");
+  if (!nn::dense::available()) {
+    write_learner("fused");
+    expect_refused("this run trained with the fused learner (run.learner = auto chose it where "
+                   "it started) and resumes with it, but it cannot run here");
+  }
+  std::ofstream(ckpt("progress.json")) << original;
+  reseal(fs::path(run_) / "checkpoint", "progress.json");
   ASSERT_TRUE(resume(run_).finished);
 }
 
