@@ -135,8 +135,9 @@ void RunLog::check_rows(const fs::path& run_dir,
                   " lines the checkpoint's counters imply (the log or the checkpoint was edited)");
     for (const auto& [summed, sum] : sha256)
       if (summed == name && sha256_hex(prefix) != sum)
-        throw Error(name + " differs from the rows the checkpoint recorded (its SHA-256): the "
-                           "log was edited");
+        throw Error(name +
+                    " differs from the rows the checkpoint recorded (its SHA-256): the "
+                    "log was edited");
   }
 }
 

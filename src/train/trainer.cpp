@@ -91,7 +91,8 @@ class Run {
       if (!learner) throw;
       throw Error("this run trained with the " + agent::to_string(*learner) +
                   " learner (run.learner = auto chose it where it started) and resumes with it, "
-                  "but it cannot run here: " + e.what());
+                  "but it cannot run here: " +
+                  e.what());
     }
   }
 

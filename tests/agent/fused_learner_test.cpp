@@ -79,6 +79,8 @@ struct Case {
   double weight_decay = 0;
   std::vector<std::int64_t> state_hidden{};
   double action_l2 = 0;
+  std::int64_t action_dim = 2;  // every environment has 1; 2 also checks the per-row sums
+  int sync_every = 0;           // hard target copies (step 8) between updates, every N
 };
 
 std::ostream& operator<<(std::ostream& os, const Case& c) { return os << c.name; }
@@ -87,7 +89,7 @@ nn::NetConfig net_of(const Case& c) {
   nn::NetConfig n;
   n.pixels = false;
   n.obs_dim = 6;
-  n.action_dim = 2;
+  n.action_dim = c.action_dim;
   n.consolidated = c.consolidated;
   n.routing = c.routing;
   n.state_hidden = c.state_hidden;
@@ -112,14 +114,14 @@ LearnerConfig learner_of(const Case& c, Implementation impl) {
   return l;
 }
 
-std::vector<TrainBatch> batches(int k) {
+std::vector<TrainBatch> batches(int k, std::int64_t action_dim = 2) {
   torch::manual_seed(123);
   std::vector<TrainBatch> out;
   for (int i = 0; i < k; ++i) {
     TrainBatch t;
     t.obs = torch::randn({32, 6});
     t.next_obs = torch::randn({32, 6});
-    t.action = torch::rand({32, 2}) * 2 - 1;
+    t.action = torch::rand({32, action_dim}) * 2 - 1;
     t.reward = torch::randn({32, 1});
     t.terminated = (torch::rand({32, 1}) < 0.2).to(torch::kFloat32);
     out.push_back(t);
@@ -148,9 +150,14 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
   ASSERT_TRUE(fused.fused());
   const int k = 25;
   int actor_steps = 0;
-  for (const TrainBatch& b : batches(k)) {
+  int done = 0;
+  for (const TrainBatch& b : batches(k, c.action_dim)) {
     const UpdateStats r = reference.update(b);
     const UpdateStats f = fused.update(b);
+    if (c.sync_every > 0 && ++done % c.sync_every == 0) {  // step 8: the targets become copies
+      reference.sync_target();
+      fused.sync_target();
+    }
     ASSERT_EQ(f.actor_updated, r.actor_updated);
     actor_steps += r.actor_updated;
     expect_close(f.critic_loss, r.critic_loss, "critic loss");
@@ -256,6 +263,18 @@ std::vector<Case> cases() {
   penalty.action_l2 = 0.5;
   penalty.name = "DACN_G_action_l2";
   out.push_back(penalty);
+  // One action dimension, as every environment has, with the thesis's hard target copies
+  // between updates (every 5 of the 25), for each rule and both architectures.
+  for (const auto& [name, rule] : rules)
+    for (const bool consolidated : {true, false}) {
+      Case one;
+      one.rule = rule;
+      one.consolidated = consolidated;
+      one.action_dim = 1;
+      one.sync_every = 5;
+      one.name = std::string(consolidated ? "C_DACN_" : "DACN_") + name + "_one_action_synced";
+      out.push_back(one);
+    }
   Case deep;
   deep.state_hidden = {64, 32};
   deep.rule = ActorRule::Hybrid;

@@ -15,6 +15,14 @@
 namespace cdacn::agent {
 namespace {
 
+// LibTorch's path, named: `auto` takes the fused learner on a CPU with AVX-512, and these tests
+// check LibTorch's arithmetic (the fused learner is compared with it in fused_learner_test.cpp).
+LearnerConfig libtorch_config() {
+  LearnerConfig c;
+  c.implementation = Implementation::LibTorch;
+  return c;
+}
+
 nn::NetConfig state_net(bool consolidated, nn::TorsoRouting routing = nn::TorsoRouting::Both) {
   nn::NetConfig c;
   c.pixels = false;
@@ -144,7 +152,7 @@ TEST(Learner, ActionPenaltyIsHalfCTimesTheSquaredNormAndPullsPiTowardsZero) {
 
 TEST(Learner, WithActionL2TheActorLossGainsThePenaltyAndTheActorMovesInwards) {
   const auto batch = random_batch(64, 5, 2);
-  LearnerConfig lc;
+  LearnerConfig lc = libtorch_config();
   lc.actor_lr = 1e-5;
   torch::manual_seed(3);
   Learner plain(state_net(false), lc);
@@ -170,7 +178,7 @@ TEST(Learner, WithActionL2TheActorLossGainsThePenaltyAndTheActorMovesInwards) {
 
 TEST(Learner, TargetIsADeepCopyRefreshedOnlyBySync) {
   torch::manual_seed(1);
-  LearnerConfig lc;
+  LearnerConfig lc = libtorch_config();
   lc.critic_lr = lc.actor_lr = 1e-2;
   Learner learner(state_net(true), lc);
   const auto before = learner.target()->parameters()[0].clone();
@@ -192,7 +200,7 @@ TEST(Learner, OneActorStepMovesPiAlongDeltaAForEachRule) {
   for (auto rule :
        {ActorRule::Sample, ActorRule::TemporalDifference, ActorRule::Gradient, ActorRule::Hybrid}) {
     torch::manual_seed(2);
-    LearnerConfig lc;
+    LearnerConfig lc = libtorch_config();
     lc.rule = rule;
     // Small enough for the first-order regime: Adam's first step moves every parameter by
     // about lr whatever its gradient's size, so a large lr overshoots a small deltaA.
@@ -217,7 +225,7 @@ TEST(Learner, OneActorStepMovesPiAlongDeltaAForEachRule) {
 TEST(Learner, CriticStepsReduceTheTdErrorOnAFixedBatch) {
   for (bool consolidated : {true, false}) {
     torch::manual_seed(3);
-    LearnerConfig lc;
+    LearnerConfig lc = libtorch_config();
     lc.critic_lr = 1e-3;
     Learner learner(state_net(consolidated), lc);
     const auto batch = random_batch(32, 5, 2);
@@ -231,7 +239,7 @@ TEST(Learner, CriticStepsReduceTheTdErrorOnAFixedBatch) {
 TEST(Learner, RoutingDecidesWhichLossTrainsTheSharedTorso) {
   const auto torso_grad = [](nn::TorsoRouting routing, bool actor_loss) {
     torch::manual_seed(4);
-    Learner learner(state_net(true, routing), LearnerConfig{});
+    Learner learner(state_net(true, routing), libtorch_config());
     auto terms = learner.compute_terms(random_batch(16, 5, 2));
     (actor_loss ? terms.actor_loss : terms.critic_loss).backward();
     const auto p = learner.online()->named_parameters()["torso.layers.0.weight"];
@@ -247,7 +255,7 @@ TEST(Learner, RoutingDecidesWhichLossTrainsTheSharedTorso) {
 
 TEST(Learner, DeltaAIsAConstantNoActorGradientReachesTheCritic) {
   torch::manual_seed(5);
-  Learner learner(state_net(false), LearnerConfig{});
+  Learner learner(state_net(false), libtorch_config());
   auto terms = learner.compute_terms(random_batch(16, 5, 2));
   terms.actor_loss.backward();
   for (const auto& item : learner.online()->named_parameters()) {
@@ -269,7 +277,7 @@ TEST(Learner, Bf16ModeStillLearnsAndKeepsFp32State) {
       batch.obs = torch::randint(0, 256, {16, 4, 84, 84}, torch::kUInt8);
       batch.next_obs = torch::randint(0, 256, {16, 4, 84, 84}, torch::kUInt8);
     }
-    LearnerConfig lc;
+    LearnerConfig lc = libtorch_config();
     lc.critic_lr = 1e-3;
     lc.actor_lr = 1e-3;
     lc.precision = agent::Precision::BF16;
@@ -294,7 +302,7 @@ TEST(Learner, Bf16ModeStillLearnsAndKeepsFp32State) {
   // And the difference from fp32 is bfloat16-sized: visible, but small.
   torch::manual_seed(4);
   const auto batch = random_batch(16, 5, 2);
-  LearnerConfig lc;
+  LearnerConfig lc = libtorch_config();
   Learner exact(state_net(true), lc);
   lc.precision = agent::Precision::BF16;
   Learner low(state_net(true), lc);
@@ -309,7 +317,7 @@ TEST(Learner, Bf16ModeStillLearnsAndKeepsFp32State) {
 TEST(Learner, SameSeedSameUpdates) {
   const auto run = [] {
     torch::manual_seed(6);
-    Learner learner(state_net(true), LearnerConfig{});
+    Learner learner(state_net(true), libtorch_config());
     torch::manual_seed(7);
     const auto batch = random_batch(32, 5, 2);
     double s = 0;
@@ -322,7 +330,7 @@ TEST(Learner, SameSeedSameUpdates) {
 }
 
 TEST(Learner, RejectsBadHyperParameters) {
-  LearnerConfig lc;
+  LearnerConfig lc = libtorch_config();
   lc.actor_lr = 0;
   EXPECT_THROW(Learner(state_net(true), lc), Error);
   lc.actor_lr = 1e-3;
@@ -335,7 +343,7 @@ TEST(Learner, RejectsBadHyperParameters) {
 TEST(Learner, CriticTargetUsesTheTargetNetworks) {
   for (bool consolidated : {true, false}) {
     torch::manual_seed(11);
-    LearnerConfig lc;
+    LearnerConfig lc = libtorch_config();
     lc.actor_lr = lc.critic_lr = 1e-2;
     lc.gamma = 0.9;
     Learner learner(state_net(consolidated), lc);
@@ -369,7 +377,7 @@ TEST(Learner, ActionGradientIsTheFiniteDifferenceOfQAtPi) {
   for (auto rule : {ActorRule::Gradient, ActorRule::Hybrid}) {
     for (bool consolidated : {true, false}) {
       torch::manual_seed(12);
-      LearnerConfig lc;
+      LearnerConfig lc = libtorch_config();
       lc.rule = rule;
       Learner learner(state_net(consolidated), lc);
       const auto batch = random_batch(32, 5, 2);
@@ -428,7 +436,7 @@ struct TorsoGradients {
 TorsoGradients one_update(TorsoUpdate mode, double actor_lr = 1e-4, double critic_lr = 1e-3,
                           Implementation impl = Implementation::LibTorch) {
   torch::manual_seed(13);
-  LearnerConfig lc;
+  LearnerConfig lc;  // implementation from the parameter
   lc.implementation = impl;
   lc.torso_update = mode;
   lc.actor_lr = actor_lr;
@@ -520,10 +528,10 @@ TEST(Learner, TheCriticHeadNeverReceivesAnActorGradient) {
 
 TEST(Learner, TorsoUpdateModeOnlyMattersForASharedTorsoTrainedByBoth) {
   for (auto routing : {nn::TorsoRouting::CriticOnly, nn::TorsoRouting::ActorOnly}) {
-    Learner l(state_net(true, routing), LearnerConfig{});
+    Learner l(state_net(true, routing), libtorch_config());
     EXPECT_FALSE(l.torso_in_both_optimizers());
   }
-  Learner separate(state_net(false), LearnerConfig{});
+  Learner separate(state_net(false), libtorch_config());
   EXPECT_FALSE(separate.torso_in_both_optimizers());
   EXPECT_EQ(parse_torso_update("two-adam"), TorsoUpdate::TwoAdam);
   EXPECT_EQ(parse_torso_update("summed"), TorsoUpdate::Summed);

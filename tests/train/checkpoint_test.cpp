@@ -329,8 +329,9 @@ TEST_F(BadCheckpoint, AnAutoRunResumesWithTheLearnerItTrainedWith) {
   expect_refused("learner 'auto' is not a learner backend");
   if (!nn::dense::available()) {
     write_learner("fused");
-    expect_refused("this run trained with the fused learner (run.learner = auto chose it where "
-                   "it started) and resumes with it, but it cannot run here");
+    expect_refused(
+        "this run trained with the fused learner (run.learner = auto chose it where "
+        "it started) and resumes with it, but it cannot run here");
   }
   std::ofstream(ckpt("progress.json")) << original;
   reseal(fs::path(run_) / "checkpoint", "progress.json");
