@@ -108,6 +108,7 @@ SlurmBackend::SlurmBackend(const SlurmOptions& options, std::ostream& log)
 
 int SlurmBackend::submit(const std::vector<GridRun>& runs, const std::string& grid) {
   require_sbatch();  // before anything is written
+  require_slurm_path(absolute(grid));
   const bool existed = fs::exists(grid);
   create_grid_directory(grid);
   try {
@@ -116,8 +117,11 @@ int SlurmBackend::submit(const std::vector<GridRun>& runs, const std::string& gr
     record_grid_runs(grid, runs);
     return status;
   } catch (const Error&) {
+    // A refused first submission of a new grid leaves nothing. Once an array is queued, its
+    // job record, script and seed configs stay (each array is recorded, with its runs in
+    // .grid-runs, as soon as sbatch takes it): its tasks need them, and status shows them.
     std::error_code ec;
-    if (!existed) fs::remove_all(grid, ec);  // a refused first submission leaves nothing
+    if (!existed && !fs::exists(jobs_file(grid))) fs::remove_all(grid, ec);
     throw;
   }
 }
@@ -157,6 +161,9 @@ int SlurmBackend::submit_arrays(const std::vector<GridRun>& runs, const std::str
     for (std::size_t i = 0; i < dirs.size(); ++i)
       out.write(job_record_line(id + "_" + std::to_string(i), dirs[i]));
     out.sync();
+    std::vector<GridRun> queued;  // in .grid-runs before the next array is tried
+    for (const GridRun* r : members) queued.push_back(*r);
+    record_grid_runs(grid, queued);
     submitted += static_cast<int>(dirs.size());
     log_ << "cdacn grid: submitted " << dirs.size() << " run(s) as Slurm job " << id << " ("
          << key.first << " CPU(s), " << key.second << " MB each)\n";

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "core/text.hpp"
 #include "env/env.hpp"
 #include "env/registry.hpp"
 
@@ -67,6 +68,16 @@ std::string shell_quote(const std::string& s) {
   std::string out = "'";
   for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return out + "'";
+}
+
+void require_slurm_path(const std::string& grid) {
+  for (char c : grid) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == ' ' || c == '"' || c == '\'' || c == '\\' || u < 0x20 || u == 0x7f)
+      throw Error("--backend slurm: the grid directory '" + printable(grid) +
+                  "' holds a blank, quote, backslash or control character, which the batch "
+                  "script's #SBATCH lines cannot carry; choose a --out without them");
+  }
 }
 
 std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::string& exe,

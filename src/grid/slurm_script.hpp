@@ -56,4 +56,9 @@ std::map<std::string, std::string> parse_squeue(const std::string& text);
 // Single-quoted for bash: it'd -> 'it'\''d'.
 std::string shell_quote(const std::string& s);
 
+// A grid directory (absolute) the batch script's #SBATCH lines can carry: sbatch splits them at
+// blanks and has no quoting there (a space gave "Invalid directive"), so a path with a blank,
+// a quote or a control character is an Error naming it, before anything is written.
+void require_slurm_path(const std::string& grid);
+
 }  // namespace cdacn::grid

@@ -115,6 +115,18 @@ TEST(SlurmScript, OneTaskPerRunWithTheRunsResourcesAndOptions) {
   EXPECT_THROW(grid::slurm_batch_script({}, "/bin/cdacn", "/s", "/o", 1, 1, o), Error);
 }
 
+TEST(SlurmScript, AGridPathTheDirectivesCannotCarryIsRefused) {
+  EXPECT_NO_THROW(grid::require_slurm_path("/shared/me/grid-1/acrobot_v2.x"));
+  for (const std::string bad : {"/tmp/my grid", "/tmp/it's", "/tmp/a\"b", "/tmp/a\\b",
+                                std::string("/tmp/a\tb"), std::string("/tmp/a\nb")}) {
+    const std::string msg = testing::error_of([&] { grid::require_slurm_path(bad); });
+    EXPECT_NE(msg.find("#SBATCH lines cannot carry"), std::string::npos) << bad;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  }
+  EXPECT_NE(testing::error_of([] { grid::require_slurm_path("/tmp/a\nb"); }).find("'/tmp/a\\nb'"),
+            std::string::npos);
+}
+
 TEST(SlurmScript, MemoryIsTheReplayAndAQuarterPlusOneGigabyte) {
   // 100,000 frames of 84 x 84 bytes = 705.6 MB, + 1/4 = 882,000,000 B = 841 MB, + 1024.
   EXPECT_EQ(grid::run_memory_mb(train::preset("acrobot-pixels")), 841 + 1024);
@@ -273,6 +285,53 @@ TEST_F(SlurmCluster, ASubmittedGridEqualsTheLocalOne) {
   EXPECT_NE(again.err.find("0 submitted, 0 already queued or running, 4 finished"),
             std::string::npos)
       << again.err;
+}
+
+// A state grid over acrobot and bounce is two arrays (their replay memories differ). When sbatch
+// takes the first and refuses the second, the first stays queued and recorded (job record,
+// script, seed configs, .grid-runs), and nothing of the second is left.
+TEST_F(SlurmCluster, ASecondArrayRefusedKeepsTheFirstQueuedAndRecorded) {
+  TempDir t;
+  const std::string g = t.file("slurm");
+  fs::create_directories(t.file("bin"));
+  const std::string fake =
+      t.write("bin/sbatch",
+              "#!/bin/sh\n"
+              "n=$(cat \"$CDACN_SBATCH_COUNT\" 2>/dev/null || echo 0)\n"
+              "echo $((n + 1)) > \"$CDACN_SBATCH_COUNT\"\n"
+              "if [ \"$n\" -ge 1 ]; then\n"
+              "  echo 'sbatch: error: Batch job submission failed: injected' >&2\n"
+              "  exit 1\n"
+              "fi\n"
+              "exec /usr/bin/sbatch \"$@\"\n");
+  fs::permissions(fake, fs::perms::owner_all);
+  std::vector<std::string> args = grid_args(g, "100000");
+  for (std::size_t i = 0; i + 1 < args.size(); ++i)
+    if (args[i] == "--envs") args[i + 1] = "acrobot,bounce";
+  const auto r = run_process(with(args, {"--backend", "slurm"}), t.path(),
+                             {"PATH=" + t.file("bin") + ":" + std::getenv("PATH"),
+                              "CDACN_SBATCH_COUNT=" + t.file("count")});
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("sbatch refused the job: sbatch: error: Batch job submission failed: "
+                       "injected"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(testing::lines_of(read_file(g + "/.slurm/jobs")).size(), 4u);  // acrobot's 4 runs
+  EXPECT_TRUE(fs::exists(g + "/.slurm/array-0.sh"));
+  EXPECT_FALSE(fs::exists(g + "/.slurm/array-1.sh"));
+  const auto recorded = testing::lines_of(read_file(g + "/.grid-runs"));
+  EXPECT_EQ(recorded.size(), 4u);
+  for (const auto& run : recorded) {
+    EXPECT_EQ(run.rfind("acrobot-state/", 0), 0u) << run;
+    EXPECT_TRUE(fs::exists(g + "/" + run + ".toml")) << run;
+  }
+  EXPECT_FALSE(fs::exists(g + "/bounce-state/C-DACN-S/seed0.toml"));
+  EXPECT_NE(status_of(g).find("4 runs:"), std::string::npos) << status_of(g);
+  const auto cancel = run_process({CDACN_BINARY, "grid", "cancel", g}, t.path());
+  EXPECT_EQ(cancel.status, 0) << cancel.err;
+  for (int i = 0; i < 600 && !squeue().empty(); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(squeue(), "");
 }
 
 TEST_F(SlurmCluster, OptionsSlurmRefusesAreOneLineAndLeaveNothing) {
