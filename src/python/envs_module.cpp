@@ -224,7 +224,7 @@ py::list metrics_column_list() {
     d["name"] = std::string(c.name);
     d["meaning"] = std::string(c.meaning);
     d["integer"] = std::holds_alternative<std::int64_t>(c.value(train::MetricsRow{}));
-    d["in_legacy_layout"] = c.in_legacy_layout;
+    d["since_layout"] = static_cast<int>(c.since);
     out.append(d);
   }
   return out;

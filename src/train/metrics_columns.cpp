@@ -7,38 +7,40 @@ namespace cdacn::train {
 
 namespace {
 
-// Declarative table (docs/design.md, "Long tables"): file order is row order.
+// Declarative table: file order is row order; the last value is the layout that added it.
+constexpr MetricsLayout k11 = MetricsLayout::WithoutActions;
+constexpr MetricsLayout kActions = MetricsLayout::WithActions;
 constexpr std::array<MetricsColumn, 13> kColumns{{
     {metrics_column::iteration, "the iteration of the evaluation (0 is the untrained policy)",
-     [](const MetricsRow& r) -> LogValue { return r.iteration; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.iteration; }, k11},
     {metrics_column::avg_reward, "reward per step over the evaluation's greedy steps",
-     [](const MetricsRow& r) -> LogValue { return r.eval.avg_reward; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.eval.avg_reward; }, k11},
     {metrics_column::avg_q, "Q(s, pi(s)) averaged over the evaluation's states",
-     [](const MetricsRow& r) -> LogValue { return r.eval.avg_q; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.eval.avg_q; }, k11},
     {"eval_return", "mean return of the evaluation episodes that ended (nan if none did)",
-     [](const MetricsRow& r) -> LogValue { return r.eval.avg_return; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.eval.avg_return; }, k11},
     {"epsilon", "the exploration probability at this iteration",
-     [](const MetricsRow& r) -> LogValue { return r.epsilon; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.epsilon; }, k11},
     {"episodes", "training episodes finished so far",
-     [](const MetricsRow& r) -> LogValue { return r.episodes; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.episodes; }, k11},
     {"train_return", "mean return of the training episodes since the previous row (nan if none)",
-     [](const MetricsRow& r) -> LogValue { return r.train_return; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.train_return; }, k11},
     {"critic_loss", "mean critic loss since the previous row",
-     [](const MetricsRow& r) -> LogValue { return r.critic_loss; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.critic_loss; }, k11},
     {"actor_loss", "mean actor loss since the previous row (over the actor's updates)",
-     [](const MetricsRow& r) -> LogValue { return r.actor_loss; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.actor_loss; }, k11},
     {"active_fraction", "mean share of samples whose deltaA is non-zero since the previous row",
-     [](const MetricsRow& r) -> LogValue { return r.active_fraction; }, true},
+     [](const MetricsRow& r) -> LogValue { return r.active_fraction; }, k11},
     {"updates", "learner updates so far", [](const MetricsRow& r) -> LogValue { return r.updates; },
-     true},
+     k11},
     {"mean_abs_action", "mean |a| over every component of the evaluation's greedy actions",
-     [](const MetricsRow& r) -> LogValue { return r.eval.mean_abs_action; }, false},
+     [](const MetricsRow& r) -> LogValue { return r.eval.mean_abs_action; }, kActions},
     {metrics_column::saturated_fraction, "share of greedy action components with |a| >= 0.99",
-     [](const MetricsRow& r) -> LogValue { return r.eval.saturated_fraction; }, false},
+     [](const MetricsRow& r) -> LogValue { return r.eval.saturated_fraction; }, kActions},
 }};
 
 bool in_layout(const MetricsColumn& c, MetricsLayout layout) {
-  return layout == MetricsLayout::Current || c.in_legacy_layout;
+  return static_cast<int>(c.since) <= static_cast<int>(layout);
 }
 
 }  // namespace
@@ -63,8 +65,9 @@ std::string metrics_header(MetricsLayout layout) {
 }
 
 std::optional<MetricsLayout> metrics_layout_of(std::string_view header) {
-  for (MetricsLayout layout : {MetricsLayout::Current, MetricsLayout::WithoutActions})
-    if (header == metrics_header(layout)) return layout;
+  for (int l = 0; l <= static_cast<int>(MetricsLayout::Current); ++l)
+    if (header == metrics_header(static_cast<MetricsLayout>(l)))
+      return static_cast<MetricsLayout>(l);
   return std::nullopt;
 }
 

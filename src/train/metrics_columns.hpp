@@ -18,16 +18,20 @@ namespace cdacn::train {
 // A cell: counts are printed as integers, everything else as format_log_number prints it.
 using LogValue = std::variant<std::int64_t, double>;
 
-enum class MetricsLayout {
-  Current,         // every column
-  WithoutActions,  // as runs wrote it before mean_abs_action and saturated_fraction existed
+// The layouts metrics.csv has had, oldest first: each adds columns at the end, and a resumed
+// run goes on writing the layout its file has, so its file stays one table. A new column gets
+// a new value here (Current moves to it) and that value as its `since`.
+enum class MetricsLayout : int {
+  WithoutActions = 0,  // the 11 columns runs wrote before mean_abs_action, saturated_fraction
+  WithActions = 1,     // + mean_abs_action, saturated_fraction
+  Current = WithActions,
 };
 
 struct MetricsColumn {
   std::string_view name;
   std::string_view meaning;  // one line, as docs/training.md describes the column
   LogValue (*value)(const MetricsRow&);
-  bool in_legacy_layout;  // part of MetricsLayout::WithoutActions
+  MetricsLayout since;  // the first layout that has it
 };
 
 // The names other parts read by name (the report, grid status); each is a row of the table.

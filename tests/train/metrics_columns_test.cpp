@@ -67,17 +67,19 @@ TEST(MetricsColumns, LayoutOfAHeader) {
 
 TEST(MetricsColumns, TheTableIsWellFormed) {
   std::set<std::string_view> names;
-  bool legacy_prefix = true;  // the old layout is the table's first columns, so old rows line up
-  bool seen_new = false;
+  // Each layout is a prefix of the table (a column's layout never precedes the one before
+  // it), so an older file's rows line up with the newer header's first columns.
+  int previous = 0;
   for (const MetricsColumn& c : metrics_columns()) {
     EXPECT_FALSE(c.name.empty());
     EXPECT_FALSE(c.meaning.empty()) << c.name;
     EXPECT_TRUE(names.insert(c.name).second) << "duplicate column " << c.name;
     EXPECT_EQ(c.name.find(','), std::string_view::npos) << c.name;
-    if (!c.in_legacy_layout) seen_new = true;
-    if (c.in_legacy_layout && seen_new) legacy_prefix = false;
+    EXPECT_GE(static_cast<int>(c.since), previous) << c.name;
+    EXPECT_LE(static_cast<int>(c.since), static_cast<int>(MetricsLayout::Current)) << c.name;
+    previous = static_cast<int>(c.since);
   }
-  EXPECT_TRUE(legacy_prefix);
+  EXPECT_EQ(previous, static_cast<int>(MetricsLayout::Current));  // the newest layout has a column
   // The names other parts read by name are rows of the table.
   for (std::string_view read : {metrics_column::iteration, metrics_column::avg_reward,
                                 metrics_column::avg_q, metrics_column::saturated_fraction})
