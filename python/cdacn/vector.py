@@ -16,7 +16,7 @@ import json
 import numbers
 
 from . import _envs
-from .env import RENDER_MODES, render_fps, settings_list, spaces_of
+from .env import RENDER_MODES, integer_argument, render_fps, settings_list, spaces_of
 from .spaces import _gymnasium, batch
 
 AUTORESET_MODES = ("next_step", "same_step")

@@ -32,11 +32,14 @@ const std::vector<std::string> kReferenceColours = {"#000000", "#ff7f0e", "#7f7f
 
 // Every string from a folder name reaches gnuplot through one of these two, as data: never as
 // script. (scan_grid already leaves out names with control characters; these hold even so.)
-// A gnuplot single-quoted string: '' stands for a quote inside, backslashes and gnuplot's words
-// are literal there, and a control character (a newline would end the command) becomes '?'.
+// A gnuplot string expression of single-quoted parts: backslashes, backquotes and gnuplot's
+// words are literal there (a double-quoted string would run a `backquoted` command), a quote is
+// the concatenated "'" (gnuplot's doubled '' fails for two quotes in a row), and a control
+// character (a newline would end the command) becomes '?'.
 std::string quote(const std::string& s) {
   std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("''") : std::string(1, is_control(c) ? '?' : c);
+  for (char c : s)
+    q += c == '\'' ? std::string("'.\"'\".'") : std::string(1, is_control(c) ? '?' : c);
   return q + "'";
 }
 

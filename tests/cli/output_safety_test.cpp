@@ -63,7 +63,9 @@ TEST(Force, NeverReplacesAnythingButARegularFile) {
       EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     }
   }
-  if (fs::exists(dir.file("null"))) EXPECT_TRUE(fs::is_character_file(dir.file("null")));
+  if (fs::exists(dir.file("null"))) {
+    EXPECT_TRUE(fs::is_character_file(dir.file("null")));
+  }
   EXPECT_TRUE(fs::is_directory(dir.file("folder")));
   EXPECT_TRUE(fs::is_fifo(dir.file("pipe")));
   EXPECT_TRUE(fs::is_symlink(dir.file("link.gif")));

@@ -117,8 +117,8 @@ TEST(SlurmScript, OneTaskPerRunWithTheRunsResourcesAndOptions) {
 
 TEST(SlurmScript, AGridPathTheDirectivesCannotCarryIsRefused) {
   EXPECT_NO_THROW(grid::require_slurm_path("/shared/me/grid-1/acrobot_v2.x"));
-  for (const std::string bad : {"/tmp/my grid", "/tmp/it's", "/tmp/a\"b", "/tmp/a\\b",
-                                std::string("/tmp/a\tb"), std::string("/tmp/a\nb")}) {
+  for (const std::string& bad : std::vector<std::string>{"/tmp/my grid", "/tmp/it's", "/tmp/a\"b",
+                                                         "/tmp/a\\b", "/tmp/a\tb", "/tmp/a\nb"}) {
     const std::string msg = testing::error_of([&] { grid::require_slurm_path(bad); });
     EXPECT_NE(msg.find("#SBATCH lines cannot carry"), std::string::npos) << bad;
     EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;

@@ -646,7 +646,7 @@ TEST(MakeReport, MissingOrFailingGnuplotIsAnErrorAndWritesNothingBrokenUnderItsN
 
 // Folder names are data, never script (issue 28 item 1): a newline in a group's name once
 // became a gnuplot command. Such names are left out with a note; quotes, backslashes, '|' and
-// gnuplot's own words are drawn and tabled as text.
+// gnuplot's own words are drawn and tabled as text, and backquotes run nothing.
 TEST(MakeReport, NamesAreDataNeverScript) {
   TempDir dir;
   const fs::path grid = dir.path() / "grid";
@@ -657,14 +657,16 @@ TEST(MakeReport, NamesAreDataNeverScript) {
   write(grid / words / "C-DACN-G/seed0/metrics.csv", run);
   write(grid / "g/C-DACN-S/seed0/metrics.csv", run);
   write(grid / "g/ref|x \\/seed0/metrics.csv", run);
+  write(grid / "g/ref`touch PWNED3`/seed0/metrics.csv", run);  // a double-quoted string ran it
   ReportOptions o;
   o.grid = grid;
   o.out = dir.path() / "out";
   const ReportResult r = make_report(o);
-  for (const auto& f : fs::recursive_directory_iterator(dir.path()))
-    EXPECT_EQ(f.path().filename().string().find("PWNED"), std::string::npos) << f.path();
-  EXPECT_FALSE(fs::exists("PWNED"));
-  EXPECT_FALSE(fs::exists("PWNED2"));
+  for (const auto& f : fs::recursive_directory_iterator(dir.path())) {
+    const std::string name = f.path().filename().string();
+    EXPECT_TRUE(name != "PWNED" && name != "PWNED2" && name != "PWNED3") << f.path();
+  }
+  for (const char* made : {"PWNED", "PWNED2", "PWNED3"}) EXPECT_FALSE(fs::exists(made)) << made;
   ASSERT_EQ(r.notes.size(), 2u) << r.notes[0];
   EXPECT_EQ(r.notes[0], "skipping '" + grid.string() +
                             "/acrobot-state\\nsystem \"touch PWNED\"\\n#': its name has a control "
@@ -677,8 +679,8 @@ TEST(MakeReport, NamesAreDataNeverScript) {
   const fs::path png = o.out / (words + "-consolidated.png");
   EXPECT_TRUE(has_png_signature(png)) << png;
   const std::string gp = slurp(o.out / (words + "-consolidated.gp"));
-  EXPECT_NE(gp.find("title 'set output ''x.png''; system ''touch PWNED2'' # q'''' \\: "
-                    "consolidated networks"),
+  EXPECT_NE(gp.find("title 'set output '.\"'\".'x.png'.\"'\".'; system '.\"'\".'touch PWNED2'."
+                    "\"'\".' # q'.\"'\".''.\"'\".' \\: consolidated networks"),
             std::string::npos)
       << gp;
   EXPECT_EQ(gp.rfind("# set output 'x.png'; system 'touch PWNED2' # q'' \\: consolidated", 0), 0u)

@@ -15,11 +15,13 @@ struct ShortRun {
   std::int64_t eval_every = 200;
   std::int64_t eval_steps = 50;
   std::int64_t warmup = 64;
-  std::optional<std::int64_t> batch_size;  // the preset's when unset
+  std::optional<std::int64_t> batch_size = std::nullopt;  // the preset's when unset
   std::int64_t eps_decay = 400;
-  std::optional<std::int64_t> target_period;     // C; applied only where the preset has C > 0
-  std::optional<std::int64_t> random_steps_cap;  // at most this many uniform random steps
-  std::optional<std::int64_t> checkpoint_every;  // the preset's when unset (0: none)
+  std::optional<std::int64_t> target_period =
+      std::nullopt;  // C; applied only where the preset has C > 0
+  std::optional<std::int64_t> random_steps_cap =
+      std::nullopt;  // at most this many uniform random steps
+  std::optional<std::int64_t> checkpoint_every = std::nullopt;  // the preset's when unset (0: none)
 };
 
 inline train::TrainConfig short_run(const ShortRun& s, const std::string& preset = "quick") {
