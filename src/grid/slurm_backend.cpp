@@ -1,6 +1,7 @@
 #include "grid/slurm_backend.hpp"
 
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
 
@@ -33,27 +34,67 @@ bool active(const std::string& state) {
   return kActive.count(state) > 0;
 }
 
-// The user's Slurm jobs, array tasks one by one: job id -> state. Error if squeue fails.
-std::map<std::string, std::string> slurm_jobs() {
-  const auto r = run_program({"squeue", "-h", "-r", "-o", "%i|%T"});
+// The user's Slurm jobs, array tasks one by one, with their comments. Error if squeue fails.
+std::vector<SlurmJob> slurm_jobs() {
+  const auto r = run_program({"squeue", "-h", "-r", "-o", "%i|%T|%k"});
   if (r.timed_out || r.exit_code != 0)
     throw Error("squeue failed: " + first_line(r.err.empty() ? r.out : r.err));
-  return parse_squeue(r.out);
+  return parse_squeue_jobs(r.out);
 }
 
 std::string absolute(const std::string& dir) {
   return fs::absolute(dir).lexically_normal().string();
 }
 
-// The task's state under Slurm, or "" when it has no job or its job has ended.
-std::string job_state(const std::map<std::string, std::string>& record,
-                      const std::map<std::string, std::string>& jobs, const std::string& dir,
-                      std::string* job_id = nullptr) {
-  const auto it = record.find(absolute(dir));
-  if (it == record.end()) return "";
-  if (job_id) *job_id = it->second;
-  const auto s = jobs.find(it->second);
-  return s != jobs.end() && active(s->second) ? s->second : "";
+std::vector<std::string> lines_of_file(const std::string& path) {
+  std::vector<std::string> lines;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) lines.push_back(line);
+  return lines;
+}
+
+// What Slurm knows of a grid's runs: the job record, every job's state, and the active jobs
+// found by their array script (comment) and index, for a task whose record line was lost.
+struct SlurmView {
+  std::map<std::string, std::string> record;  // dir -> job id (GRID/.slurm/jobs)
+  std::map<std::string, std::string> states;  // job id -> state
+  std::map<std::string, std::pair<std::string, std::string>> by_script;  // dir -> (id, state)
+};
+
+SlurmView view_of(const std::string& grid) {
+  SlurmView v;
+  v.record = read_job_record(jobs_file(grid).string());
+  const std::string scripts = absolute(slurm_dir(grid).string()) + "/";
+  std::map<std::string, std::vector<std::string>> runs;  // script -> its runs, in task order
+  for (const SlurmJob& j : slurm_jobs()) {
+    v.states[j.id] = j.state;
+    if (!active(j.state) || j.comment.rfind(scripts, 0) != 0) continue;
+    auto it = runs.find(j.comment);
+    if (it == runs.end())
+      it = runs.emplace(j.comment, lines_of_file(runs_file_of(j.comment))).first;
+    const auto i = array_index(j.id);
+    if (i && *i < it->second.size()) v.by_script[it->second[*i]] = {j.id, j.state};
+  }
+  return v;
+}
+
+// The task's state under Slurm, or "" when it has no job or its job has ended: its recorded
+// job's, else that of an active job of its array script at its index.
+std::string job_state(const SlurmView& v, const std::string& dir, std::string* job_id = nullptr) {
+  const std::string key = absolute(dir);
+  if (const auto it = v.record.find(key); it != v.record.end()) {
+    const auto s = v.states.find(it->second);
+    if (s != v.states.end() && active(s->second)) {
+      if (job_id) *job_id = it->second;
+      return s->second;
+    }
+  }
+  if (const auto it = v.by_script.find(key); it != v.by_script.end()) {
+    if (job_id) *job_id = it->second.first;
+    return it->second.second;
+  }
+  return "";
 }
 
 // Submits one job array over `members` (which share threads and memory); Error with sbatch's
@@ -77,9 +118,13 @@ std::string submit_array(const std::vector<const GridRun*>& members, const std::
   write_file_atomically(
       script, slurm_batch_script(dirs, exe, absolute(script.string()),
                                  absolute(slurm_dir(grid).string()), threads, memory_mb, options));
+  std::string runs;
+  for (const auto& d : dirs) runs += d + "\n";
+  write_file_atomically(runs_file_of(script.string()), runs);
   const auto r = run_program({"sbatch", "--parsable", script.string()});
   if (r.timed_out || r.exit_code != 0) {
     fs::remove(script, ec);  // nothing of a refused submission stays
+    fs::remove(runs_file_of(script.string()), ec);
     for (const auto& f : written) fs::remove(f, ec);
     throw Error("sbatch refused the job: " + first_line(r.err.empty() ? r.out : r.err));
   }
@@ -132,8 +177,7 @@ int SlurmBackend::submit_arrays(const std::vector<GridRun>& runs, const std::str
   if (grid_abs == "/tmp" || grid_abs.rfind("/tmp/", 0) == 0)
     log_ << "cdacn grid: warning: " << grid << " is under /tmp, which the cluster's other "
          << "nodes may not see; use a shared filesystem for a real cluster\n";
-  const auto record = read_job_record(jobs_file(grid).string());
-  const auto jobs = slurm_jobs();
+  const SlurmView view = view_of(grid);
   // One array per (threads, memory): the runs of a grid usually share both.
   std::map<std::pair<int, std::int64_t>, std::vector<const GridRun*>> groups;
   int busy = 0, finished = 0;
@@ -142,7 +186,7 @@ int SlurmBackend::submit_arrays(const std::vector<GridRun>& runs, const std::str
       ++finished;
       continue;
     }
-    if (!job_state(record, jobs, r.dir).empty()) {
+    if (!job_state(view, r.dir).empty()) {
       ++busy;
       continue;
     }
@@ -177,12 +221,11 @@ int SlurmBackend::submit_arrays(const std::vector<GridRun>& runs, const std::str
 std::vector<RunActivity> SlurmBackend::status(const std::string& grid,
                                               const std::vector<std::string>& dirs) {
   std::vector<RunActivity> out(dirs.size());
-  const auto record = read_job_record(jobs_file(grid).string());
-  if (record.empty()) return out;
-  const auto jobs = slurm_jobs();
+  if (!fs::exists(slurm_dir(grid))) return out;  // never submitted: no squeue needed
+  const SlurmView view = view_of(grid);
   for (std::size_t i = 0; i < dirs.size(); ++i) {
     std::string job;
-    const std::string state = job_state(record, jobs, dirs[i], &job);
+    const std::string state = job_state(view, dirs[i], &job);
     if (state.empty()) continue;
     out[i].kind = state == "RUNNING" ? RunActivity::Kind::Running : RunActivity::Kind::Queued;
     out[i].where = "Slurm job " + job;
@@ -192,13 +235,12 @@ std::vector<RunActivity> SlurmBackend::status(const std::string& grid,
 }
 
 int SlurmBackend::cancel(const std::string& grid, const std::vector<std::string>& dirs) {
-  const auto record = read_job_record(jobs_file(grid).string());
-  if (record.empty()) return 0;
-  const auto jobs = slurm_jobs();
+  if (!fs::exists(slurm_dir(grid))) return 0;
+  const SlurmView view = view_of(grid);
   std::vector<std::string> ids{"scancel"};
   for (const auto& dir : dirs) {
     std::string job;
-    if (!job_state(record, jobs, dir, &job).empty()) ids.push_back(job);
+    if (!job_state(view, dir, &job).empty()) ids.push_back(job);
   }
   if (ids.size() == 1) return 0;
   const auto r = run_program(ids);

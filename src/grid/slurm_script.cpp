@@ -94,7 +94,8 @@ std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::
     << "#SBATCH --requeue\n"
     << "#SBATCH --open-mode=append\n"
     << "#SBATCH --signal=B:USR1@" << o.signal_seconds << "\n"
-    << "#SBATCH --output=" << output_dir << "/%A_%a.out\n";
+    << "#SBATCH --output=" << output_dir << "/%A_%a.out\n"
+    << "#SBATCH --comment=" << script << "\n";
   if (!o.partition.empty()) s << "#SBATCH --partition=" << o.partition << "\n";
   if (!o.time.empty()) s << "#SBATCH --time=" << o.time << "\n";
   if (!o.account.empty()) s << "#SBATCH --account=" << o.account << "\n";
@@ -160,5 +161,34 @@ std::map<std::string, std::string> parse_squeue(const std::string& text) {
   }
   return states;
 }
+
+std::vector<SlurmJob> parse_squeue_jobs(const std::string& text) {
+  std::vector<SlurmJob> jobs;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    const auto a = line.find('|');
+    if (a == std::string::npos) continue;
+    const auto b = line.find('|', a + 1);
+    SlurmJob j;
+    j.id = line.substr(0, a);
+    j.state = line.substr(a + 1, b == std::string::npos ? std::string::npos : b - a - 1);
+    if (b != std::string::npos) j.comment = line.substr(b + 1);
+    jobs.push_back(std::move(j));
+  }
+  return jobs;
+}
+
+std::optional<std::size_t> array_index(const std::string& job_id) {
+  const auto u = job_id.rfind('_');
+  if (u == std::string::npos || u + 1 >= job_id.size()) return std::nullopt;
+  std::size_t v = 0;
+  for (std::size_t i = u + 1; i < job_id.size(); ++i) {
+    if (job_id[i] < '0' || job_id[i] > '9' || v > 100'000'000) return std::nullopt;
+    v = v * 10 + static_cast<std::size_t>(job_id[i] - '0');
+  }
+  return v;
+}
+
+std::string runs_file_of(const std::string& script) { return script + ".runs"; }
 
 }  // namespace cdacn::grid

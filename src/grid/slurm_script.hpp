@@ -13,6 +13,7 @@
 // starts the task again later. `grid cancel` (scancel) sends SIGTERM too, and no new job follows.
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,6 +53,19 @@ std::map<std::string, std::string> read_job_record(const std::string& path);  //
 
 // squeue -h -r -o '%i|%T': job id -> state (PENDING, RUNNING, ...), one array task per line.
 std::map<std::string, std::string> parse_squeue(const std::string& text);
+
+// One job of squeue -h -r -o '%i|%T|%k' (id, state, comment). Every array's jobs carry their
+// batch script's path as their comment (#SBATCH --comment), a resubmitted task's too, so a
+// task is found by its script and array index even when its line in GRID/.slurm/jobs was
+// lost (the task's printf after its own sbatch).
+struct SlurmJob {
+  std::string id, state, comment;
+};
+std::vector<SlurmJob> parse_squeue_jobs(const std::string& text);
+// The array index of a task's job id ("17_3" -> 3); nullopt for an id that is not one.
+std::optional<std::size_t> array_index(const std::string& job_id);
+// GRID/.slurm/array-N.sh's runs, one per line in array-N.sh.runs (written with the script).
+std::string runs_file_of(const std::string& script);
 
 // Single-quoted for bash: it'd -> 'it'\''d'.
 std::string shell_quote(const std::string& s);

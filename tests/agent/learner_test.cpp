@@ -516,6 +516,58 @@ TEST(Learner, FusedTwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
   expect_each_adam_took_its_own_loss(Implementation::Fused, 1e-4, 0, 1e-5);
 }
 
+// Several two-Adam updates: each Adam keeps its own moments for the shared torso across steps
+// (one reset or shared between them would pass a one-update test). Adam is written out here
+// (torch's update: bias-corrected m / (sqrt(v-hat) + eps)) and run beside the learner on each
+// loss's own torso gradient; after every update the learner's moments and torso match it.
+TEST(Learner, TwoAdamTorsoMomentsAccumulateSeparatelyOverUpdates) {
+  const double lr_a = 1e-4, lr_c = 1e-3, b1 = 0.9, b2 = 0.999, eps = 1e-8;
+  torch::manual_seed(21);
+  LearnerConfig lc = libtorch_config();
+  lc.torso_update = TorsoUpdate::TwoAdam;
+  lc.actor_lr = lr_a;
+  lc.critic_lr = lr_c;
+  lc.rule = ActorRule::Gradient;
+  Learner learner(state_net(true), lc);
+  std::vector<torch::Tensor> torso;
+  for (const auto& item : learner.online()->named_parameters())
+    if (item.key().rfind("torso.", 0) == 0) torso.push_back(item.value());
+  ASSERT_FALSE(torso.empty());
+  struct Moments {
+    torch::Tensor m, v;
+  };
+  std::vector<Moments> actor(torso.size()), critic(torso.size());
+  for (std::size_t i = 0; i < torso.size(); ++i)
+    actor[i] = critic[i] = {torch::zeros_like(torso[i]), torch::zeros_like(torso[i])};
+  const auto adam = [&](Moments& s, const torch::Tensor& g, double lr, int t) {
+    s.m = b1 * s.m + (1 - b1) * g;
+    s.v = b2 * s.v + (1 - b2) * g * g;
+    const double c1 = 1 - std::pow(b1, t), c2 = 1 - std::pow(b2, t);
+    return lr / c1 * s.m / (s.v.sqrt() / std::sqrt(c2) + eps);
+  };
+  for (int t = 1; t <= 4; ++t) {
+    const auto batch = random_batch(32, 5, 2);
+    const auto terms = learner.compute_terms(batch);
+    const auto ga = torch::autograd::grad({terms.actor_loss}, torso, {}, true);
+    const auto gc = torch::autograd::grad({terms.critic_loss}, torso);
+    std::vector<torch::Tensor> expected;
+    for (std::size_t i = 0; i < torso.size(); ++i)
+      expected.push_back(torso[i].detach() - adam(actor[i], ga[i], lr_a, t) -
+                         adam(critic[i], gc[i], lr_c, t));
+    learner.update(batch);
+    for (std::size_t i = 0; i < torso.size(); ++i) {
+      EXPECT_TRUE(torch::allclose(adam_first_moment(learner.actor_optimizer(), torso[i]),
+                                  actor[i].m, 1e-5, 1e-10))
+          << "update " << t << " actor's moment " << i;
+      EXPECT_TRUE(torch::allclose(adam_first_moment(learner.critic_optimizer(), torso[i]),
+                                  critic[i].m, 1e-5, 1e-10))
+          << "update " << t << " critic's moment " << i;
+      EXPECT_TRUE(torch::allclose(torso[i].detach(), expected[i], 1e-5, 1e-8))
+          << "update " << t << " torso " << i;
+    }
+  }
+}
+
 TEST(Learner, TheCriticHeadNeverReceivesAnActorGradient) {
   for (auto mode : {TorsoUpdate::TwoAdam, TorsoUpdate::Summed}) {
     const auto g = one_update(mode);

@@ -109,7 +109,8 @@ TEST(SlurmScript, OneTaskPerRunWithTheRunsResourcesAndOptions) {
         "#SBATCH --requeue\n", "#SBATCH --signal=B:USR1@120\n", "#SBATCH --partition=gpu\n",
         "#SBATCH --time=4:00:00\n", "#SBATCH --account=lab\n", "#SBATCH --qos=long\n",
         "#SBATCH --exclusive\n", "#SBATCH --output=/g/.slurm/%A_%a.out\n",
-        "  '/g/it'\\''s/seed1'\n", "exe='/bin/cdacn'\n"})
+        "#SBATCH --comment=/g/.slurm/array-0.sh\n", "  '/g/it'\\''s/seed1'\n",
+        "exe='/bin/cdacn'\n"})
     EXPECT_NE(s.find(line), std::string::npos) << line;
   EXPECT_EQ(s.find("--partition", s.find("--qos")), std::string::npos);  // each once
   EXPECT_THROW(grid::slurm_batch_script({}, "/bin/cdacn", "/s", "/o", 1, 1, o), Error);
@@ -150,6 +151,18 @@ TEST(SlurmRecord, TheLastJobOfARunIsItsJob) {
   EXPECT_EQ(q.at("5_0"), "RUNNING");
   EXPECT_EQ(q.at("5_1"), "PENDING");
   EXPECT_EQ(q.size(), 2u);
+  const auto listed =
+      grid::parse_squeue_jobs("5_0|RUNNING|/g/.slurm/array-0.sh\n9|PENDING|(null)\n\n");
+  ASSERT_EQ(listed.size(), 2u);
+  EXPECT_EQ(listed[0].id, "5_0");
+  EXPECT_EQ(listed[0].state, "RUNNING");
+  EXPECT_EQ(listed[0].comment, "/g/.slurm/array-0.sh");
+  EXPECT_EQ(listed[1].comment, "(null)");
+  EXPECT_EQ(grid::array_index("17_3"), 3u);
+  EXPECT_EQ(grid::array_index("17_120"), 120u);
+  for (const char* id : {"17", "17_", "_x", "17_3x", "17_-1"})
+    EXPECT_EQ(grid::array_index(id), std::nullopt) << id;
+  EXPECT_EQ(grid::runs_file_of("/g/.slurm/array-0.sh"), "/g/.slurm/array-0.sh.runs");
 }
 
 // The grid's state-run options shared by the tests: S and G on acrobot from state, one thread.
@@ -327,8 +340,15 @@ TEST_F(SlurmCluster, ASecondArrayRefusedKeepsTheFirstQueuedAndRecorded) {
   }
   EXPECT_FALSE(fs::exists(g + "/bounce-state/C-DACN-S/seed0.toml"));
   EXPECT_NE(status_of(g).find("4 runs:"), std::string::npos) << status_of(g);
+  // A task's record line can be lost (a resubmitted task records its new job with a printf
+  // after its sbatch): status and cancel still find each job by its array script and index.
+  fs::remove(g + "/.slurm/jobs");
+  const std::string found = status_of(g);
+  EXPECT_EQ(found.find("not started"), std::string::npos) << found;
+  EXPECT_NE(found.find("(Slurm job"), std::string::npos) << found;
   const auto cancel = run_process({CDACN_BINARY, "grid", "cancel", g}, t.path());
   EXPECT_EQ(cancel.status, 0) << cancel.err;
+  EXPECT_NE(cancel.err.find("cancelled 4 Slurm job(s)"), std::string::npos) << cancel.err;
   for (int i = 0; i < 600 && !squeue().empty(); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_EQ(squeue(), "");
