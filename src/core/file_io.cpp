@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <fstream>
 
 #include "core/error.hpp"
 
@@ -111,6 +112,14 @@ void sync_directory(const fs::path& dir) {
   const int saved = errno;
   ::close(fd);
   if (rc != 0) throw Error("cannot sync directory '" + d.string() + "': " + system_reason(saved));
+}
+
+std::vector<std::string> nonempty_lines(const std::filesystem::path& path) {
+  std::vector<std::string> lines;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) lines.push_back(line);
+  return lines;
 }
 
 void require_regular_input(const std::filesystem::path& path, const std::string& what) {

@@ -68,6 +68,9 @@ class AppendFile {
 // directory on failure.
 void sync_directory(const std::filesystem::path& dir);
 
+// The non-empty lines of a text file, without their newlines ({} if it cannot be read).
+std::vector<std::string> nonempty_lines(const std::filesystem::path& path);
+
 // An input file that must be a regular file: a FIFO would block its reader forever, a device
 // or socket never end. Error "<what> '<path>' is not a regular file (...)" for anything else
 // that exists there (a symbolic link to a regular file is fine); a missing path is left to the

@@ -46,14 +46,6 @@ std::string absolute(const std::string& dir) {
   return fs::absolute(dir).lexically_normal().string();
 }
 
-std::vector<std::string> lines_of_file(const std::string& path) {
-  std::vector<std::string> lines;
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty()) lines.push_back(line);
-  return lines;
-}
-
 // What Slurm knows of a grid's runs: the job record, every job's state, and the active jobs
 // found by their array script (comment) and index, for a task whose record line was lost.
 struct SlurmView {
@@ -72,7 +64,7 @@ SlurmView view_of(const std::string& grid) {
     if (!active(j.state) || j.comment.rfind(scripts, 0) != 0) continue;
     auto it = runs.find(j.comment);
     if (it == runs.end())
-      it = runs.emplace(j.comment, lines_of_file(runs_file_of(j.comment))).first;
+      it = runs.emplace(j.comment, nonempty_lines(runs_file_of(j.comment))).first;
     const auto i = array_index(j.id);
     if (i && *i < it->second.size()) v.by_script[it->second[*i]] = {j.id, j.state};
   }

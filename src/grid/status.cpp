@@ -14,6 +14,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/file_io.hpp"
 #include "grid/backend.hpp"
 #include "report/grid.hpp"
 #include "train/config_file.hpp"
@@ -31,14 +32,6 @@ struct Progress {
   double rate = 0;      // iterations per second over the last two evaluations
   std::string damaged;  // why metrics.csv cannot be read, if it cannot
 };
-
-std::vector<std::string> csv_lines(const fs::path& path) {
-  std::vector<std::string> lines;
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty()) lines.push_back(line);
-  return lines;
-}
 
 // "iteration,wall_seconds" as two numbers; nullopt for a line that is not (one being written).
 std::optional<std::pair<double, double>> timing_row(const std::string& line) {
@@ -72,7 +65,7 @@ Progress progress_of(const fs::path& dir) {
       p.damaged = e.what();
     }
   }
-  const auto timing = csv_lines(dir / "timing.csv");
+  const auto timing = nonempty_lines(dir / "timing.csv");
   if (timing.size() >= 3) {
     const auto a = timing_row(timing[timing.size() - 2]), b = timing_row(timing.back());
     if (a && b && b->second > a->second) p.rate = (b->first - a->first) / (b->second - a->second);
@@ -185,7 +178,7 @@ std::vector<std::string> recorded_runs(const std::string& grid) {
   if (!fs::exists(path))
     throw Error("'" + grid + "' is not a grid directory (no .grid-runs: run cdacn grid first)");
   std::vector<std::string> runs;
-  for (const auto& line : csv_lines(path)) runs.push_back((fs::path(grid) / line).string());
+  for (const auto& line : nonempty_lines(path)) runs.push_back((fs::path(grid) / line).string());
   return runs;
 }
 

@@ -83,6 +83,7 @@ VariantSummary summarize_variant(const VariantRuns& v, std::vector<std::string>&
     s.reward.push_back(estimate(r_k));
     s.q.push_back(estimate(q_k));
   }
+  s.finals = finals;
   s.final_reward = estimate(finals);
   s.best_reward = estimate(bests);
   s.auc = estimate(aucs);

@@ -18,6 +18,7 @@ struct VariantSummary {
   std::vector<std::string> seeds;         // the seed directories used
   std::vector<std::int64_t> iterations;   // evaluations every seed has, increasing
   std::vector<Estimate> reward, q;        // per iteration, over seeds
+  std::vector<double> finals;             // each seed's avg_reward there, in seed order
   Estimate final_reward;                  // avg_reward at the last common evaluation
   Estimate best_reward;                   // max of avg_reward over the common evaluations
   Estimate auc;                           // area_under_curve over the common evaluations

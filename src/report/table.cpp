@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <string>
 
+#include "report/aggregate_table.hpp"
+
 namespace cdacn::report {
 
 namespace {
@@ -74,6 +76,8 @@ std::string results_markdown(const std::string& grid_label,
       "evaluations; AUC: the mean of average reward per step over the evaluations (area under "
       "the learning curve divided by its length). See docs/report.md.\n\n";
   md += markdown_table(summaries);
+  if (const std::string aggregate = aggregate_markdown(summaries); !aggregate.empty())
+    md += "\n" + aggregate;
   std::string group;
   for (const FigureLink& f : figures) {
     if (f.group != group) {

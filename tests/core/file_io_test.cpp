@@ -139,6 +139,22 @@ TEST(AtomicFile, ALeftoverTemporaryLinkIsNotFollowed) {
   EXPECT_FALSE(fs::exists(temporary_path(target)));
 }
 
+// Whether a forked process's RunLock of `dir` is refused (it exits 3) rather than taken.
+bool another_process_is_refused(const fs::path& dir) {
+  const pid_t child = fork();
+  if (child == 0) {
+    try {
+      RunLock other(dir);
+      _exit(0);
+    } catch (const Error&) {
+      _exit(3);
+    }
+  }
+  int st = 0;
+  waitpid(child, &st, 0);
+  return WIFEXITED(st) && WEXITSTATUS(st) == 3;
+}
+
 TEST(RunLock, OneHolderAtATimeAndTheRefusalNamesIt) {
   TempDir dir;
   EXPECT_FALSE(RunLock::holder(dir.path()).has_value());  // no lock file yet
@@ -150,18 +166,7 @@ TEST(RunLock, OneHolderAtATimeAndTheRefusalNamesIt) {
               std::string::npos)
         << msg;
     // Another process is refused too, and the lock is not taken by testing it.
-    const pid_t child = fork();
-    if (child == 0) {
-      try {
-        RunLock other(dir.path());
-        _exit(0);
-      } catch (const Error&) {
-        _exit(3);
-      }
-    }
-    int st = 0;
-    waitpid(child, &st, 0);
-    EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 3);
+    EXPECT_TRUE(another_process_is_refused(dir.path()));
     EXPECT_EQ(RunLock::holder(dir.path()), ::getpid());
   }
   EXPECT_FALSE(RunLock::holder(dir.path()).has_value());  // released with its holder
@@ -194,18 +199,7 @@ TEST(RunLock, DeletingTheLockFileLetsNoSecondWriterIn) {
   const std::string msg = error_of([&] { RunLock second(dir.path()); });
   EXPECT_NE(msg.find("is in use by another cdacn process"), std::string::npos) << msg;
   EXPECT_EQ(RunLock::holder(dir.path()), 0);  // held; its pid is no longer recorded
-  const pid_t child = fork();
-  if (child == 0) {
-    try {
-      RunLock other(dir.path());
-      _exit(0);
-    } catch (const Error&) {
-      _exit(3);
-    }
-  }
-  int st = 0;
-  waitpid(child, &st, 0);
-  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 3);
+  EXPECT_TRUE(another_process_is_refused(dir.path()));
   EXPECT_FALSE(fs::exists(dir.path() / RunLock::kFileName));  // the refused wrote nothing
 }
 

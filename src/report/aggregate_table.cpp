@@ -1,0 +1,145 @@
+#include "report/aggregate_table.hpp"
+
+#include <cstdio>
+#include <map>
+#include <optional>
+
+#include "report/aggregate.hpp"
+
+namespace cdacn::report {
+
+namespace {
+
+std::string fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  std::string s = buf;
+  if (s.find_first_not_of("-0.") == std::string::npos && s[0] == '-') s.erase(0, 1);  // no "-0"
+  return s;
+}
+
+std::string cell(const Interval& i, int digits) {
+  return fixed(i.point, digits) + " [" + fixed(i.lower, digits) + ", " + fixed(i.upper, digits) +
+         "]";
+}
+
+// The thesis variants by name, and per group each variant's final scores.
+struct Scores {
+  std::vector<std::string> groups, variants;                             // in the summaries' order
+  std::map<std::string, std::map<std::string, std::vector<double>>> by;  // group -> name -> runs
+  std::map<std::string, const VariantSummary*> any;  // name -> one of its summaries
+};
+
+Scores scores_of(const std::vector<VariantSummary>& summaries) {
+  Scores s;
+  for (const VariantSummary& v : summaries) {
+    if (!v.variant || v.variant->algorithm != agent::Algorithm::Thesis) continue;
+    if (!s.by.count(v.group)) s.groups.push_back(v.group);
+    if (!s.any.count(v.name)) {
+      s.variants.push_back(v.name);
+      s.any[v.name] = &v;
+    }
+    s.by[v.group][v.name] = v.finals;
+  }
+  return s;
+}
+
+// Every variant's runs of `group` normalised together, by name.
+std::map<std::string, std::vector<double>> normalised(const Scores& s, const std::string& group) {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> runs;
+  for (const auto& [name, finals] : s.by.at(group)) {
+    names.push_back(name);
+    runs.push_back(finals);
+  }
+  const auto n = min_max_normalized(runs);
+  std::map<std::string, std::vector<double>> out;
+  for (std::size_t i = 0; i < names.size(); ++i) out[names[i]] = n[i];
+  return out;
+}
+
+std::string iqm_rows(const Scores& s, std::uint64_t seed) {
+  std::string t = "| variant |";
+  for (const auto& g : s.groups) t += " " + g + " |";
+  t += " all groups (normalised) |\n|---|";
+  for (std::size_t i = 0; i <= s.groups.size(); ++i) t += "---:|";
+  t += "\n";
+  std::map<std::string, std::map<std::string, std::vector<double>>> norm;  // group -> name
+  for (const auto& g : s.groups) norm[g] = normalised(s, g);
+  for (const auto& name : s.variants) {
+    t += "| " + name + " |";
+    TaskScores all;
+    for (const auto& g : s.groups) {
+      const auto it = s.by.at(g).find(name);
+      if (it == s.by.at(g).end()) {
+        t += " - |";
+        continue;
+      }
+      t += " " + cell(iqm_interval({it->second}, seed), 4) + " (" +
+           std::to_string(it->second.size()) + ") |";
+      all.push_back(norm[g].at(name));
+    }
+    t += " " + cell(iqm_interval(all, seed), 3) + " |\n";
+  }
+  return t;
+}
+
+std::string improvement_rows(const Scores& s, std::uint64_t seed) {
+  std::string t;
+  for (const auto& name : s.variants) {
+    const agent::Variant& v = *s.any.at(name)->variant;
+    if (!v.consolidated || v.summed) continue;
+    agent::Variant separate = v;
+    separate.consolidated = false;
+    const std::string other = separate.to_string();
+    TaskScores x, y;
+    std::string row = "| " + agent::to_string(v.rule) + " (" + name + " > " + other + ") |";
+    for (const auto& g : s.groups) {
+      const auto& runs = s.by.at(g);
+      if (!runs.count(name) || !runs.count(other)) {
+        row += " - |";
+        continue;
+      }
+      row += " " + cell(improvement_interval({runs.at(name)}, {runs.at(other)}, seed), 2) + " |";
+      x.push_back(runs.at(name));
+      y.push_back(runs.at(other));
+    }
+    if (x.empty()) continue;
+    t += row + " " + cell(improvement_interval(x, y, seed), 2) + " |\n";
+  }
+  if (t.empty()) return "";
+  std::string head = "| rule |";
+  for (const auto& g : s.groups) head += " " + g + " |";
+  head += " all groups |\n|---|";
+  for (std::size_t i = 0; i <= s.groups.size(); ++i) head += "---:|";
+  return head + "\n" + t;
+}
+
+}  // namespace
+
+std::string aggregate_markdown(const std::vector<VariantSummary>& summaries, std::uint64_t seed) {
+  const Scores s = scores_of(summaries);
+  if (s.variants.empty()) return "";
+  std::string md =
+      "## Aggregate statistics\n\n"
+      "Interquartile mean (IQM) of the final average reward per step over a variant's seeds "
+      "(the number of seeds in parentheses), with its 95% stratified-bootstrap interval in "
+      "brackets (" +
+      std::to_string(kBootstrapReps) + " resamples, seed " + std::to_string(seed) +
+      "; Agarwal et al. 2021). \"all groups\": each group's scores min-max normalised over "
+      "every thesis variant's runs there, runs resampled within each group. See "
+      "docs/report.md.\n\n" +
+      iqm_rows(s, seed);
+  const std::string poi = improvement_rows(s, seed);
+  if (!poi.empty())
+    md +=
+        "\nProbability of improvement of consolidated over separate networks per rule, "
+        "P(C-DACN > DACN): the share of seed pairs where the consolidated run's final score is "
+        "higher (ties count half), averaged over the groups where both ran, with its 95% "
+        "stratified-bootstrap interval. Above 0.5 favours consolidation; an interval that "
+        "holds 0.5 does not tell the two apart.\n\n" +
+        poi;
+  return md;
+}
+
+}  // namespace cdacn::report
