@@ -125,9 +125,8 @@ std::vector<std::string> nonempty_lines(const std::filesystem::path& path) {
 void require_regular_input(const std::filesystem::path& path, const std::string& what) {
   std::error_code ec;
   const auto st = std::filesystem::status(path, ec);
-  if (ec || std::filesystem::is_regular_file(st))
-    return;  // missing or unreadable: the caller's
-             // own open says so
+  // Missing or unreadable: the caller's own open says so.
+  if (ec || std::filesystem::is_regular_file(st)) return;
   const char* kind = std::filesystem::is_directory(st) ? "a directory"
                      : std::filesystem::is_fifo(st)    ? "a FIFO, which would block its reader"
                      : std::filesystem::is_socket(st)  ? "a socket"

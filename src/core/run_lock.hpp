@@ -4,10 +4,10 @@
 // writer (another `train --resume`, a grid started twice, a grid's orphaned child) is refused
 // with the pid of the holder. The lock is flock(2) on the directory: the kernel drops it when
 // the holder exits however it exits (kill -9 included), so nothing stale ever blocks anyone,
-// and since a directory cannot be deleted while it holds the run, no user action short of
-// removing the run lets a second writer in. (Locking a file inside it did not hold: deleting
-// the file let a second process lock a new file of the same name.) RUN/.lock only records the
-// holder's pid, for the messages; it is not the lock.
+// and no user action short of moving or deleting the run directory itself (which takes the
+// run's files with it) lets a second writer in. (Locking a file inside it did not hold:
+// deleting the file let a second process lock a new file of the same name.) RUN/.lock only records
+// the holder's pid, for the messages; it is not the lock.
 #include <sys/types.h>
 
 #include <filesystem>
