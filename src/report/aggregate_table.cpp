@@ -115,7 +115,105 @@ std::string improvement_rows(const Scores& s, std::uint64_t seed) {
   return head + "\n" + t;
 }
 
+// A label as one whitespace-free data field (gnuplot splits data lines at blanks).
+std::string data_label(const std::string& s) {
+  std::string out;
+  for (char c : s)
+    out += (c == ' ' || c == '\t' || c == '"' || static_cast<unsigned char>(c) < 0x20) ? '_' : c;
+  return out;
+}
+
+// Each variant's IQM over all groups (normalised), in the summaries' order.
+std::vector<std::pair<std::string, Interval>> all_groups_iqm(const Scores& s, std::uint64_t seed) {
+  std::map<std::string, std::map<std::string, std::vector<double>>> norm;
+  for (const auto& g : s.groups) norm[g] = normalised(s, g);
+  std::vector<std::pair<std::string, Interval>> out;
+  for (const auto& name : s.variants) {
+    TaskScores all;
+    for (const auto& g : s.groups)
+      if (norm[g].count(name)) all.push_back(norm[g].at(name));
+    out.emplace_back(name, iqm_interval(all, seed));
+  }
+  return out;
+}
+
+// Each rule's P(C-DACN > DACN) over the groups where both ran.
+std::vector<std::pair<std::string, Interval>> all_groups_improvement(const Scores& s,
+                                                                     std::uint64_t seed) {
+  std::vector<std::pair<std::string, Interval>> out;
+  for (const auto& name : s.variants) {
+    const agent::Variant& v = *s.any.at(name)->variant;
+    if (!v.consolidated || v.summed) continue;
+    agent::Variant separate = v;
+    separate.consolidated = false;
+    TaskScores x, y;
+    for (const auto& g : s.groups) {
+      const auto& runs = s.by.at(g);
+      if (!runs.count(name) || !runs.count(separate.to_string())) continue;
+      x.push_back(runs.at(name));
+      y.push_back(runs.at(separate.to_string()));
+    }
+    if (!x.empty()) out.emplace_back(agent::to_string(v.rule), improvement_interval(x, y, seed));
+  }
+  return out;
+}
+
 }  // namespace
+
+bool has_improvement_rows(const std::vector<VariantSummary>& summaries) {
+  return !all_groups_improvement(scores_of(summaries), kBootstrapSeed).empty();
+}
+
+std::string aggregate_data_file() { return "data/aggregate.dat"; }
+
+std::string aggregate_data_text(const std::vector<VariantSummary>& summaries, std::uint64_t seed) {
+  const Scores s = scores_of(summaries);
+  if (s.variants.empty()) return "";
+  const auto line = [](const std::pair<std::string, Interval>& r) {
+    return data_label(r.first) + " " + fixed(r.second.point, 6) + " " + fixed(r.second.lower, 6) +
+           " " + fixed(r.second.upper, 6) + "\n";
+  };
+  std::string t =
+      "# cdacn report: aggregate statistics over all groups (docs/report.md)\n"
+      "# block 0: variant iqm lower upper (final scores min-max normalised per group)\n";
+  for (const auto& r : all_groups_iqm(s, seed)) t += line(r);
+  const auto poi = all_groups_improvement(s, seed);
+  if (!poi.empty()) {
+    t += "\n\n# block 1: rule P(C-DACN > DACN) lower upper\n";
+    for (const auto& r : poi) t += line(r);
+  }
+  return t;
+}
+
+std::string aggregate_gnuplot_script(bool with_improvement) {
+  std::string g =
+      "# cdacn report: aggregate statistics over all groups (docs/report.md)\n"
+      "# Draw again from this folder: gnuplot aggregate.gp\n"
+      "if (strstrt(GPVAL_TERMINALS, ' pngcairo ') > 0) {\n"
+      "  set terminal pngcairo size 1650,600 font 'sans,11' noenhanced\n"
+      "} else {\n"
+      "  set terminal png truecolor size 1650,600 noenhanced\n"
+      "}\n"
+      "set output 'aggregate.png'\n"
+      "set multiplot layout 1,2 title 'Aggregate statistics over all groups: points, and 95% "
+      "stratified-bootstrap intervals' font ',13'\n"
+      "set grid xtics\n"
+      "set border 3\n"
+      "set tics nomirror\n"
+      "set offsets 0, 0, 0.5, 0.5\n"
+      "set title 'IQM of the final average reward per step (min-max normalised per group)'\n"
+      "set xrange [-0.05:1.05]\n"
+      "plot 'data/aggregate.dat' index 0 using 2:0:3:4:ytic(1) with xerrorbars pt 7 ps 1.3 "
+      "lc rgb '#1f77b4' notitle\n";
+  if (with_improvement)
+    g += "set title 'P(C-DACN > DACN) per rule: above 0.5 favours consolidation'\n"
+         "set xrange [-0.05:1.05]\n"
+         "set arrow 1 from 0.5, graph 0 to 0.5, graph 1 nohead dt 2 lc rgb '#7f7f7f'\n"
+         "plot 'data/aggregate.dat' index 1 using 2:0:3:4:ytic(1) with xerrorbars pt 7 ps 1.3 "
+         "lc rgb '#d62728' notitle\n";
+  g += "unset multiplot\nunset output\n";
+  return g;
+}
 
 std::string aggregate_markdown(const std::vector<VariantSummary>& summaries, std::uint64_t seed) {
   const Scores s = scores_of(summaries);

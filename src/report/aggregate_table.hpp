@@ -17,4 +17,15 @@ inline constexpr std::uint64_t kBootstrapSeed = 0;
 std::string aggregate_markdown(const std::vector<VariantSummary>& summaries,
                                std::uint64_t seed = kBootstrapSeed);
 
+// The figure of the "all groups" columns (report/aggregate.png): IQM per variant and
+// P(C-DACN > DACN) per rule, each point with its interval. Its data file (relative to the
+// report folder) holds one block per panel; the text is "" when no thesis variant ran.
+inline constexpr const char* kAggregateStem = "aggregate";
+std::string aggregate_data_text(const std::vector<VariantSummary>& summaries,
+                                std::uint64_t seed = kBootstrapSeed);
+std::string aggregate_data_file();  // data/aggregate.dat
+// The gnuplot script drawing it; `with_improvement`: the data has the second block.
+std::string aggregate_gnuplot_script(bool with_improvement);
+bool has_improvement_rows(const std::vector<VariantSummary>& summaries);
+
 }  // namespace cdacn::report

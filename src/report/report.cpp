@@ -2,6 +2,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "report/aggregate_table.hpp"
 #include "report/grid.hpp"
 #include "report/plot.hpp"
 #include "report/summary.hpp"
@@ -40,6 +41,12 @@ ReportResult make_report(const ReportOptions& o) {
   for (const auto& f : figures) planned.push_back(r.out / (f.stem + ".png"));
   for (const auto& f : figures) planned.push_back(r.out / (f.stem + ".gp"));
   for (const auto& s : summaries) planned.push_back(r.out / data_file(s));
+  const std::string aggregate_data = aggregate_data_text(summaries);
+  const fs::path aggregate_png = r.out / (std::string(kAggregateStem) + ".png");
+  const fs::path aggregate_gp = r.out / (std::string(kAggregateStem) + ".gp");
+  if (!aggregate_data.empty())
+    for (const fs::path& p : {aggregate_png, aggregate_gp, r.out / aggregate_data_file()})
+      planned.push_back(p);
   std::error_code ec;
   if (!o.force)
     for (const fs::path& p : planned)
@@ -50,11 +57,9 @@ ReportResult make_report(const ReportOptions& o) {
     write_text(r.out / data_file(s), data_text(s));
     r.files.push_back(r.out / data_file(s));
   }
-  std::vector<FigureLink> links;
-  for (const auto& f : figures) {
-    const fs::path script = r.out / (f.stem + ".gp");
-    const fs::path png = r.out / (f.stem + ".png");
-    write_text(script, gnuplot_script(f));
+  // Writes a figure's script, runs gnuplot on it and checks its PNG.
+  const auto draw = [&](const fs::path& script, const fs::path& png, const std::string& text) {
+    write_text(script, text);
     r.files.push_back(script);
     fs::remove(png, ec);  // so a stale PNG cannot pass for a new one
     try {
@@ -66,10 +71,22 @@ ReportResult make_report(const ReportOptions& o) {
     if (!fs::exists(png, ec) || fs::file_size(png, ec) == 0)
       throw Error("gnuplot ran on '" + script.string() + "' but wrote no '" + png.string() + "'");
     r.files.push_back(png);
-    links.push_back({f.group, f.title, png.filename().string()});
     ++r.figures;
+  };
+  std::vector<FigureLink> links;
+  for (const auto& f : figures) {
+    const fs::path png = r.out / (f.stem + ".png");
+    draw(r.out / (f.stem + ".gp"), png, gnuplot_script(f));
+    links.push_back({f.group, f.title, png.filename().string()});
   }
-  r.markdown = results_markdown(o.grid.string(), summaries, links);
+  std::string aggregate_link;
+  if (!aggregate_data.empty()) {
+    write_text(r.out / aggregate_data_file(), aggregate_data);
+    r.files.push_back(r.out / aggregate_data_file());
+    draw(aggregate_gp, aggregate_png, aggregate_gnuplot_script(has_improvement_rows(summaries)));
+    aggregate_link = aggregate_png.filename().string();
+  }
+  r.markdown = results_markdown(o.grid.string(), summaries, links, aggregate_link);
   write_text(r.out / "results.md", r.markdown);
   r.files.push_back(r.out / "results.md");
   return r;

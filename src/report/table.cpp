@@ -66,7 +66,8 @@ std::string markdown_table(const std::vector<VariantSummary>& summaries) {
 
 std::string results_markdown(const std::string& grid_label,
                              const std::vector<VariantSummary>& summaries,
-                             const std::vector<FigureLink>& figures) {
+                             const std::vector<FigureLink>& figures,
+                             const std::string& aggregate_png) {
   std::string md = "# Results: " + grid_label + "\n\n";
   md +=
       "Each cell is the mean over seeds ± the half-width of its 95% confidence interval "
@@ -76,8 +77,11 @@ std::string results_markdown(const std::string& grid_label,
       "evaluations; AUC: the mean of average reward per step over the evaluations (area under "
       "the learning curve divided by its length). See docs/report.md.\n\n";
   md += markdown_table(summaries);
-  if (const std::string aggregate = aggregate_markdown(summaries); !aggregate.empty())
+  if (const std::string aggregate = aggregate_markdown(summaries); !aggregate.empty()) {
     md += "\n" + aggregate;
+    if (!aggregate_png.empty())
+      md += "\n![aggregate statistics over all groups](" + md_link_target(aggregate_png) + ")\n";
+  }
   std::string group;
   for (const FigureLink& f : figures) {
     if (f.group != group) {

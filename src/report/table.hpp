@@ -19,8 +19,10 @@ std::string markdown_table(const std::vector<VariantSummary>& summaries);
 struct FigureLink {
   std::string group, caption, png;
 };
+// `aggregate_png`: the aggregate statistics' figure, shown after their section ("" for none).
 std::string results_markdown(const std::string& grid_label,
                              const std::vector<VariantSummary>& summaries,
-                             const std::vector<FigureLink>& figures);
+                             const std::vector<FigureLink>& figures,
+                             const std::string& aggregate_png = "");
 
 }  // namespace cdacn::report

@@ -560,20 +560,31 @@ TEST(MakeReport, WritesPngsScriptsDataAndTableAndRefusesToOverwrite) {
   const ReportResult r = make_report(o);
   const fs::path out = grid / "report";
   EXPECT_EQ(r.out, out);
-  EXPECT_EQ(r.figures, 2u);
-  for (const char* png : {"g-consolidated.png", "g-separate.png"}) {
+  EXPECT_EQ(r.figures, 3u);  // consolidated, separate, and the aggregate statistics
+  for (const char* png : {"g-consolidated.png", "g-separate.png", "aggregate.png"}) {
     EXPECT_TRUE(has_png_signature(out / png)) << png;
     EXPECT_GT(fs::file_size(out / png), 10000u) << png;  // a drawn figure, not an empty canvas
   }
-  for (const char* f : {"g-consolidated.gp", "g-separate.gp", "data/g/C-DACN-S.dat",
-                        "data/g/DACN-G.dat", "data/g/DDPG.dat"})
+  for (const char* f :
+       {"g-consolidated.gp", "g-separate.gp", "data/g/C-DACN-S.dat", "data/g/DACN-G.dat",
+        "data/g/DDPG.dat", "aggregate.gp", "data/aggregate.dat"})
     EXPECT_TRUE(fs::is_regular_file(out / f)) << f;
   EXPECT_EQ(slurp(out / "results.md"), r.markdown);
   EXPECT_EQ(r.markdown.rfind("# Results: " + grid.string() + "\n", 0), 0u) << r.markdown;
   EXPECT_NE(r.markdown.find("| g | C-DACN-S | 2 | 20 | 0.4000 ± 1.2706 |"), std::string::npos);
   EXPECT_NE(r.markdown.find("![g: consolidated networks (C-DACN)](g-consolidated.png)"),
             std::string::npos);
-  EXPECT_EQ(r.files.size(), 8u);
+  EXPECT_NE(r.markdown.find("## Aggregate statistics"), std::string::npos);
+  EXPECT_NE(r.markdown.find("![aggregate statistics over all groups](aggregate.png)"),
+            std::string::npos);
+  // Its data: the two thesis variants' IQM over all groups, one block (no C-DACN/DACN pair of
+  // one rule here, so no P(improvement) block). Finals 0.3, 0.5 (C-DACN-S) and 0.05 (DACN-G)
+  // normalised by [0.05, 0.5]: 5/9, 1 and 0; the mean of two is 7/9, resamples 5/9 to 1.
+  const std::string agg = slurp(out / "data/aggregate.dat");
+  EXPECT_NE(agg.find("\nC-DACN-S 0.777778 0.555556 1.000000\n"), std::string::npos) << agg;
+  EXPECT_NE(agg.find("\nDACN-G 0.000000 0.000000 0.000000\n"), std::string::npos) << agg;
+  EXPECT_EQ(agg.find("block 1"), std::string::npos) << agg;
+  EXPECT_EQ(r.files.size(), 11u);
   for (const auto& f : fs::recursive_directory_iterator(out))
     EXPECT_NE(f.path().extension(), ".tmp") << f.path();
   EXPECT_TRUE(r.notes.empty()) << r.notes.front();
@@ -639,7 +650,7 @@ TEST(MakeReport, MissingOrFailingGnuplotIsAnErrorAndWritesNothingBrokenUnderItsN
   // What a successful gnuplot says (warnings) becomes a note. It runs in the output folder.
   write(fake, "#!/bin/sh\necho 'warning: skipped' >&2\nprintf x > \"${1%.gp}.png\"\n");
   const ReportResult r = make_report(o);
-  ASSERT_EQ(r.notes.size(), 2u);
+  ASSERT_EQ(r.notes.size(), 3u);  // one per figure: consolidated, separate, aggregate
   EXPECT_NE(r.notes[0].find("g-consolidated.gp': warning: skipped"), std::string::npos)
       << r.notes[0];
 }
@@ -675,7 +686,8 @@ TEST(MakeReport, NamesAreDataNeverScript) {
       << r.notes[1];
   for (const auto& n : r.notes) EXPECT_EQ(n.find_first_of("\n\r"), std::string::npos) << n;
   // The group of gnuplot words is drawn: its title is one quoted string in the script.
-  EXPECT_EQ(r.figures, 2u);  // words' consolidated; g's consolidated, with ref|x as a reference
+  // words' consolidated; g's consolidated, with ref|x as a reference; the aggregate statistics
+  EXPECT_EQ(r.figures, 3u);
   const fs::path png = o.out / (words + "-consolidated.png");
   EXPECT_TRUE(has_png_signature(png)) << png;
   const std::string gp = slurp(o.out / (words + "-consolidated.gp"));
@@ -753,7 +765,7 @@ TEST(ReportCli, BadGridExitsTwoGoodGridWritesFilesAndOverwriteIsRefused) {
                        "': metrics.csv has no rows yet"),
             std::string::npos)
       << r.err;
-  EXPECT_NE(r.err.find("wrote 2 figure(s) and results.md to " + out.string()), std::string::npos);
+  EXPECT_NE(r.err.find("wrote 3 figure(s) and results.md to " + out.string()), std::string::npos);
   EXPECT_TRUE(has_png_signature(out / "g-consolidated.png"));
   EXPECT_TRUE(has_png_signature(out / "g-separate.png"));
 
