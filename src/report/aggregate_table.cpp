@@ -58,63 +58,6 @@ std::map<std::string, std::vector<double>> normalised(const Scores& s, const std
   return out;
 }
 
-std::string iqm_rows(const Scores& s, std::uint64_t seed) {
-  std::string t = "| variant |";
-  for (const auto& g : s.groups) t += " " + g + " |";
-  t += " all groups (normalised) |\n|---|";
-  for (std::size_t i = 0; i <= s.groups.size(); ++i) t += "---:|";
-  t += "\n";
-  std::map<std::string, std::map<std::string, std::vector<double>>> norm;  // group -> name
-  for (const auto& g : s.groups) norm[g] = normalised(s, g);
-  for (const auto& name : s.variants) {
-    t += "| " + name + " |";
-    TaskScores all;
-    for (const auto& g : s.groups) {
-      const auto it = s.by.at(g).find(name);
-      if (it == s.by.at(g).end()) {
-        t += " - |";
-        continue;
-      }
-      t += " " + cell(iqm_interval({it->second}, seed), 4) + " (" +
-           std::to_string(it->second.size()) + ") |";
-      all.push_back(norm[g].at(name));
-    }
-    t += " " + cell(iqm_interval(all, seed), 3) + " |\n";
-  }
-  return t;
-}
-
-std::string improvement_rows(const Scores& s, std::uint64_t seed) {
-  std::string t;
-  for (const auto& name : s.variants) {
-    const agent::Variant& v = *s.any.at(name)->variant;
-    if (!v.consolidated || v.summed) continue;
-    agent::Variant separate = v;
-    separate.consolidated = false;
-    const std::string other = separate.to_string();
-    TaskScores x, y;
-    std::string row = "| " + agent::to_string(v.rule) + " (" + name + " > " + other + ") |";
-    for (const auto& g : s.groups) {
-      const auto& runs = s.by.at(g);
-      if (!runs.count(name) || !runs.count(other)) {
-        row += " - |";
-        continue;
-      }
-      row += " " + cell(improvement_interval({runs.at(name)}, {runs.at(other)}, seed), 2) + " |";
-      x.push_back(runs.at(name));
-      y.push_back(runs.at(other));
-    }
-    if (x.empty()) continue;
-    t += row + " " + cell(improvement_interval(x, y, seed), 2) + " |\n";
-  }
-  if (t.empty()) return "";
-  std::string head = "| rule |";
-  for (const auto& g : s.groups) head += " " + g + " |";
-  head += " all groups |\n|---|";
-  for (std::size_t i = 0; i <= s.groups.size(); ++i) head += "---:|";
-  return head + "\n" + t;
-}
-
 // A label as one whitespace-free data field (gnuplot splits data lines at blanks).
 std::string data_label(const std::string& s) {
   std::string out;
@@ -138,24 +81,74 @@ std::vector<std::pair<std::string, Interval>> all_groups_iqm(const Scores& s, st
 }
 
 // Each rule's P(C-DACN > DACN) over the groups where both ran.
-std::vector<std::pair<std::string, Interval>> all_groups_improvement(const Scores& s,
-                                                                     std::uint64_t seed) {
-  std::vector<std::pair<std::string, Interval>> out;
+struct Improvement {
+  std::string rule, consolidated, separate;
+  Interval all;
+};
+
+std::vector<Improvement> all_groups_improvement(const Scores& s, std::uint64_t seed) {
+  std::vector<Improvement> out;
   for (const auto& name : s.variants) {
     const agent::Variant& v = *s.any.at(name)->variant;
     if (!v.consolidated || v.summed) continue;
     agent::Variant separate = v;
     separate.consolidated = false;
+    const std::string other = separate.to_string();
     TaskScores x, y;
     for (const auto& g : s.groups) {
       const auto& runs = s.by.at(g);
-      if (!runs.count(name) || !runs.count(separate.to_string())) continue;
+      if (!runs.count(name) || !runs.count(other)) continue;
       x.push_back(runs.at(name));
-      y.push_back(runs.at(separate.to_string()));
+      y.push_back(runs.at(other));
     }
-    if (!x.empty()) out.emplace_back(agent::to_string(v.rule), improvement_interval(x, y, seed));
+    if (!x.empty())
+      out.push_back({agent::to_string(v.rule), name, other, improvement_interval(x, y, seed)});
   }
   return out;
+}
+
+std::string iqm_rows(const Scores& s, std::uint64_t seed) {
+  std::string t = "| variant |";
+  for (const auto& g : s.groups) t += " " + g + " |";
+  t += " all groups (normalised) |\n|---|";
+  for (std::size_t i = 0; i <= s.groups.size(); ++i) t += "---:|";
+  t += "\n";
+  for (const auto& [name, all] : all_groups_iqm(s, seed)) {
+    t += "| " + name + " |";
+    for (const auto& g : s.groups) {
+      const auto it = s.by.at(g).find(name);
+      t += it == s.by.at(g).end() ? std::string(" - |")
+                                  : " " + cell(iqm_interval({it->second}, seed), 4) + " (" +
+                                        std::to_string(it->second.size()) + ") |";
+    }
+    t += " " + cell(all, 3) + " |\n";
+  }
+  return t;
+}
+
+std::string improvement_rows(const Scores& s, std::uint64_t seed) {
+  const std::vector<Improvement> rows = all_groups_improvement(s, seed);
+  if (rows.empty()) return "";
+  std::string t = "| rule |";
+  for (const auto& g : s.groups) t += " " + g + " |";
+  t += " all groups |\n|---|";
+  for (std::size_t i = 0; i <= s.groups.size(); ++i) t += "---:|";
+  t += "\n";
+  for (const Improvement& r : rows) {
+    t += "| " + r.rule + " (" + r.consolidated + " > " + r.separate + ") |";
+    for (const auto& g : s.groups) {
+      const auto& runs = s.by.at(g);
+      t += !runs.count(r.consolidated) || !runs.count(r.separate)
+               ? std::string(" - |")
+               : " " +
+                     cell(improvement_interval({runs.at(r.consolidated)}, {runs.at(r.separate)},
+                                               seed),
+                          2) +
+                     " |";
+    }
+    t += " " + cell(r.all, 2) + " |\n";
+  }
+  return t;
 }
 
 }  // namespace
@@ -180,7 +173,7 @@ std::string aggregate_data_text(const std::vector<VariantSummary>& summaries, st
   const auto poi = all_groups_improvement(s, seed);
   if (!poi.empty()) {
     t += "\n\n# block 1: rule P(C-DACN > DACN) lower upper\n";
-    for (const auto& r : poi) t += line(r);
+    for (const auto& r : poi) t += line({r.rule, r.all});
   }
   return t;
 }
