@@ -288,7 +288,10 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
     throw Error("grid '" + dir.string() + "' has no runs with results (expected " +
                 (seed_dirs == 0 ? std::string("<group>/<variant>/seed<K>/metrics.csv")
                                 : std::string("rows in some seed<K>/metrics.csv")) +
-                ")");
+                ")" +
+                (grid.notes.empty() ? std::string()
+                                    : "; " + std::to_string(grid.notes.size()) +
+                                          " left out, the first: " + grid.notes.front()));
   return grid;
 }
 

@@ -360,7 +360,14 @@ TEST(ScanGrid, BadGridsAreErrors) {
   fs::create_directories(g / "empty/acrobot-state/C-DACN-G");
   expect_error([&] { scan_grid(g / "empty"); }, {"has no runs", "seed<K>/metrics.csv"});
   write(g / "unstarted/acrobot-state/C-DACN-G/seed0/metrics.csv", "iteration,avg_reward,avg_q\n");
-  expect_error([&] { scan_grid(g / "unstarted"); }, {"has no runs", "rows"});
+  expect_error([&] { scan_grid(g / "unstarted"); },
+               {"has no runs", "rows", "; 2 left out, the first: skipping '",
+                "metrics.csv has no rows yet"});
+  // A grid whose only group cannot be shown says why it found nothing (one line).
+  write(g / "hidden/a\nb/C-DACN-G/seed0/metrics.csv", "iteration,avg_reward,avg_q\n0,1,1\n");
+  expect_error(
+      [&] { scan_grid(g / "hidden"); },
+      {"has no runs", "1 left out, the first: skipping '", "a\\nb': its name has a control"});
   write(g / "bad/acrobot-state/C-DACN-G/seed0/metrics.csv", "iteration,avg_reward,avg_q\n1,2\n");
   expect_error([&] { scan_grid(g / "bad"); }, {"seed0/metrics.csv", "line 2", "2 fields"});
   write(g / "nan/acrobot-state/C-DACN-G/seed1/metrics.csv",
