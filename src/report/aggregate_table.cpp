@@ -153,15 +153,15 @@ std::string improvement_rows(const Scores& s, std::uint64_t seed) {
 
 }  // namespace
 
-bool has_improvement_rows(const std::vector<VariantSummary>& summaries) {
-  return !all_groups_improvement(scores_of(summaries), kBootstrapSeed).empty();
-}
-
 std::string aggregate_data_file() { return "data/aggregate.dat"; }
 
-std::string aggregate_data_text(const std::vector<VariantSummary>& summaries, std::uint64_t seed) {
+namespace {
+std::string aggregate_gnuplot_script(bool with_improvement);
+}  // namespace
+
+AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, std::uint64_t seed) {
   const Scores s = scores_of(summaries);
-  if (s.variants.empty()) return "";
+  if (s.variants.empty()) return {};
   const auto line = [](const std::pair<std::string, Interval>& r) {
     return data_label(r.first) + " " + fixed(r.second.point, 6) + " " + fixed(r.second.lower, 6) +
            " " + fixed(r.second.upper, 6) + "\n";
@@ -175,9 +175,10 @@ std::string aggregate_data_text(const std::vector<VariantSummary>& summaries, st
     t += "\n\n# block 1: rule P(C-DACN > DACN) lower upper\n";
     for (const auto& r : poi) t += line({r.rule, r.all});
   }
-  return t;
+  return {t, aggregate_gnuplot_script(!poi.empty())};
 }
 
+namespace {
 std::string aggregate_gnuplot_script(bool with_improvement) {
   std::string g =
       "# cdacn report: aggregate statistics over all groups (docs/report.md)\n"
@@ -207,6 +208,7 @@ std::string aggregate_gnuplot_script(bool with_improvement) {
   g += "unset multiplot\nunset output\n";
   return g;
 }
+}  // namespace
 
 std::string aggregate_markdown(const std::vector<VariantSummary>& summaries, std::uint64_t seed) {
   const Scores s = scores_of(summaries);

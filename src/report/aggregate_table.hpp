@@ -18,14 +18,14 @@ std::string aggregate_markdown(const std::vector<VariantSummary>& summaries,
                                std::uint64_t seed = kBootstrapSeed);
 
 // The figure of the "all groups" columns (report/aggregate.png): IQM per variant and
-// P(C-DACN > DACN) per rule, each point with its interval. Its data file (relative to the
-// report folder) holds one block per panel; the text is "" when no thesis variant ran.
+// P(C-DACN > DACN) per rule, each point with its interval. `data` is its data file's text (one
+// block per panel; "" when no thesis variant ran), `script` the gnuplot script drawing it.
 inline constexpr const char* kAggregateStem = "aggregate";
-std::string aggregate_data_text(const std::vector<VariantSummary>& summaries,
-                                std::uint64_t seed = kBootstrapSeed);
-std::string aggregate_data_file();  // data/aggregate.dat
-// The gnuplot script drawing it; `with_improvement`: the data has the second block.
-std::string aggregate_gnuplot_script(bool with_improvement);
-bool has_improvement_rows(const std::vector<VariantSummary>& summaries);
+struct AggregateFigure {
+  std::string data, script;
+};
+AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries,
+                                 std::uint64_t seed = kBootstrapSeed);
+std::string aggregate_data_file();  // data/aggregate.dat, relative to the report folder
 
 }  // namespace cdacn::report

@@ -41,10 +41,10 @@ ReportResult make_report(const ReportOptions& o) {
   for (const auto& f : figures) planned.push_back(r.out / (f.stem + ".png"));
   for (const auto& f : figures) planned.push_back(r.out / (f.stem + ".gp"));
   for (const auto& s : summaries) planned.push_back(r.out / data_file(s));
-  const std::string aggregate_data = aggregate_data_text(summaries);
+  const AggregateFigure aggregate = aggregate_figure(summaries);
   const fs::path aggregate_png = r.out / (std::string(kAggregateStem) + ".png");
   const fs::path aggregate_gp = r.out / (std::string(kAggregateStem) + ".gp");
-  if (!aggregate_data.empty())
+  if (!aggregate.data.empty())
     for (const fs::path& p : {aggregate_png, aggregate_gp, r.out / aggregate_data_file()})
       planned.push_back(p);
   std::error_code ec;
@@ -80,10 +80,10 @@ ReportResult make_report(const ReportOptions& o) {
     links.push_back({f.group, f.title, png.filename().string()});
   }
   std::string aggregate_link;
-  if (!aggregate_data.empty()) {
-    write_text(r.out / aggregate_data_file(), aggregate_data);
+  if (!aggregate.data.empty()) {
+    write_text(r.out / aggregate_data_file(), aggregate.data);
     r.files.push_back(r.out / aggregate_data_file());
-    draw(aggregate_gp, aggregate_png, aggregate_gnuplot_script(has_improvement_rows(summaries)));
+    draw(aggregate_gp, aggregate_png, aggregate.script);
     aggregate_link = aggregate_png.filename().string();
   }
   r.markdown = results_markdown(o.grid.string(), summaries, links, aggregate_link);

@@ -120,17 +120,17 @@ INSTANTIATE_TEST_SUITE_P(Presets, Resume, ::testing::Values("quick", "td3", "ddp
 TEST(Resume, PixelRunResumesExactly) {
   const cdacn::testing::TempDir tmp("cdacn-ckpt");
   const std::string root = tmp.path().string();
-  TrainConfig c = preset("acrobot-pixels");
-  c.run.iterations = 120;
-  c.run.eval_every = 40;
-  c.run.eval_steps = 20;
-  c.replay.warmup = 32;
-  c.replay.batch_size = 8;
+  TrainConfig c = cdacn::testing::short_run({.iterations = 120,
+                                             .eval_every = 40,
+                                             .eval_steps = 20,
+                                             .warmup = 32,
+                                             .batch_size = 8,
+                                             .eps_decay = 100,
+                                             .target_period = 16,
+                                             .checkpoint_every = 50},  // periodic ones too
+                                            "acrobot-pixels");
   c.replay.capacity = 500;
-  c.exploration.eps_decay = 100;
-  c.learner.target_period = 16;
   c.run.threads = 1;
-  c.run.checkpoint_every = 50;  // periodic checkpoints too
   ASSERT_TRUE(train(c, root + "/straight").finished);
   EXPECT_FALSE(train(c, root + "/resumed", stop_at(73)).finished);
   ASSERT_TRUE(resume(root + "/resumed").finished);
