@@ -21,6 +21,7 @@ PACKAGES=(
   python3-torch         # cdacn bench: the PyTorch-Python reference (bench/reference.py)
   pybind11-dev python3-dev  # the Python module (import cdacn; docs/python.md)
   python3-numpy python3-pytest  # its arrays and its tests (python/tests)
+  python3-venv          # .venv: the pinned packages from the package index (python/requirements.txt)
 )
 
 missing=()
@@ -39,4 +40,16 @@ if ! cmake --build build -j "$(nproc)" >build/build.log 2>&1; then
   grep -E 'error|Error' build/build.log | head -40 >&2
   echo "setup: build failed (full log: build/build.log)" >&2
   exit 1
+fi
+
+# The project's virtual environment: Debian's python3 with its site packages (numpy, PyTorch,
+# pytest) plus the pinned packages of python/requirements.txt (Gymnasium, TensorBoard,
+# scikit-build-core). pip is asked only when the pins are not all installed already.
+VENV=.venv
+if [ ! -x "$VENV/bin/python" ]; then
+  /usr/bin/python3 -m venv --system-site-packages "$VENV"
+fi
+if ! "$VENV/bin/python" scripts/requirements-met.py python/requirements.txt; then
+  echo "setup: installing python/requirements.txt into $VENV" >&2
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r python/requirements.txt >&2
 fi
