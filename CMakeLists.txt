@@ -62,8 +62,10 @@ set_source_files_properties(src/nn/dense.cpp PROPERTIES
 file(GLOB CDACN_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(cdacn ${CDACN_CLI_SOURCES})
 target_link_libraries(cdacn PRIVATE cdacn_engine CLI11::CLI11)
-# `cdacn bench` finds bench/reference.py in the source tree it was built from.
-target_compile_definitions(cdacn PRIVATE CDACN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+# `cdacn bench` finds bench/reference.py in the source tree it was built from (one file only, so
+# the other objects do not depend on where the tree is: a `pip install .` build reuses them).
+set_source_files_properties(src/cli/bench.cpp PROPERTIES
+  COMPILE_DEFINITIONS CDACN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
 if(CDACN_BUILD_PYTHON)
   add_subdirectory(python)

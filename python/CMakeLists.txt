@@ -24,3 +24,11 @@ target_link_libraries(_envs PRIVATE cdacn_core)
 pybind11_add_module(_learn ${BINDINGS}/learn_module.cpp ${BINDINGS}/convert.cpp)
 target_link_libraries(_learn PRIVATE cdacn_engine)
 set_target_properties(_envs _learn PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CDACN_PYTHON_PACKAGE})
+
+# `pip install .` (pyproject.toml, scikit-build-core): the package into the wheel's cdacn/,
+# the command line tool into the environment's bin/.
+if(SKBUILD)
+  install(TARGETS _envs _learn LIBRARY DESTINATION cdacn)
+  install(FILES ${CDACN_PY_FILES} DESTINATION cdacn)
+  install(TARGETS cdacn RUNTIME DESTINATION ${SKBUILD_SCRIPTS_DIR})
+endif()

@@ -6,6 +6,7 @@ cd "$(dirname "$0")/.."
 
 PACKAGES=(
   g++ cmake make pkg-config
+  ccache                # reuses compiled objects across builds of this tree and its copies
   libtorch-dev          # neural-network engine (LibTorch 1.13, CPU)
   libopenblas0-openmp   # fast BLAS for libtorch (otherwise reference BLAS, ~4x slower)
   libcli11-dev          # command-line parsing
@@ -35,7 +36,11 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2
 fi
 
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+# ccache: a source compiled before with the same flags comes from .ccache/ (after `rm -rf build`,
+# and in the `pip install .` test's build of a copy of this tree: python/tests/test_pip_install.py).
+# Paths are taken relative to the tree (BASEDIR), so a copy elsewhere hits the same entries.
+LAUNCHER="env;CCACHE_DIR=$PWD/.ccache;CCACHE_BASEDIR=$PWD;CCACHE_NOHASHDIR=1;ccache"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER_LAUNCHER="$LAUNCHER" >/dev/null
 if ! cmake --build build -j "$(nproc)" >build/build.log 2>&1; then
   grep -E 'error|Error' build/build.log | head -40 >&2
   echo "setup: build failed (full log: build/build.log)" >&2
