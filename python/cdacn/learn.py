@@ -120,12 +120,27 @@ class Policy:
 
     @classmethod
     def load(cls, run_dir) -> "Policy":
-        """Loads RUN_DIR/model.pt after checking it against model.pt.sha256 and config.toml."""
-        return cls(_native().NativePolicy(_path(run_dir, "run_dir")))
+        """Loads RUN_DIR/model.pt after checking it against model.pt.sha256 and config.toml.
+        FileNotFoundError if RUN_DIR, its config.toml or its model.pt does not exist (as
+        read_metrics)."""
+        path = _path(run_dir, "run_dir")
+        if not os.path.isdir(path):
+            raise FileNotFoundError(f"run directory '{path}' does not exist")
+        for name in ("config.toml", "model.pt"):
+            if not os.path.isfile(os.path.join(path, name)):
+                raise FileNotFoundError(f"no {name} in '{path}' (not a finished run?)")
+        return cls(_native().NativePolicy(path))
 
     def __call__(self, obs) -> np.ndarray:
         """pi(obs): obs one observation ((D,) floats or (k, 84, 84) uint8) or a batch."""
         return self._native.evaluate(obs)[0]
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """Stable-Baselines3's ``predict``: ``(action, state)``, the action pi(observation) for
+        one observation or a batch (as ``policy(obs)``), and ``state`` given back as it came
+        (the policy has no recurrent state). The policy is deterministic, so ``deterministic``
+        changes nothing (as for SB3's TD3 and DDPG); ``episode_start`` is unused."""
+        return self(observation), state
 
     def value(self, obs) -> np.ndarray:
         """The critic's Q(obs, pi(obs))."""

@@ -117,10 +117,28 @@ def test_policy_batches_and_checks_observations(tiny_run):
         policy(np.array(["a", "b", "c"]))
 
 
+def test_policy_predict_is_stable_baselines3s(tiny_run):
+    out, _, _ = tiny_run
+    policy = cdacn.Policy.load(out)
+    env = policy.make_env()
+    obs, _ = env.reset(seed=0)
+    action, state = policy.predict(obs)
+    assert state is None and action.shape == (1,) and action.dtype == np.float32
+    np.testing.assert_array_equal(action, policy(obs))
+    batch = np.stack([obs, env.step(action)[0]])
+    actions, state = policy.predict(batch, state=("h",), episode_start=np.array([True, False]),
+                                    deterministic=False)
+    assert actions.shape == (2, 1) and state == ("h",)
+    np.testing.assert_array_equal(actions, policy(batch))
+
+
 def test_policy_load_checks_the_model(tiny_run, tmp_path):
     out, _, _ = tiny_run
-    with pytest.raises(ValueError, match="no config.toml"):
+    with pytest.raises(FileNotFoundError, match="'.*missing' does not exist"):
         cdacn.Policy.load(tmp_path / "missing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match="no config.toml in '.*empty'"):
+        cdacn.Policy.load(tmp_path / "empty")
     copy = tmp_path / "copy"
     copy.mkdir()
     for name in ("config.toml", "model.pt", "model.pt.sha256"):
