@@ -95,7 +95,8 @@ def test_same_step_autoreset_and_final_obs():
                 ended_once = True
                 assert infos["_final_obs"][i]
                 np.testing.assert_array_equal(infos["final_obs"][i], o)
-                assert infos["final_info"][i] == {}
+                # Gymnasium's vector-info layout: a dict of the ending steps' (empty) infos.
+                assert infos["final_info"] == {} and infos["_final_info"][i]
                 o = e.reset()[0]
             elif "_final_obs" in infos:
                 assert not infos["_final_obs"][i] and infos["final_obs"][i] is None

@@ -96,12 +96,55 @@ void set_state(NativeEnv& e, py::handle state) {
   e.set_physical_state(std::span<const double>(values.data(), values.size()));
 }
 
+// pickle and copy.deepcopy: the constructor's arguments and NativeEnv::Snapshot, as plain
+// Python values. A version first, so that a changed layout is refused with a message.
+constexpr int kPickleVersion = 1;
+
+py::tuple pickled(const NativeEnv& e) {
+  const NativeEnv::Snapshot s = e.snapshot();
+  py::list rng;
+  for (const std::uint64_t w : s.rng) rng.append(w);
+  const py::bytes frames(reinterpret_cast<const char*>(s.frames.data()), s.frames.size());
+  return py::make_tuple(
+      kPickleVersion, e.name(), e.pixels() ? "pixels" : "state", e.pixels() ? e.frames() : 4,
+      e.settings(),
+      py::make_tuple(s.started, s.seeded, s.closed, s.over, s.state_set_by_hand, s.elapsed,
+                     s.time_limit, rng, s.physical_state, frames, s.head));
+}
+
+std::unique_ptr<NativeEnv> unpickled(const py::tuple& t) {
+  if (t.size() != 6 || t[0].cast<int>() != kPickleVersion)
+    throw Error("NativeEnv: not a pickled environment of this cdacn version");
+  auto e =
+      std::make_unique<NativeEnv>(t[1].cast<std::string>(), is_pixels(t[2].cast<std::string>()),
+                                  t[3].cast<int>(), t[4].cast<Overrides>());
+  const auto u = t[5].cast<py::tuple>();
+  NativeEnv::Snapshot s;
+  s.started = u[0].cast<bool>();
+  s.seeded = u[1].cast<bool>();
+  s.closed = u[2].cast<bool>();
+  s.over = u[3].cast<bool>();
+  s.state_set_by_hand = u[4].cast<bool>();
+  s.elapsed = u[5].cast<std::int64_t>();
+  s.time_limit = u[6].cast<std::int64_t>();
+  const auto rng = u[7].cast<std::vector<std::uint64_t>>();
+  if (rng.size() != s.rng.size()) throw Error("NativeEnv: a pickled RNG state has 4 words");
+  std::copy(rng.begin(), rng.end(), s.rng.begin());
+  s.physical_state = u[8].cast<std::vector<double>>();
+  const std::string frames = u[9].cast<std::string>();
+  s.frames.assign(frames.begin(), frames.end());
+  s.head = u[10].cast<int>();
+  e->restore(s);
+  return e;
+}
+
 // --- VectorEnv ---------------------------------------------------------------------------
 
 Autoreset autoreset_of(const std::string& mode) {
   if (mode == "next_step") return Autoreset::NextStep;
   if (mode == "same_step") return Autoreset::SameStep;
-  throw Error("autoreset_mode must be 'next_step' or 'same_step' (got '" + mode + "')");
+  if (mode == "disabled") return Autoreset::Disabled;
+  throw Error("autoreset_mode must be 'next_step', 'same_step' or 'disabled' (got '" + mode + "')");
 }
 
 std::vector<py::ssize_t> batch_shape(const VectorEnv& v) {
@@ -159,19 +202,18 @@ py::tuple vector_step(VectorEnv& v, py::handle actions) {
   py::dict infos;
   const auto ended = v.ended();
   if (std::find(ended.begin(), ended.end(), 1) != ended.end()) {
-    // Gymnasium's same-step layout: object arrays holding None where no episode ended.
+    // Gymnasium's same-step layout (VectorEnv._add_info): final_obs an object array holding
+    // None where no episode ended; final_info the vector-info dict of the ending steps' infos,
+    // which are empty, so a dict without keys; each with its mask.
     const py::array final_rows = batch_observations(v, true);
     const py::object numpy = py::module_::import("numpy");
     py::object final_obs = numpy.attr("full")(v.size(), py::none(), py::arg("dtype") = "O");
-    py::object final_info = numpy.attr("full")(v.size(), py::none(), py::arg("dtype") = "O");
-    for (int i = 0; i < v.size(); ++i) {
-      if (!ended[static_cast<std::size_t>(i)]) continue;
-      final_obs.attr("__setitem__")(i, final_rows[py::int_(i)].attr("copy")());
-      final_info.attr("__setitem__")(i, py::dict());
-    }
+    for (int i = 0; i < v.size(); ++i)
+      if (ended[static_cast<std::size_t>(i)])
+        final_obs.attr("__setitem__")(i, final_rows[py::int_(i)].attr("copy")());
     infos["final_obs"] = final_obs;
     infos["_final_obs"] = bool_copy(ended);
-    infos["final_info"] = final_info;
+    infos["final_info"] = py::dict();
     infos["_final_info"] = bool_copy(ended);
   }
   return py::make_tuple(batch_observations(v, false), batch_copy(v.rewards(), {v.size()}),
@@ -230,20 +272,7 @@ py::list metrics_column_list() {
   return out;
 }
 
-}  // namespace
-
-PYBIND11_MODULE(_envs, m) {
-  m.doc() = "cdacn's environments (native part; use the cdacn package)";
-  register_errors();
-
-  m.def("registered", &registered_list);
-  m.def("spec", [](const std::string& name, const Overrides& settings) {
-    return spec_dict(env::env_spec(name, settings));
-  });
-  m.def("metrics_columns", &metrics_column_list);
-  m.def("time_steps", &time_steps, py::arg("name"), py::arg("observation"), py::arg("steps"),
-        py::arg("seed") = 0);
-
+void bind_native_env(py::module_& m) {
   py::class_<NativeEnv>(m, "NativeEnv")
       .def(py::init([](const std::string& name, const std::string& observation, int frames,
                        const Overrides& settings) {
@@ -267,8 +296,12 @@ PYBIND11_MODULE(_envs, m) {
       .def_property_readonly("elapsed_steps", &NativeEnv::elapsed_steps)
       .def_property_readonly("episode_over", &NativeEnv::episode_over)
       .def_property_readonly("closed", &NativeEnv::closed)
-      .def("close", &NativeEnv::close);
+      .def_property("time_limit", &NativeEnv::time_limit, &NativeEnv::set_time_limit)
+      .def("close", &NativeEnv::close)
+      .def(py::pickle(&pickled, &unpickled));
+}
 
+void bind_vector_env(py::module_& m) {
   py::class_<VectorEnv>(m, "NativeVectorEnv")
       .def(py::init([](const std::string& name, int num_envs, const std::string& observation,
                        int frames, const Overrides& settings, int threads,
@@ -285,16 +318,17 @@ PYBIND11_MODULE(_envs, m) {
                              [](const VectorEnv& v) { return observation_shape(v.env(0)); })
       .def(
           "reset",
-          [](VectorEnv& v, py::handle seed) {
+          [](VectorEnv& v, py::handle seed, const std::vector<bool>& mask) {
             const auto serialised = one_call_at_a_time(v);
             const auto seeds = vector_seeds(v, seed);
+            const std::vector<std::uint8_t> flags(mask.begin(), mask.end());
             {
               py::gil_scoped_release released;
-              v.reset(seeds);
+              v.reset(seeds, flags);
             }
             return batch_observations(v, false);
           },
-          py::arg("seed") = py::none())
+          py::arg("seed") = py::none(), py::arg("mask") = std::vector<bool>())
       .def("step", &vector_step)
       .def("render_rgb",
            [](VectorEnv& v) {
@@ -303,10 +337,33 @@ PYBIND11_MODULE(_envs, m) {
              for (int i = 0; i < v.size(); ++i) frames.append(image(v.env(i).render_rgb()));
              return py::tuple(frames);
            })
+      .def("set_time_limit",
+           [](VectorEnv& v, std::int64_t steps) {
+             const auto serialised = one_call_at_a_time(v);
+             v.set_time_limit(steps);
+           })
       .def("close", [](VectorEnv& v) {
         const auto serialised = one_call_at_a_time(v);
         v.close();
       });
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_envs, m) {
+  m.doc() = "cdacn's environments (native part; use the cdacn package)";
+  register_errors();
+
+  m.def("registered", &registered_list);
+  m.def("spec", [](const std::string& name, const Overrides& settings) {
+    return spec_dict(env::env_spec(name, settings));
+  });
+  m.def("metrics_columns", &metrics_column_list);
+  m.def("time_steps", &time_steps, py::arg("name"), py::arg("observation"), py::arg("steps"),
+        py::arg("seed") = 0);
+
+  bind_native_env(m);
+  bind_vector_env(m);
 }
 
 }  // namespace cdacn::python

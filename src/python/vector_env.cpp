@@ -1,5 +1,6 @@
 #include "python/vector_env.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -149,22 +150,33 @@ void VectorEnv::observe_into(std::size_t i, bool final_row) {
   }
 }
 
-void VectorEnv::reset(const std::vector<std::optional<std::uint64_t>>& seeds) {
+void VectorEnv::reset(const std::vector<std::optional<std::uint64_t>>& seeds,
+                      const std::vector<std::uint8_t>& mask) {
   if (envs_.front()->closed()) throw CallOrderError("reset() after close()");
   if (!seeds.empty() && seeds.size() != envs_.size())
     throw Error("reset(seed=...) needs one seed per environment: got " +
                 std::to_string(seeds.size()) + " for " + std::to_string(envs_.size()));
+  if (!mask.empty()) {
+    if (mask.size() != envs_.size())
+      throw Error("reset_mask holds " + std::to_string(mask.size()) + " flags for " +
+                  std::to_string(envs_.size()) + " environments");
+    if (std::find(mask.begin(), mask.end(), 1) == mask.end())
+      throw Error("reset_mask must select at least one environment");
+    if (!started_) throw CallOrderError("reset(options={'reset_mask': ...}) before reset()");
+  }
+  const auto chosen = [&](std::size_t i) { return mask.empty() || mask[i]; };
   pool_.run(envs_.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
+      if (!chosen(i)) continue;
       envs_[i]->reset(seeds.empty() ? std::nullopt : seeds[i]);
       observe_into(i, false);
     }
   });
-  std::fill(needs_reset_.begin(), needs_reset_.end(), 0);
-  std::fill(rewards_.begin(), rewards_.end(), 0.0);
-  std::fill(terminated_.begin(), terminated_.end(), 0);
-  std::fill(truncated_.begin(), truncated_.end(), 0);
-  std::fill(ended_.begin(), ended_.end(), 0);
+  for (std::size_t i = 0; i < envs_.size(); ++i) {
+    if (!chosen(i)) continue;
+    needs_reset_[i] = terminated_[i] = truncated_[i] = ended_[i] = 0;
+    rewards_[i] = 0.0;
+  }
   started_ = true;
 }
 
@@ -203,9 +215,19 @@ void VectorEnv::step(std::span<const double> actions) {
     if (!std::isfinite(actions[i]))
       throw Error("the action of environment " + std::to_string(i / dim) + " is not finite (" +
                   std::to_string(actions[i]) + "); no environment stepped");
+  if (autoreset_ == Autoreset::Disabled)
+    for (std::size_t i = 0; i < envs_.size(); ++i)
+      if (needs_reset_[i])
+        throw CallOrderError("step(): the episode of environment " + std::to_string(i) +
+                             " ended and autoreset is disabled: reset it first (reset(options="
+                             "{'reset_mask': mask})); no environment stepped");
   pool_.run(envs_.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) step_one(i, actions.subspan(i * dim, dim));
   });
+}
+
+void VectorEnv::set_time_limit(std::int64_t steps) {
+  for (auto& e : envs_) e->set_time_limit(steps);
 }
 
 void VectorEnv::close() {

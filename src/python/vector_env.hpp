@@ -1,8 +1,8 @@
 #pragma once
 // N environments stepped together, across threads, for the Python vector API (docs/python.md):
 // batched observations, rewards and flags in contiguous buffers, and Gymnasium's autoreset
-// (next-step, Gymnasium 1.x's default, or same-step). Each environment is a NativeEnv with its
-// own RNG, so the results do not depend on the thread count.
+// (next-step, Gymnasium 1.x's default, same-step, or disabled). Each environment is a NativeEnv
+// with its own RNG, so the results do not depend on the thread count.
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -57,6 +57,7 @@ class WorkerPool {
 enum class Autoreset {
   NextStep,  // the step after an episode's end resets that env: reward 0, both flags false
   SameStep,  // the ending step resets at once; its last observation goes to final_obs
+  Disabled,  // no autoreset: the caller resets ended envs (reset with a mask) before a step
 };
 
 class VectorEnv {
@@ -74,11 +75,16 @@ class VectorEnv {
   std::size_t observation_size() const { return envs_.front()->observation_size(); }
   int action_dim() const { return envs_.front()->spec().action_dim; }
 
-  // Resets every environment: seeds empty (each continues its stream; entropy at the first
-  // reset) or one entry per environment (nullopt: that one continues).
-  void reset(const std::vector<std::optional<std::uint64_t>>& seeds);
+  // Resets the environments of `mask` (empty: all; else one flag per environment, at least
+  // one set; the others keep their episodes and observations): seeds empty (each continues
+  // its stream; entropy at the first reset) or one entry per environment (nullopt: that one
+  // continues; entries outside the mask are unused).
+  void reset(const std::vector<std::optional<std::uint64_t>>& seeds,
+             const std::vector<std::uint8_t>& mask = {});
   // actions: size() * action_dim() values, row-major. Every action is checked (finite) before
   // any environment moves, so a bad batch changes nothing: Error naming the environment.
+  // Disabled autoreset: CallOrderError naming the first environment whose episode ended and
+  // was not reset, before any environment moves.
   void step(std::span<const double> actions);
 
   // The buffers the last reset or step wrote (observations: size() * observation_size()).
@@ -93,6 +99,8 @@ class VectorEnv {
   std::span<const float> final_state_observations() const { return final_state_; }
   std::span<const std::uint8_t> final_pixel_observations() const { return final_pixels_; }
 
+  // Every environment's NativeEnv::set_time_limit (0: none).
+  void set_time_limit(std::int64_t steps);
   void close();
 
   // Held for the whole of each call from Python (reset, step, render, close): the buffers and
@@ -107,7 +115,7 @@ class VectorEnv {
   Autoreset autoreset_;
   WorkerPool pool_;
   bool started_ = false;
-  std::vector<std::uint8_t> needs_reset_;  // next-step: ended in the previous step
+  std::vector<std::uint8_t> needs_reset_;  // ended in the previous step (not reset since)
   std::vector<float> state_obs_, final_state_;
   std::vector<std::uint8_t> pixel_obs_, final_pixels_;
   std::vector<double> rewards_;
