@@ -10,7 +10,8 @@
     policy = cdacn.Policy.load("runs/s")
 """
 from . import vector
-from .env import CdacnEnv, EnvSpec, GYMNASIUM_IDS, envs, make, register_with_gymnasium
+from .env import (CdacnEnv, EnvSpec, GYMNASIUM_IDS, GymnasiumEnv, envs, make,
+                  register_with_gymnasium)
 from .learn import (Policy, TrainResult, metrics_columns, presets, read_episodes, read_metrics,
                     resolved_config, train)
 from .spaces import Box
@@ -18,6 +19,6 @@ from .spaces import Box
 __version__ = "0.1.0"
 __all__ = ["make", "envs", "vector", "train", "resolved_config", "presets", "Policy",
            "TrainResult", "read_metrics", "read_episodes", "metrics_columns", "Box", "CdacnEnv",
-           "EnvSpec", "GYMNASIUM_IDS", "register_with_gymnasium"]
+           "GymnasiumEnv", "EnvSpec", "GYMNASIUM_IDS", "register_with_gymnasium"]
 
 register_with_gymnasium()

@@ -1,5 +1,6 @@
 """Spaces: Gymnasium's ``Box`` when gymnasium can be imported, otherwise this small ``Box`` with
-the same attributes and methods (low, high, shape, dtype, sample, contains, seed, np_random).
+the same attributes and methods (low, high, shape, dtype, sample, contains, seed, np_random;
+seed() returns the seed as Gymnasium's does).
 
 Sampling follows Gymnasium's rules for bounded boxes: floats uniform in [low, high], integers
 uniform over {low, ..., high}. Unbounded float dimensions (none of cdacn's spaces has them)
@@ -37,10 +38,15 @@ class Box:
             self.seed()
         return self._np_random
 
-    def seed(self, seed=None):
-        """Seeds the generator ``sample()`` uses; returns ``[seed]`` as Gymnasium does."""
-        self._np_random = np.random.default_rng(seed)
-        return [seed]
+    def seed(self, seed: int | None = None) -> int:
+        """Seeds the generator ``sample()`` uses and returns its seed, as Gymnasium's does
+        (``seed`` itself, or the one drawn from the OS for None): the same seed gives the same
+        samples as Gymnasium's Box. ValueError for anything but None or an integer >= 0."""
+        if seed is not None and not (isinstance(seed, int) and seed >= 0):
+            raise ValueError(f"Box.seed: the seed must be None or a Python integer >= 0 (got {seed!r})")
+        sequence = np.random.SeedSequence(seed)
+        self._np_random = np.random.Generator(np.random.PCG64(sequence))
+        return int(sequence.entropy)
 
     def is_bounded(self, manner: str = "both") -> bool:
         below = bool(np.all(np.isfinite(self.low))) if self.dtype.kind == "f" else True

@@ -1,11 +1,15 @@
 """N cdacn environments stepped in C++ across threads (the GIL released), with Gymnasium's
 vector API: ``cdacn.vector.make(name, num_envs, threads=1, ...)`` (docs/python.md).
 
-Autoreset: ``autoreset_mode="next_step"`` (the default, as in Gymnasium 1.x): the step after an
-episode ends resets that environment and returns its first observation with reward 0 and both
-flags false. ``"same_step"``: the ending step resets at once and returns the new episode's first
+Autoreset (``autoreset_mode``, cdacn's spelling or Gymnasium's ``AutoresetMode``):
+``"next_step"`` (the default, as in Gymnasium 1.x): the step after an episode ends resets that
+environment and returns its first observation with reward 0 and both flags false.
+``"same_step"``: the ending step resets at once and returns the new episode's first
 observation, the last one in ``infos["final_obs"]`` (an object array, None where no episode
-ended; ``infos["_final_obs"]`` is the mask).
+ended; ``infos["_final_obs"]`` is the mask) and ``infos["final_info"]`` (the ending steps'
+infos in Gymnasium's vector-info layout, with ``infos["_final_info"]``). ``"disabled"``: no
+autoreset; ``reset(options={"reset_mask": mask})`` resets the chosen environments, and a step
+while an ended one was not reset is a RuntimeError.
 
 Seeding: ``reset(seed=s)`` seeds environment i with s + i; a list gives each its own; None lets
 each continue its generator (the first reset draws from the OS).
@@ -15,13 +19,31 @@ from __future__ import annotations
 import json
 import numbers
 
+import numpy as np
+
 from . import _envs
-from .env import RENDER_MODES, integer_argument, render_fps, settings_list, spaces_of
+from .env import (RENDER_MODES, action_scale, integer_argument, render_fps, settings_list,
+                  spaces_of, split_limit, unit_actions)
 from .spaces import _gymnasium, batch
 
-AUTORESET_MODES = ("next_step", "same_step")
+AUTORESET_MODES = ("next_step", "same_step", "disabled")
+# Gymnasium's AutoresetMode values ("NextStep", ...) and names ("NEXT_STEP", ...) alike.
+_GYMNASIUM_SPELLINGS = {"nextstep": "next_step", "samestep": "same_step", "disabled": "disabled"}
 
-_Base = _gymnasium.vector.VectorEnv if _gymnasium is not None else object
+
+def autoreset_name(mode) -> str:
+    """cdacn's spelling of an autoreset mode: "next_step", "same_step" or "disabled", from it,
+    from Gymnasium's AutoresetMode or from its value ("SameStep")."""
+    if _gymnasium is not None and isinstance(mode, _gymnasium.vector.AutoresetMode):
+        mode = mode.value
+    if isinstance(mode, str):
+        if mode in AUTORESET_MODES:
+            return mode
+        key = mode.replace("_", "").lower()
+        if key in _GYMNASIUM_SPELLINGS:
+            return _GYMNASIUM_SPELLINGS[key]
+    raise ValueError(f"autoreset_mode must be one of {list(AUTORESET_MODES)} or a "
+                     f"gymnasium.vector.AutoresetMode (got {mode!r})")
 
 
 def _autoreset_metadata(mode: str):
@@ -30,22 +52,86 @@ def _autoreset_metadata(mode: str):
     return mode
 
 
+def reset_mask(options, num_envs: int) -> list[bool] | None:
+    """The mask of ``options={"reset_mask": mask}``, checked as Gymnasium's SyncVectorEnv does
+    (a numpy bool array of shape (num_envs,) with a True); None without one."""
+    if options is None:
+        return None
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict or None (got {type(options).__name__})")
+    unknown = set(options) - {"reset_mask"}
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {sorted(map(str, unknown))} for the vector "
+                         "env; known: ['reset_mask']")
+    if "reset_mask" not in options:
+        return None
+    mask = options["reset_mask"]
+    if not isinstance(mask, np.ndarray):
+        raise TypeError(f"options['reset_mask'] must be a numpy array, got {type(mask)}")
+    if mask.shape != (num_envs,):
+        raise ValueError(f"options['reset_mask'] must have shape ({num_envs},), got {mask.shape}")
+    if mask.dtype != np.bool_:
+        raise TypeError(f"options['reset_mask'] must have dtype=np.bool_, got {mask.dtype}")
+    if not mask.any():
+        raise ValueError("options['reset_mask'] must contain at least one True value")
+    return [bool(m) for m in mask]
+
+
+class _FallbackVectorEnv:
+    """What gymnasium.vector.VectorEnv gives, for machines without gymnasium."""
+
+    metadata: dict = {}
+    spec = None
+    render_mode = None
+    closed = False
+    _np_random = None
+    _np_random_seed = None
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self._np_random = np.random.default_rng(seed)
+            self._np_random_seed = int(seed)
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        if self._np_random is None:
+            self._np_random_seed = int(np.random.SeedSequence().entropy)
+            self._np_random = np.random.default_rng(self._np_random_seed)
+        return self._np_random
+
+    @property
+    def np_random_seed(self) -> int:
+        if self._np_random_seed is None:
+            self.np_random  # noqa: B018 - draws a seed, as Gymnasium's does
+        return self._np_random_seed
+
+    @property
+    def unwrapped(self):
+        return self
+
+
+_Base = _gymnasium.vector.VectorEnv if _gymnasium is not None else _FallbackVectorEnv
+
+
 class VectorEnv(_Base):
-    """``num_envs`` copies of one environment, stepped together."""
+    """``num_envs`` copies of one environment, stepped together. Also the registered ids'
+    vector entry point (``gymnasium.make_vec(id, n, vectorization_mode="vector_entry_point")``),
+    which gives it the spec's ``max_episode_steps`` as a setting."""
 
     def __init__(self, name: str, num_envs: int, threads: int = 1, observation: str = "state",
-                 frames: int = 4, autoreset_mode: str = "next_step",
-                 render_mode: str | None = None, **settings):
+                 frames: int = 4, autoreset_mode="next_step", render_mode: str | None = None,
+                 actions: str = "unit", **settings):
         for key, value in (("num_envs", num_envs), ("threads", threads), ("frames", frames)):
             integer_argument(key, value)
-        if autoreset_mode not in AUTORESET_MODES:
-            raise ValueError(
-                f"autoreset_mode must be one of {list(AUTORESET_MODES)} (got {autoreset_mode!r})")
+        autoreset_mode = autoreset_name(autoreset_mode)
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be None or one of {RENDER_MODES} (got {render_mode!r})")
+        native_settings, no_limit = split_limit(settings)
         self._native = _envs.NativeVectorEnv(str(name), int(num_envs), str(observation),
-                                             int(frames), settings_list(settings), int(threads),
-                                             autoreset_mode)
+                                             int(frames), settings_list(native_settings),
+                                             int(threads), autoreset_mode)
+        if no_limit:
+            self._native.set_time_limit(0)
         spec = self._native.spec()
         self.name = spec["name"]
         self.num_envs = int(num_envs)
@@ -54,8 +140,10 @@ class VectorEnv(_Base):
         self.autoreset_mode = autoreset_mode
         self.render_mode = render_mode
         self.config = json.loads(spec["config"])
-        self.single_observation_space, self.single_action_space = spaces_of(spec, observation,
-                                                                            frames)
+        self.actions = actions
+        self.action_scale = action_scale(self.name, self.config, actions)
+        self.single_observation_space, self.single_action_space = spaces_of(
+            spec, observation, frames, self.action_scale)
         self.observation_space = batch(self.single_observation_space, self.num_envs)
         self.action_space = batch(self.single_action_space, self.num_envs)
         self.metadata = {
@@ -63,18 +151,24 @@ class VectorEnv(_Base):
             "render_modes": list(RENDER_MODES),
             "render_fps": render_fps(self.config),
         }
+        self.max_episode_steps = None if no_limit else int(spec["max_episode_steps"]) or None
         self.spec = None
         self.closed = False
 
     def reset(self, *, seed=None, options: dict | None = None):
-        if options:
-            raise ValueError("reset options are not supported by the vector env (got "
-                             f"{sorted(options) if isinstance(options, dict) else options!r})")
-        return self._native.reset(seed), {}
+        """Resets every environment, or those of ``options={"reset_mask": mask}`` (the others
+        keep their episodes and observation rows). ``seed``: see the module's docstring."""
+        mask = reset_mask(options, self.num_envs)
+        obs = self._native.reset(seed, mask or [])
+        if isinstance(seed, numbers.Integral) and not isinstance(seed, (bool, np.bool_)):
+            super().reset(seed=int(seed))  # np_random_seed, as Gymnasium's VectorEnv.reset sets it
+        return obs, {}
 
     def step(self, actions):
         """``(obs, rewards, terminations, truncations, infos)``, each batched over num_envs."""
-        return self._native.step(actions)
+        if self.action_scale == 1.0:
+            return self._native.step(actions)
+        return self._native.step(unit_actions(actions, self.action_scale))
 
     def render(self):
         if self.render_mode is None:
@@ -85,15 +179,25 @@ class VectorEnv(_Base):
         self._native.close()
         self.closed = True
 
+    # ``with cdacn.vector.make(...) as venv:`` closes it (gymnasium's VectorEnv has no
+    # context manager of its own).
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *args):
+        self.close()
+        return False
+
     def __repr__(self) -> str:
         return (f"<cdacn VectorEnv {self.name} ({self.observation_type}) x{self.num_envs}, "
                 f"{self.threads} thread(s), {self.autoreset_mode}>")
 
 
 def make(name: str, num_envs: int, threads: int = 1, observation: str = "state",
-         frames: int = 4, autoreset_mode: str = "next_step", render_mode: str | None = None,
-         **settings) -> VectorEnv:
+         frames: int = 4, autoreset_mode="next_step", render_mode: str | None = None,
+         actions: str = "unit", **settings) -> VectorEnv:
     """``num_envs`` environments ``name`` with the given settings, stepped on ``threads``
     threads (results do not depend on the thread count)."""
     return VectorEnv(name, num_envs, threads=threads, observation=observation, frames=frames,
-                     autoreset_mode=autoreset_mode, render_mode=render_mode, **settings)
+                     autoreset_mode=autoreset_mode, render_mode=render_mode, actions=actions,
+                     **settings)

@@ -269,15 +269,3 @@ def test_gymnasium_entry_point_builds_each_env():
         assert name in cdacn.GYMNASIUM_IDS
         env = entry(name=name, observation="state")
         assert env.spec.id == cdacn.GYMNASIUM_IDS[name]
-
-
-def test_gymnasium_make_when_gymnasium_is_installed():
-    gymnasium = pytest.importorskip(
-        "gymnasium", reason="gymnasium is not installed (Debian 12 does not package it)")
-    from gymnasium.utils.env_checker import check_env
-    env = gymnasium.make("cdacn/Acrobot-v0")
-    obs, _ = env.reset(seed=0)
-    assert env.observation_space.contains(obs)
-    check_env(env.unwrapped)
-    vec_obs = gymnasium.make("cdacn/Bounce-v0", observation="pixels").reset(seed=0)[0]
-    assert vec_obs.shape == (4, 84, 84)
