@@ -6,8 +6,8 @@
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 
     venv = cdacn.vector.make("acrobot", 64, threads=2)
-    result = cdacn.train("acrobot-state", {"agent.rule": "S"}, out="runs/s", callback=print)
-    policy = cdacn.Policy.load("runs/s")
+    result = cdacn.train("acrobot-state", {"agent.rule": "S"}, out="runs/doc", callback=print)
+    policy = cdacn.Policy.load("runs/doc")
 """
 from . import vector
 from .env import (CdacnEnv, EnvSpec, GYMNASIUM_IDS, GymnasiumEnv, envs, make,

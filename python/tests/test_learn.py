@@ -150,7 +150,7 @@ def test_policy_load_checks_the_model(tiny_run, tmp_path):
         cdacn.Policy.load(copy)
 
 
-def test_pixel_policy(tmp_path):
+def test_pixel_policy(tmp_path, cdacn_binary):
     out = tmp_path / "px"
     cdacn.train("acrobot-pixels", {"run.iterations": 40, "run.eval_every": 20,
                                    "run.eval_steps": 10, "agent.warmup": 16,
@@ -164,6 +164,20 @@ def test_pixel_policy(tmp_path):
     assert policy(np.stack([obs, obs])).shape == (2, 1)
     with pytest.raises(ValueError, match="uint8"):
         policy(obs.astype(np.float32))
+    # The Python env's frame stack (src/python/native_env.cpp) is the trainer's FrameStack:
+    # cdacn eval's Q values over the same greedy steps (the stack's order changes Q) are ours.
+    steps = 25
+    obs, _ = env.reset(seed=3)
+    rewards, values = [], []
+    for _ in range(steps):
+        values.append(float(policy.value(obs)))
+        obs, r, *_ = env.step(policy(obs))
+        rewards.append(r)
+    cli = subprocess.run([str(cdacn_binary), "eval", "--run", str(out), "--steps", str(steps),
+                          "--seed", "3"], check=True, capture_output=True, text=True)
+    expected = json.loads(cli.stdout)
+    assert np.mean(rewards) == pytest.approx(expected["avg_reward"], rel=1e-9)
+    assert np.mean(values) == pytest.approx(expected["avg_q"], rel=1e-6)
 
 
 def test_resolved_config_and_presets():
