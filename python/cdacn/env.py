@@ -1,8 +1,10 @@
 """cdacn's environments behind Gymnasium's API (docs/python.md).
 
-``make(name, observation="state"|"pixels", render_mode=None, frames=4, **settings)`` returns
-an environment whose reset/step/render/close, spaces, metadata and spec are Gymnasium's. The
-physics, the frame stack and the RNG are the C++ ones the trainer uses (cdacn._envs).
+``make(name, observation="state"|"pixels", render_mode=None, frames=4, actions="unit",
+**settings)`` returns an environment whose reset/step/render/close, spaces, metadata and spec
+are Gymnasium's. The physics, the frame stack and the RNG are the C++ ones the trainer uses
+(cdacn._envs). ``GymnasiumEnv`` is the registered ids' entry point (gymnasium.make), whose time
+limit is Gymnasium's TimeLimit wrapper's. Both copy and pickle with their whole state.
 """
 from __future__ import annotations
 
@@ -50,8 +52,8 @@ def settings_list(settings: dict) -> list[tuple[str, str]]:
 
 def _parse_env_id(env_id: str) -> tuple[str | None, str, int | None]:
     """Gymnasium's parse_env_id: "ns/Name-v3" -> ("ns", "Name", 3)."""
-    match = re.fullmatch(r"(?:(?P<namespace>[\w:-]+)/)?(?:(?P<name>[\w:.-]+?))(?:-v(?P<version>\d+))?",
-                         env_id)
+    match = re.fullmatch(
+        r"(?:(?P<namespace>[\w:-]+)/)?(?:(?P<name>[\w:.-]+?))(?:-v(?P<version>\d+))?", env_id)
     if not match:
         raise ValueError(f"malformed environment id {env_id!r} (namespace/Name-vN)")
     version = match.group("version")

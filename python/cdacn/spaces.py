@@ -43,7 +43,8 @@ class Box:
         (``seed`` itself, or the one drawn from the OS for None): the same seed gives the same
         samples as Gymnasium's Box. ValueError for anything but None or an integer >= 0."""
         if seed is not None and not (isinstance(seed, int) and seed >= 0):
-            raise ValueError(f"Box.seed: the seed must be None or a Python integer >= 0 (got {seed!r})")
+            raise ValueError(
+                f"Box.seed: the seed must be None or a Python integer >= 0 (got {seed!r})")
         sequence = np.random.SeedSequence(seed)
         self._np_random = np.random.Generator(np.random.PCG64(sequence))
         return int(sequence.entropy)

@@ -16,7 +16,12 @@ import pytest
 
 import cdacn
 
-gymnasium = pytest.importorskip("gymnasium")  # noqa: E402 - always there in .venv
+try:
+    import gymnasium
+except ImportError:  # not a skip: this file is what holds cdacn to Gymnasium
+    pytest.fail("test_gymnasium.py needs gymnasium: run the suite with .venv/bin/python "
+                "(scripts/setup.sh installs python/requirements.txt's pinned gymnasium)",
+                pytrace=False)
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv  # noqa: E402
 
