@@ -117,10 +117,28 @@ def test_policy_batches_and_checks_observations(tiny_run):
         policy(np.array(["a", "b", "c"]))
 
 
+def test_policy_predict_is_stable_baselines3s(tiny_run):
+    out, _, _ = tiny_run
+    policy = cdacn.Policy.load(out)
+    env = policy.make_env()
+    obs, _ = env.reset(seed=0)
+    action, state = policy.predict(obs)
+    assert state is None and action.shape == (1,) and action.dtype == np.float32
+    np.testing.assert_array_equal(action, policy(obs))
+    batch = np.stack([obs, env.step(action)[0]])
+    actions, state = policy.predict(batch, state=("h",), episode_start=np.array([True, False]),
+                                    deterministic=False)
+    assert actions.shape == (2, 1) and state == ("h",)
+    np.testing.assert_array_equal(actions, policy(batch))
+
+
 def test_policy_load_checks_the_model(tiny_run, tmp_path):
     out, _, _ = tiny_run
-    with pytest.raises(ValueError, match="no config.toml"):
+    with pytest.raises(FileNotFoundError, match="'.*missing' does not exist"):
         cdacn.Policy.load(tmp_path / "missing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match="no config.toml in '.*empty'"):
+        cdacn.Policy.load(tmp_path / "empty")
     copy = tmp_path / "copy"
     copy.mkdir()
     for name in ("config.toml", "model.pt", "model.pt.sha256"):
@@ -132,7 +150,7 @@ def test_policy_load_checks_the_model(tiny_run, tmp_path):
         cdacn.Policy.load(copy)
 
 
-def test_pixel_policy(tmp_path):
+def test_pixel_policy(tmp_path, cdacn_binary):
     out = tmp_path / "px"
     cdacn.train("acrobot-pixels", {"run.iterations": 40, "run.eval_every": 20,
                                    "run.eval_steps": 10, "agent.warmup": 16,
@@ -146,6 +164,20 @@ def test_pixel_policy(tmp_path):
     assert policy(np.stack([obs, obs])).shape == (2, 1)
     with pytest.raises(ValueError, match="uint8"):
         policy(obs.astype(np.float32))
+    # The Python env's frame stack (src/python/native_env.cpp) is the trainer's FrameStack:
+    # cdacn eval's Q values over the same greedy steps (the stack's order changes Q) are ours.
+    steps = 25
+    obs, _ = env.reset(seed=3)
+    rewards, values = [], []
+    for _ in range(steps):
+        values.append(float(policy.value(obs)))
+        obs, r, *_ = env.step(policy(obs))
+        rewards.append(r)
+    cli = subprocess.run([str(cdacn_binary), "eval", "--run", str(out), "--steps", str(steps),
+                          "--seed", "3"], check=True, capture_output=True, text=True)
+    expected = json.loads(cli.stdout)
+    assert np.mean(rewards) == pytest.approx(expected["avg_reward"], rel=1e-9)
+    assert np.mean(values) == pytest.approx(expected["avg_q"], rel=1e-6)
 
 
 def test_resolved_config_and_presets():
