@@ -40,8 +40,10 @@ file(GLOB CDACN_CORE_SOURCES CONFIGURE_DEPENDS
   src/core/*.cpp src/env/*.cpp src/env/*/*.cpp src/render/*.cpp src/video/*.cpp src/report/*.cpp
   src/teach/*.cpp)
 list(APPEND CDACN_CORE_SOURCES ${CDACN_CORE_AGENT_SOURCES})
-# metrics.csv's column table: read by the report and the Python envs module, no LibTorch.
-set(CDACN_CORE_TRAIN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/train/metrics_columns.cpp)
+# metrics.csv's column table: read by the report and the Python envs module, no LibTorch; the
+# TensorBoard event file, written from it.
+set(CDACN_CORE_TRAIN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/train/metrics_columns.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/train/tensorboard.cpp)
 list(APPEND CDACN_CORE_SOURCES ${CDACN_CORE_TRAIN_SOURCES})
 add_library(cdacn_core ${CDACN_CORE_SOURCES})
 target_include_directories(cdacn_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
