@@ -20,6 +20,7 @@
 #include "train/evaluation.hpp"
 #include "train/experience.hpp"
 #include "train/loop_state.hpp"
+#include "train/tensorboard.hpp"
 
 namespace cdacn::train {
 
@@ -122,6 +123,8 @@ class Run {
     else
       memory.start(latest_frame<T>(obs_));
     log_.emplace(out_, checkpoint.has_value());
+    // After the logs are cut back to the checkpoint: the event file is repaired against them.
+    events_.emplace(out_, checkpoint.has_value());
     start_ = std::chrono::steady_clock::now();
     // The untrained policy is the curve's first point.
     if (!checkpoint && !evaluate_now(0)) return {false, 0, false};
@@ -233,6 +236,7 @@ class Run {
     row.updates = learner_->updates();
     row.wall_seconds = seconds();
     log_->evaluation(row);
+    events_->add(row);  // after the CSV row, the record it is rebuilt from (tensorboard.hpp)
     s_.since_last_row = RowAccumulator{};
     last_ = row;
     if (hooks_.on_eval) hooks_.on_eval(row);
@@ -339,6 +343,7 @@ class Run {
   std::optional<teach::Demonstrations> demos_;
   std::uint64_t demo_fingerprint_ = 0;
   std::optional<RunLog> log_;
+  std::optional<EventLog> events_;  // TensorBoard's view of metrics.csv
 
   LoopState s_;
   double wall_offset_ = 0;  // seconds run before the last resume
