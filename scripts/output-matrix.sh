@@ -4,8 +4,9 @@
 # SIGTERM and resumed) with one cdacn binary, so that two builds can be compared byte for byte:
 #   scripts/output-matrix.sh OLD_BINARY DIR_A
 #   scripts/output-matrix.sh NEW_BINARY DIR_B OLD_BINARY   # resumes DIR_A-style checkpoints of OLD
-#   diff -r -x timing.csv -x model.pt -x .lock DIR_A DIR_B  # must print nothing (add -x model.pt.sha256
-#                                  # against a build older than the model checksums)
+#   diff -r -x timing.csv -x 'events.out.tfevents.*' -x model.pt -x .lock DIR_A DIR_B
+#       # must print nothing (add -x model.pt.sha256 against a build older than the model
+#       # checksums; the event file, like timing.csv, holds wall-clock times)
 # With a third argument the stopped runs are started (and checkpointed) by that binary and
 # resumed by the first: checkpoints written by an older build must still resume.
 # A refactor is correct when the two directories hold the same config.toml, metrics.csv and
