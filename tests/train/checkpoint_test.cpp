@@ -29,6 +29,7 @@
 #include "train/config_file.hpp"
 #include "train/evaluation.hpp"
 #include "train/presets.hpp"
+#include "train/tensorboard.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
 #include "train_util.hpp"
@@ -61,10 +62,23 @@ TrainHooks stop_at(std::int64_t iteration) {
   return h;
 }
 
+// The event file agrees with metrics.csv (train/tensorboard.hpp): complete, the version event
+// and one event per row, each the one its row implies (a repair finds nothing to change).
+void expect_events_agree(const fs::path& run) {
+  const std::string events = read(run / kEventFileName);
+  const auto records = tensorboard::read_tfrecords(events);
+  const std::string metrics = read(run / "metrics.csv");
+  EXPECT_EQ(records.data.size(), std::count(metrics.begin(), metrics.end(), '\n')) << run;
+  EXPECT_EQ(records.ends.empty() ? 0 : records.ends.back(), events.size()) << run;
+  { EventLog repair(run, true); }
+  EXPECT_EQ(read(run / kEventFileName), events) << run;
+}
+
 void expect_same_results(const fs::path& a, const fs::path& b) {
   EXPECT_EQ(read(a / "metrics.csv"), read(b / "metrics.csv"));
   EXPECT_EQ(read(a / "episodes.csv"), read(b / "episodes.csv"));
   EXPECT_FALSE(read(a / "metrics.csv").empty());
+  expect_events_agree(b);
 }
 
 // After a deliberate edit of a checkpoint file, records its new size and SHA-256 in the

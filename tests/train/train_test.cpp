@@ -22,6 +22,7 @@
 #include "train/loop_state.hpp"
 #include "train/presets.hpp"
 #include "train/run_log.hpp"
+#include "train/tensorboard.hpp"
 #include "train/train_config.hpp"
 #include "train/trainer.hpp"
 #include "train_util.hpp"
@@ -225,6 +226,10 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   EXPECT_EQ(timing[1].substr(0, 2), "0,");
   EXPECT_EQ(timing[4].substr(0, 4), "600,");
   EXPECT_EQ(lines(read(fs::path(dir) / "episodes.csv")).size(), 4u);
+  // TensorBoard's view of metrics.csv (train/tensorboard.hpp): the version event, then one event
+  // per evaluation.
+  const std::string events = read(fs::path(dir) / kEventFileName);
+  EXPECT_EQ(tensorboard::read_tfrecords(events).data.size(), 1u + 4u);
   EXPECT_TRUE(fs::exists(fs::path(dir) / "model.pt"));
   TrainConfig back;
   load_toml(back, (fs::path(dir) / "config.toml").string());
