@@ -33,6 +33,13 @@ def build_environment(tree: pathlib.Path) -> dict:
     env = dict(os.environ)
     env.pop("PYTHONPATH", None)          # the installed package, not build/python
     env["CMAKE_GENERATOR"] = "Unix Makefiles"  # as scripts/setup.sh builds: same compile commands
+    # The compiler the tree's build used (pip's build would take Python's, another name for
+    # it, and ccache would not know the objects).
+    cmake_cache = ROOT / "build" / "CMakeCache.txt"
+    if cmake_cache.is_file():
+        for line in cmake_cache.read_text().splitlines():
+            if line.startswith("CMAKE_CXX_COMPILER:"):
+                env["CXX"] = line.split("=", 1)[1]
     cache = ROOT / ".ccache"
     if shutil.which("ccache") and cache.is_dir():
         env["CMAKE_CXX_COMPILER_LAUNCHER"] = ";".join([
@@ -93,7 +100,8 @@ def test_the_installed_package_trains(installed, tmp_path):
     out = run_python(venv, tmp_path, """
         import cdacn
         r = cdacn.train("quick", {"run.iterations": 40, "run.eval_every": 20,
-                                  "run.eval_steps": 10, "agent.warmup": 16}, out="r")
+                                  "run.eval_steps": 10, "agent.warmup": 16,
+                                  "agent.batch_size": 8}, out="r")
         print(r.finished, len(cdacn.read_metrics(r.run_dir)))
     """)
     assert out.split()[-2:] == ["True", "3"]  # rows at iterations 0, 20 and 40
