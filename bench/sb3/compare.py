@@ -68,7 +68,8 @@ def sb3_run(kind: str, seed: int, steps: int, env_id: str) -> dict:
                                seed=seed, device="cpu", **COMMON)
     model.learn(total_timesteps=steps)
     train_seconds = time.perf_counter() - start
-    evaluation = gym.make("Pendulum-v1")  # always Gymnasium's own
+    from stable_baselines3.common.monitor import Monitor
+    evaluation = Monitor(gym.make("Pendulum-v1"))  # always Gymnasium's own
     evaluation.reset(seed=10_000 + seed)
     mean, std = evaluate_policy(model, evaluation, n_eval_episodes=5, deterministic=True)
     return dict(library="Stable-Baselines3", algorithm=kind.upper(), env=env_id, seed=seed,
@@ -81,6 +82,8 @@ def cdacn_run(binary: str, kind: str, seed: int, steps: int, out: pathlib.Path) 
     start = time.perf_counter()
     subprocess.run([binary, "train", "--preset", kind, "--set", f"run.seed={seed}",
                     "--set", f"run.iterations={steps}", "--set", "run.threads=1",
+                    # evaluated at the start and the end only, as the SB3 runs (5 episodes)
+                    "--set", f"run.eval_every={steps}",
                     "--out", str(run_dir)], check=True, stdout=subprocess.DEVNULL)
     seconds = time.perf_counter() - start
     with open(run_dir / "metrics.csv", newline="") as f:
