@@ -3,12 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <sstream>
 #include <string>
-#include <type_traits>
 
 #include "core/error.hpp"
 #include "nn/dense.hpp"
+#include "nn/optim_state_key.hpp"
 
 namespace cdacn::agent::fused {
 
@@ -133,24 +132,9 @@ const torch::optim::AdamOptions& adam_options(torch::optim::Adam& opt) {
   return static_cast<const torch::optim::AdamOptions&>(opt.param_groups().at(0).options());
 }
 
-namespace {
-// LibTorch keys an optimizer's per-parameter state by the parameter's TensorImpl: its address
-// printed to a string in 1.x (Debian's 1.13), the pointer itself in 2.x.
-template <class Key>
-Key state_key(const torch::Tensor& p) {
-  if constexpr (std::is_same_v<Key, std::string>) {
-    std::ostringstream key;
-    key << p.unsafeGetTensorImpl();  // what 1.13's c10::guts::to_string does
-    return key.str();
-  } else {
-    return p.unsafeGetTensorImpl();
-  }
-}
-}  // namespace
-
 torch::optim::AdamParamState& adam_state(torch::optim::Adam& opt, const torch::Tensor& p) {
   auto& states = opt.state();
-  const auto key = state_key<typename std::decay_t<decltype(states)>::key_type>(p);
+  const auto key = nn::optim_state_key(opt, p);
   auto it = states.find(key);
   if (it == states.end()) {
     auto s = std::make_unique<torch::optim::AdamParamState>();

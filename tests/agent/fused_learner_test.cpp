@@ -12,6 +12,7 @@
 #include "agent/learner.hpp"
 #include "core/error.hpp"
 #include "nn/dense.hpp"
+#include "nn/optim_state_key.hpp"
 #include "train/config_file.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
@@ -198,15 +199,14 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
     const auto& fp = fo.param_groups()[0].params();
     ASSERT_EQ(rp.size(), fp.size());
     for (std::size_t i = 0; i < rp.size(); ++i) {
-      const auto key = [](const torch::Tensor& p) {
-        return c10::guts::to_string(p.unsafeGetTensorImpl());
-      };
-      const bool has_r = ro.state().count(key(rp[i])) > 0;
-      ASSERT_EQ(fo.state().count(key(fp[i])) > 0, has_r)
+      const bool has_r = ro.state().count(cdacn::nn::optim_state_key(ro, rp[i])) > 0;
+      ASSERT_EQ(fo.state().count(cdacn::nn::optim_state_key(fo, fp[i])) > 0, has_r)
           << (actor ? "actor" : "critic") << " " << i;
       if (!has_r) continue;
-      const auto& rs = static_cast<const torch::optim::AdamParamState&>(*ro.state().at(key(rp[i])));
-      const auto& fs = static_cast<const torch::optim::AdamParamState&>(*fo.state().at(key(fp[i])));
+      const auto& rs = static_cast<const torch::optim::AdamParamState&>(
+          *ro.state().at(cdacn::nn::optim_state_key(ro, rp[i])));
+      const auto& fs = static_cast<const torch::optim::AdamParamState&>(
+          *fo.state().at(cdacn::nn::optim_state_key(fo, fp[i])));
       EXPECT_EQ(fs.step(), rs.step());
       // The moments carry the gradients themselves (Adam's step hides their scale): they
       // agree to 1e-4 of their largest entry, where a wrong factor anywhere would be O(1).

@@ -11,6 +11,7 @@
 #include "core/error.hpp"
 #include "nn/dense.hpp"
 #include "nn/networks.hpp"
+#include "nn/optim_state_key.hpp"
 
 namespace cdacn::agent {
 namespace {
@@ -417,8 +418,7 @@ TEST(Learner, ActionGradientIsTheFiniteDifferenceOfQAtPi) {
 
 // The Adam state (first moment) an optimiser keeps for parameter p; undefined if none.
 torch::Tensor adam_first_moment(torch::optim::Adam& opt, const torch::Tensor& p) {
-  const auto key = c10::guts::to_string(p.unsafeGetTensorImpl());
-  const auto it = opt.state().find(key);
+  const auto it = opt.state().find(cdacn::nn::optim_state_key(opt, p));
   if (it == opt.state().end()) return {};
   return static_cast<torch::optim::AdamParamState&>(*it->second).exp_avg();
 }
