@@ -22,8 +22,8 @@ import numbers
 import numpy as np
 
 from . import _envs
-from .env import (RENDER_MODES, action_scale, integer_argument, render_fps, settings_list,
-                  spaces_of, split_limit, unit_actions)
+from .env import (RENDER_MODES, _FallbackEnv, action_scale, integer_argument, render_fps,
+                  settings_list, spaces_of, split_limit, unit_actions)
 from .spaces import _gymnasium, batch
 
 AUTORESET_MODES = ("next_step", "same_step", "disabled")
@@ -77,37 +77,11 @@ def reset_mask(options, num_envs: int) -> list[bool] | None:
     return [bool(m) for m in mask]
 
 
-class _FallbackVectorEnv:
-    """What gymnasium.vector.VectorEnv gives, for machines without gymnasium."""
+class _FallbackVectorEnv(_FallbackEnv):
+    """What gymnasium.vector.VectorEnv gives, for machines without gymnasium (env.py's fallback:
+    unwrapped, np_random and np_random_seed seeded by reset)."""
 
-    metadata: dict = {}
-    spec = None
-    render_mode = None
     closed = False
-    _np_random = None
-    _np_random_seed = None
-
-    def reset(self, *, seed=None, options=None):
-        if seed is not None:
-            self._np_random = np.random.default_rng(seed)
-            self._np_random_seed = int(seed)
-
-    @property
-    def np_random(self) -> np.random.Generator:
-        if self._np_random is None:
-            self._np_random_seed = int(np.random.SeedSequence().entropy)
-            self._np_random = np.random.default_rng(self._np_random_seed)
-        return self._np_random
-
-    @property
-    def np_random_seed(self) -> int:
-        if self._np_random_seed is None:
-            self.np_random  # noqa: B018 - draws a seed, as Gymnasium's does
-        return self._np_random_seed
-
-    @property
-    def unwrapped(self):
-        return self
 
 
 _Base = _gymnasium.vector.VectorEnv if _gymnasium is not None else _FallbackVectorEnv
