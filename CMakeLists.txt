@@ -24,6 +24,11 @@ find_package(PNG REQUIRED)              # libpng-dev
 find_package(GIF REQUIRED)              # libgif-dev
 find_package(OpenSSL REQUIRED)          # libssl-dev: SHA-256 of checkpoints and models
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)  # libeigen3-dev: the fused state learner's matrices
+# libdnnl-dev: oneDNN, the one Debian's LibTorch links; the fused learner's convolutions and
+# matrix products (its CMake config would also ask for OpenCL, which the CPU engine never uses).
+find_library(DNNL_LIBRARY dnnl REQUIRED)
+find_path(DNNL_INCLUDE_DIR dnnl.hpp REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)  # libgomp: LibTorch's threads, and these loops'
 
 # -Wno-restrict: GCC 12 false positive in std::string concatenation (GCC bug 105329).
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-restrict)
@@ -55,11 +60,16 @@ file(GLOB CDACN_ENGINE_SOURCES CONFIGURE_DEPENDS src/nn/*.cpp src/agent/*.cpp sr
 list(REMOVE_ITEM CDACN_ENGINE_SOURCES ${CDACN_CORE_AGENT_SOURCES} ${CDACN_CORE_TRAIN_SOURCES})
 add_library(cdacn_engine ${CDACN_ENGINE_SOURCES})
 target_link_libraries(cdacn_engine PUBLIC cdacn_core ${TORCH_LIBRARIES})
-target_link_libraries(cdacn_engine PRIVATE Eigen3::Eigen)
-# The fused state learner's kernels, for AVX-512; nn::dense::available() (compiled without
-# these flags) decides at run time whether they may run (src/nn/dense.hpp).
-set_source_files_properties(src/nn/dense.cpp PROPERTIES
+target_link_libraries(cdacn_engine PRIVATE Eigen3::Eigen ${DNNL_LIBRARY} ${OpenMP_CXX_LIBRARIES})
+target_include_directories(cdacn_engine PRIVATE ${DNNL_INCLUDE_DIR})
+# The fused state learner's Eigen kernels, for AVX-512; nn::dense::avx512_available() (compiled
+# without these flags) decides at run time whether they may run (src/nn/dense.hpp).
+set_source_files_properties(src/nn/dense_avx512.cpp PROPERTIES
   COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-mavx512bw;-mfma;-Wno-maybe-uninitialized")
+# The loops beside oneDNN's primitives: vectorised (sqrt needs no errno) and split by OpenMP
+# (only these files: elsewhere -fopenmp would change what LibTorch's headers compile).
+set_source_files_properties(src/nn/dense_onednn.cpp src/nn/conv_stack.cpp PROPERTIES
+  COMPILE_OPTIONS "-O3;-fno-math-errno;-fopenmp")
 
 file(GLOB CDACN_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(cdacn ${CDACN_CLI_SOURCES})

@@ -14,7 +14,8 @@ PACKAGES=(
   nlohmann-json3-dev    # JSON
   libpng-dev libgif-dev # images: PNG frames, GIF videos
   libssl-dev            # SHA-256 checksums of checkpoints and models (OpenSSL)
-  libeigen3-dev         # the fused state learner's matrix products (src/nn/dense.cpp)
+  libeigen3-dev         # the fused state learner's matrix products (src/nn/dense_avx512.cpp)
+  libdnnl-dev           # oneDNN: the fused learner's convolutions and products (src/nn/conv_stack.cpp)
   libgtest-dev          # tests
   clang-format          # the format check (scripts/check-format.sh, a test)
   libbenchmark-dev      # micro-benchmarks

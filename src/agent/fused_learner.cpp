@@ -5,6 +5,7 @@
 
 #include "core/error.hpp"
 #include "nn/dense.hpp"
+#include "nn/layer_shapes.hpp"
 
 namespace cdacn::agent {
 
@@ -13,12 +14,20 @@ using fused::data;
 using fused::Layers;
 
 std::string FusedLearner::unsupported_reason(const nn::NetConfig& net, const LearnerConfig& cfg) {
-  if (net.pixels) return "pixel observations (it runs the state networks only)";
   if (cfg.precision != Precision::FP32) return "precision " + to_string(cfg.precision);
   if (net.twin_critics) return "twin critics (TD3)";
   if (cfg.target_noise > 0) return "target-policy smoothing noise";
-  if (!dense::available()) return "this CPU has no AVX-512 (F, DQ, VL, BW)";
   return "";
+}
+
+bool FusedLearner::picked_by_auto(const nn::NetConfig& net, const LearnerConfig&) {
+  // Where it is faster than LibTorch's path (docs/benchmarks.md, "The fused learner"): pixels
+  // everywhere; state networks with the AVX-512 kernels only.
+  return net.pixels || dense::avx512_available();
+}
+
+const nn::dense::Kernels& FusedLearner::kernels_for(const nn::NetConfig& net) {
+  return !net.pixels && dense::avx512_available() ? dense::avx512() : dense::onednn();
 }
 
 FusedLearner::FusedLearner(const LearnerParts& p)
@@ -27,10 +36,12 @@ FusedLearner::FusedLearner(const LearnerParts& p)
       target_(p.target),
       actor_opt_(p.actor_opt),
       critic_opt_(p.critic_opt),
+      k_(kernels_for(p.net)),
       rule_(p.cfg.rule),
       guards_(p.cfg.guards),
       gamma_(static_cast<float>(p.cfg.gamma)),
       action_l2_(static_cast<float>(p.cfg.action_l2)),
+      pixels_(p.net.pixels),
       consolidated_(p.net.consolidated),
       torso_in_both_(p.torso_in_both),
       // Which torso each loss trains: its own when separate; the shared one unless the
@@ -48,6 +59,7 @@ FusedLearner::FusedLearner(const LearnerParts& p)
       grad_critic_(fused::zero_gradients(online_layers_)) {
   const std::string why = unsupported_reason(p.net, p.cfg);
   if (!why.empty()) throw Error("the fused learner cannot run " + why);
+  if (pixels_) frame_sizes_ = {p.net.frames, nn::kInputSide, nn::kInputSide};
   for (torch::optim::Adam* opt : {&actor_opt_, &critic_opt_})
     if (fused::adam_options(*opt).amsgrad()) throw Error("the fused learner has no AMSGrad");
   actor_entries_ = entries_of(actor_opt_);
@@ -55,6 +67,8 @@ FusedLearner::FusedLearner(const LearnerParts& p)
   std::size_t largest = 0;
   for (const Dense* d : fused::all_layers(online_layers_))
     largest = std::max(largest, static_cast<std::size_t>(d->in * d->out));
+  for (const fused::Conv* c : fused::all_convs(online_layers_))
+    largest = std::max(largest, static_cast<std::size_t>(c->weight.numel()));
   grad_sum_.assign(largest, 0.0f);
 }
 
@@ -74,7 +88,19 @@ std::vector<FusedLearner::AdamEntry> FusedLearner::entries_of(torch::optim::Adam
         break;
       }
     }
-    if (!found) throw Error("fused learner: an optimiser holds a parameter of no linear layer");
+    const auto convs = fused::all_convs(online_layers_);
+    for (std::size_t i = 0; i < convs.size() && !found; ++i) {
+      for (const bool weight : {true, false}) {
+        const torch::Tensor& mine = weight ? convs[i]->weight : convs[i]->bias;
+        if (mine.unsafeGetTensorImpl() != p.unsafeGetTensorImpl()) continue;
+        const auto& ga = weight ? grad_actor_.conv_weight[i] : grad_actor_.conv_bias[i];
+        const auto& gc = weight ? grad_critic_.conv_weight[i] : grad_critic_.conv_bias[i];
+        entries.push_back({p, ga.data(), gc.data()});
+        found = true;
+        break;
+      }
+    }
+    if (!found) throw Error("fused learner: an optimiser holds a parameter of no layer");
   }
   return entries;
 }
@@ -85,9 +111,10 @@ void FusedLearner::size_buffers(std::int64_t rows) {
   inv_rows_ = 0.5f / static_cast<float>(rows);
   const Layers& l = online_layers_;
   const std::int64_t critic_in = features_ + actions_;
-  for (Pass* p : {&torso_, &target_torso_}) fused::size_pass(*p, rows, fused::outs_of(l.torso));
+  for (Pass* p : {&torso_, &target_torso_})
+    fused::size_pass(*p, rows, fused::outs_of(l.torso), 0, l.conv, slope_);
   for (Pass* p : {&critic_torso_, &target_critic_torso_})
-    fused::size_pass(*p, rows, fused::outs_of(l.critic_torso));
+    fused::size_pass(*p, rows, fused::outs_of(l.critic_torso), 0, l.critic_conv, slope_);
   for (Pass* p : {&actor_head_, &target_actor_}) fused::size_pass(*p, rows, {hidden_, actions_});
   for (Pass* p : {&critic_head_, &critic_at_pi_, &target_critic_})
     fused::size_pass(*p, rows, {hidden_, 1}, critic_in);
@@ -96,7 +123,7 @@ void FusedLearner::size_buffers(std::int64_t rows) {
   y_.assign(n, 0.0f);
   delta_c_.assign(n, 0.0f);
   dq_da_.assign(na, 0.0f);
-  obs_.assign(static_cast<std::size_t>(rows * obs_dim_), 0.0f);
+  obs_.assign(static_cast<std::size_t>(pixels_ ? 0 : rows * obs_dim_), 0.0f);
   next_obs_.assign(obs_.size(), 0.0f);
   action_.assign(na, 0.0f);
   reward_.assign(n, 0.0f);
@@ -112,17 +139,28 @@ void FusedLearner::size_buffers(std::int64_t rows) {
 
 void FusedLearner::load_batch(const TrainBatch& b) {
   const auto as_float = [](const torch::Tensor& t) { return t.to(torch::kFloat32).contiguous(); };
-  const torch::Tensor obs = as_float(b.obs), action = as_float(b.action),
-                      reward = as_float(b.reward), next_obs = as_float(b.next_obs),
+  const torch::Tensor action = as_float(b.action), reward = as_float(b.reward),
                       terminated = as_float(b.terminated);
-  const std::int64_t rows = obs.size(0);
-  if (obs.dim() != 2 || obs.size(1) != obs_dim_ || action.size(0) != rows ||
+  const std::int64_t rows = b.obs.dim() > 0 ? b.obs.size(0) : 0;
+  const bool obs_ok = pixels_ ? b.obs.dim() == 4 && b.obs.scalar_type() == torch::kUInt8 &&
+                                    b.obs.sizes().slice(1) == torch::IntArrayRef(frame_sizes_)
+                              : b.obs.dim() == 2 && b.obs.size(1) == obs_dim_;
+  if (!obs_ok || rows < 1 || action.dim() != 2 || action.size(0) != rows ||
       action.size(1) != actions_ || reward.numel() != rows || terminated.numel() != rows ||
-      next_obs.sizes() != obs.sizes())
-    throw Error("fused learner: a minibatch of the wrong shape");
+      b.next_obs.sizes() != b.obs.sizes() || b.next_obs.scalar_type() != b.obs.scalar_type())
+    throw Error(pixels_ ? "fused learner: a minibatch of the wrong shape (pixels: uint8 frames "
+                          "[B, " +
+                              std::to_string(frame_sizes_[0]) + ", 84, 84])"
+                        : "fused learner: a minibatch of the wrong shape");
   size_buffers(rows);
-  std::copy_n(data(obs), obs.numel(), obs_.data());
-  std::copy_n(data(next_obs), next_obs.numel(), next_obs_.data());
+  if (pixels_) {
+    frames_ = b.obs.contiguous();
+    next_frames_ = b.next_obs.contiguous();
+  } else {
+    const torch::Tensor obs = as_float(b.obs), next_obs = as_float(b.next_obs);
+    std::copy_n(data(obs), obs.numel(), obs_.data());
+    std::copy_n(data(next_obs), next_obs.numel(), next_obs_.data());
+  }
   std::copy_n(data(action), action.numel(), action_.data());
   std::copy_n(data(reward), rows, reward_.data());
   std::copy_n(data(terminated), rows, terminated_.data());
@@ -148,14 +186,12 @@ UpdateStats FusedLearner::update(const TrainBatch& b, bool with_actor) {
 // into y_. LibTorchLearner::critic_target.
 void FusedLearner::critic_target() {
   const Layers& l = target_layers_;
-  const float* s2 = next_obs_.data();
-  const float* f = fused::torso_forward(l.torso, s2, rows_, slope_, target_torso_);
+  const float* f = torso_forward(l, false, next_obs_, next_frames_, target_torso_);
   const float* fc =
-      consolidated_ ? f
-                    : fused::torso_forward(l.critic_torso, s2, rows_, slope_, target_critic_torso_);
-  const float* next_a = fused::actor_forward(l, f, rows_, slope_, target_actor_);
+      consolidated_ ? f : torso_forward(l, true, next_obs_, next_frames_, target_critic_torso_);
+  const float* next_a = fused::actor_forward(k_, l, f, rows_, slope_, target_actor_);
   const float* next_q =
-      fused::critic_forward(l, fc, next_a, rows_, features_, actions_, slope_, target_critic_);
+      fused::critic_forward(k_, l, fc, next_a, rows_, features_, actions_, slope_, target_critic_);
   // In LibTorch's order: reward + (gamma * (1 - terminated)) * next_q.
   for (std::int64_t i = 0; i < rows_; ++i)
     y_[i] = reward_[i] + (gamma_ * (1.0f - terminated_[i])) * next_q[i];
@@ -166,12 +202,10 @@ void FusedLearner::critic_target() {
 // (LibTorchLearner::critic_terms, and LibTorchLearner::step's statistics).
 UpdateStats FusedLearner::critic_forward() {
   const Layers& l = online_layers_;
-  const float* s = obs_.data();
-  f_actor_ = fused::torso_forward(l.torso, s, rows_, slope_, torso_);
-  f_critic_ = consolidated_ ? f_actor_
-                            : fused::torso_forward(l.critic_torso, s, rows_, slope_, critic_torso_);
-  const float* q_a = fused::critic_forward(l, f_critic_, action_.data(), rows_, features_, actions_,
-                                           slope_, critic_head_);
+  f_actor_ = torso_forward(l, false, obs_, frames_, torso_);
+  f_critic_ = consolidated_ ? f_actor_ : torso_forward(l, true, obs_, frames_, critic_torso_);
+  const float* q_a = fused::critic_forward(k_, l, f_critic_, action_.data(), rows_, features_,
+                                           actions_, slope_, critic_head_);
   UpdateStats stats;
   double sum_sq = 0, sum_q = 0;
   for (std::int64_t i = 0; i < rows_; ++i) {
@@ -193,16 +227,15 @@ void FusedLearner::critic_backward() {
   const std::size_t c1 = fused::actor1_index(l) + 2, c2 = c1 + 1;
   const std::int64_t in = features_ + actions_;
   for (std::int64_t i = 0; i < rows_; ++i) d_out_[i] = -((2.0f * delta_c_[i]) * inv_rows_);
-  dense::backward_weight(d_out_.data(), critic_head_.h[0].data(), rows_, 1, hidden_,
-                         grad_critic_.weight[c2].data(), grad_critic_.bias[c2].data());
-  dense::backward_input(d_out_.data(), rows_, 1, data(l.critic2.weight), hidden_, d_hidden_.data());
-  fused::leaky_backward(critic_head_.z[0].data(), critic_head_.z[0].size(), slope_,
-                        d_hidden_.data());
-  dense::backward_weight(d_hidden_.data(), critic_head_.input.data(), rows_, hidden_, in,
-                         grad_critic_.weight[c1].data(), grad_critic_.bias[c1].data());
+  k_.backward_weight(d_out_.data(), critic_head_.h[0].data(), rows_, 1, hidden_,
+                     grad_critic_.weight[c2].data(), grad_critic_.bias[c2].data());
+  k_.backward_input(d_out_.data(), rows_, 1, data(l.critic2.weight), hidden_, d_hidden_.data());
+  k_.leaky_relu_backward(critic_head_.z[0].data(), critic_head_.z[0].size(), slope_,
+                         d_hidden_.data());
+  k_.backward_weight(d_hidden_.data(), critic_head_.input.data(), rows_, hidden_, in,
+                     grad_critic_.weight[c1].data(), grad_critic_.bias[c1].data());
   if (!critic_reaches_torso_) return;
-  dense::backward_input(d_hidden_.data(), rows_, hidden_, data(l.critic1.weight), in,
-                        d_input_.data());
+  k_.backward_input(d_hidden_.data(), rows_, hidden_, data(l.critic1.weight), in, d_input_.data());
   for (std::int64_t i = 0; i < rows_; ++i)
     std::copy_n(d_input_.data() + i * in, features_, d_critic_features_.data() + i * features_);
 }
@@ -214,7 +247,7 @@ void FusedLearner::critic_backward() {
 torch::Tensor FusedLearner::actor_direction() {
   const Layers& l = online_layers_;
   const std::int64_t rows = rows_;
-  const float* pi = fused::actor_forward(l, f_actor_, rows, slope_, actor_head_);
+  const float* pi = fused::actor_forward(k_, l, f_actor_, rows, slope_, actor_head_);
   const auto wrap = [rows](const float* p, std::int64_t cols) {
     return torch::from_blob(const_cast<float*>(p), {rows, cols}, torch::kFloat32);
   };
@@ -224,9 +257,9 @@ torch::Tensor FusedLearner::actor_direction() {
   in.q_a = wrap(critic_head_.h[1].data(), 1);
   in.delta_c = wrap(delta_c_.data(), 1);
   if (evaluates_q_at_pi())
-    in.q_pi = wrap(
-        fused::critic_forward(l, f_critic_, pi, rows, features_, actions_, slope_, critic_at_pi_),
-        1);
+    in.q_pi = wrap(fused::critic_forward(k_, l, f_critic_, pi, rows, features_, actions_, slope_,
+                                         critic_at_pi_),
+                   1);
   if (takes_action_gradient()) {
     action_gradient();
     in.dq_da = wrap(dq_da_.data(), actions_);
@@ -241,10 +274,10 @@ void FusedLearner::action_gradient() {
   const Layers& l = online_layers_;
   const float* w2 = data(l.critic2.weight);
   for (std::int64_t i = 0; i < rows_; ++i) std::copy_n(w2, hidden_, d_hidden_.data() + i * hidden_);
-  fused::leaky_backward(critic_at_pi_.z[0].data(), critic_at_pi_.z[0].size(), slope_,
-                        d_hidden_.data());
-  dense::backward_input_columns(d_hidden_.data(), rows_, hidden_, data(l.critic1.weight),
-                                features_ + actions_, features_, actions_, dq_da_.data());
+  k_.leaky_relu_backward(critic_at_pi_.z[0].data(), critic_at_pi_.z[0].size(), slope_,
+                         d_hidden_.data());
+  k_.backward_input_columns(d_hidden_.data(), rows_, hidden_, data(l.critic1.weight),
+                            features_ + actions_, features_, actions_, dq_da_.data());
 }
 
 // Step 6's loss 1/2 ||pi - stopgrad(pi + deltaA)||^2 (agent::target_shift_loss): its value,
@@ -279,34 +312,53 @@ void FusedLearner::actor_loss_gradient(const float* da, UpdateStats& stats) {
 void FusedLearner::actor_backward() {
   const Layers& l = online_layers_;
   const std::size_t a1 = fused::actor1_index(l), a2 = a1 + 1;
-  dense::backward_weight(d_out_.data(), actor_head_.h[0].data(), rows_, actions_, hidden_,
-                         grad_actor_.weight[a2].data(), grad_actor_.bias[a2].data());
-  dense::backward_input(d_out_.data(), rows_, actions_, data(l.actor2.weight), hidden_,
-                        d_hidden_.data());
-  fused::leaky_backward(actor_head_.z[0].data(), actor_head_.z[0].size(), slope_, d_hidden_.data());
-  dense::backward_weight(d_hidden_.data(), f_actor_, rows_, hidden_, features_,
-                         grad_actor_.weight[a1].data(), grad_actor_.bias[a1].data());
+  k_.backward_weight(d_out_.data(), actor_head_.h[0].data(), rows_, actions_, hidden_,
+                     grad_actor_.weight[a2].data(), grad_actor_.bias[a2].data());
+  k_.backward_input(d_out_.data(), rows_, actions_, data(l.actor2.weight), hidden_,
+                    d_hidden_.data());
+  k_.leaky_relu_backward(actor_head_.z[0].data(), actor_head_.z[0].size(), slope_,
+                         d_hidden_.data());
+  k_.backward_weight(d_hidden_.data(), f_actor_, rows_, hidden_, features_,
+                     grad_actor_.weight[a1].data(), grad_actor_.bias[a1].data());
   if (actor_reaches_torso_)
-    dense::backward_input(d_hidden_.data(), rows_, hidden_, data(l.actor1.weight), features_,
-                          d_actor_features_.data());
+    k_.backward_input(d_hidden_.data(), rows_, hidden_, data(l.actor1.weight), features_,
+                      d_actor_features_.data());
 }
 
-void FusedLearner::torso_backward(const std::vector<Dense>& layers, std::size_t first_index,
-                                  const Pass& pass, const float* d_features, Gradients& grads) {
+const float* FusedLearner::torso_forward(const Layers& l, bool critic, const Buffer& obs,
+                                         const torch::Tensor& frames, Pass& pass) {
+  const auto& layers = critic ? l.critic_torso : l.torso;
+  if (!pixels_) return fused::torso_forward(k_, layers, obs.data(), rows_, slope_, pass);
+  return fused::pixel_torso_forward(k_, critic ? l.critic_conv : l.conv, layers,
+                                    frames.data_ptr<std::uint8_t>(), rows_, slope_, pass);
+}
+
+void FusedLearner::torso_backward(bool critic, const Pass& pass, const float* d_features,
+                                  Gradients& grads) {
+  const Layers& l = online_layers_;
+  const auto& layers = critic ? l.critic_torso : l.torso;
+  const std::size_t first_index = critic ? l.torso.size() : 0;
   // d_out_ holds d L / d h of the current layer, turned into d L / d z in place.
   std::copy_n(d_features, rows_ * features_, d_out_.data());
   for (std::size_t k = layers.size(); k-- > 0;) {
     const Dense& d = layers[k];
-    fused::leaky_backward(pass.z[k].data(), static_cast<std::size_t>(rows_ * d.out), slope_,
-                          d_out_.data());
-    const float* x = k == 0 ? obs_.data() : pass.h[k - 1].data();
-    dense::backward_weight(d_out_.data(), x, rows_, d.out, d.in,
-                           grads.weight[first_index + k].data(),
-                           grads.bias[first_index + k].data());
-    if (k == 0) break;
-    dense::backward_input(d_out_.data(), rows_, d.out, data(d.weight), d.in, d_hidden_.data());
-    std::copy_n(d_hidden_.data(), rows_ * d.in, d_out_.data());
+    k_.leaky_relu_backward(pass.z[k].data(), rows_ * d.out, slope_, d_out_.data());
+    const float* x = k > 0 ? pass.h[k - 1].data() : pixels_ ? pass.conv->output() : obs_.data();
+    k_.backward_weight(d_out_.data(), x, rows_, d.out, d.in, grads.weight[first_index + k].data(),
+                       grads.bias[first_index + k].data());
+    if (k == 0 && !pixels_) break;
+    k_.backward_input(d_out_.data(), rows_, d.out, data(d.weight), d.in, d_hidden_.data());
+    if (k > 0) std::copy_n(d_hidden_.data(), rows_ * d.in, d_out_.data());
   }
+  if (!pixels_) return;
+  // Through the conv layers, from d L / d (their flattened output) in d_hidden_.
+  const std::size_t first_conv = critic ? l.conv.size() : 0;
+  std::vector<float*> d_weights, d_biases;
+  for (std::size_t i = 0; i < (critic ? l.critic_conv : l.conv).size(); ++i) {
+    d_weights.push_back(grads.conv_weight[first_conv + i].data());
+    d_biases.push_back(grads.conv_bias[first_conv + i].data());
+  }
+  pass.conv->backward(d_hidden_.data(), d_weights, d_biases);
 }
 
 // The torsos' gradients, both taken at the same parameters (LibTorchLearner::step: the two
@@ -315,16 +367,13 @@ void FusedLearner::torso_backward(const std::vector<Dense>& layers, std::size_t 
 // into each loss's buffer. Otherwise (summed, or a routing that detaches one head, or a
 // critic-only step): what reaches the shared torso, summed at the features, backpropagated once.
 void FusedLearner::torso_gradients(bool with_actor) {
-  const Layers& l = online_layers_;
   const bool split = with_actor && torso_in_both_;  // two Adam steps of the shared torso
-  const std::size_t critic_torso_index = l.torso.size();
   if (!consolidated_) {
-    torso_backward(l.critic_torso, critic_torso_index, critic_torso_, d_critic_features_.data(),
-                   grad_critic_);
-    if (with_actor) torso_backward(l.torso, 0, torso_, d_actor_features_.data(), grad_actor_);
+    torso_backward(true, critic_torso_, d_critic_features_.data(), grad_critic_);
+    if (with_actor) torso_backward(false, torso_, d_actor_features_.data(), grad_actor_);
   } else if (split) {
-    torso_backward(l.torso, 0, torso_, d_critic_features_.data(), grad_critic_);
-    torso_backward(l.torso, 0, torso_, d_actor_features_.data(), grad_actor_);
+    torso_backward(false, torso_, d_critic_features_.data(), grad_critic_);
+    torso_backward(false, torso_, d_actor_features_.data(), grad_actor_);
   } else {
     // LibTorch sums the two heads' gradients at the features, then backpropagates once.
     const bool from_critic = critic_reaches_torso_;
@@ -335,7 +384,7 @@ void FusedLearner::torso_gradients(bool with_actor) {
       d_critic_features_[k] =
           (from_critic ? d_critic_features_[k] : 0.0f) + (from_actor ? d_actor_features_[k] : 0.0f);
     // Into the critic's buffer: outside the split, an optimiser steps on the sum of both.
-    torso_backward(l.torso, 0, torso_, d_critic_features_.data(), grad_critic_);
+    torso_backward(false, torso_, d_critic_features_.data(), grad_critic_);
   }
 }
 
@@ -378,7 +427,7 @@ void FusedLearner::adam_step(torch::optim::Adam& opt, const std::vector<AdamEntr
       for (std::int64_t i = 0; i < n; ++i) grad_sum_[i] = e.grad_actor[i] + e.grad_critic[i];
       g = grad_sum_.data();
     }
-    dense::adam(data(e.param), g, data(s.exp_avg()), data(s.exp_avg_sq()), n, step);
+    k_.adam(data(e.param), g, data(s.exp_avg()), data(s.exp_avg_sq()), n, step);
   }
 }
 

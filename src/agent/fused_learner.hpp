@@ -1,12 +1,16 @@
 #pragma once
-// The fused state learner: the update backend (agent/update_backend.hpp) for the small networks
-// of state observations, without autograd. The forward and backward passes of Algorithm 2
-// steps 4-7 are written out layer by layer over raw arrays (agent/fused_passes.hpp,
-// nn/dense.hpp), and the two Adam steps update the same parameter and optimiser-state tensors
-// that LibTorch's path uses (docs/design.md, "The fused state learner").
+// The fused learner: the update backend (agent/update_backend.hpp) that runs without autograd.
+// The forward and backward passes of Algorithm 2 steps 4-7 are written out layer by layer over
+// raw arrays (agent/fused_passes.hpp): linear layers through a table of dense kernels
+// (nn/dense.hpp), a pixel torso's conv layers through oneDNN's primitives with the leaky ReLU
+// fused in (nn/conv_stack.hpp); the two Adam steps update the same parameter and
+// optimiser-state tensors that LibTorch's path uses (docs/design.md, "The fused learner").
 //
 // Why: a state iteration is about 19 MFLOP, but LibTorch spends it in ~900 small ATen calls
-// (docs/benchmarks.md, "State"); here it is ~20 matrix products and a few loops.
+// (docs/benchmarks.md, "State"); here it is ~20 matrix products and a few loops. A pixel
+// iteration is 4.8 GFLOP, but LibTorch's path adds reorders of every conv weight on every call,
+// separate leaky ReLU passes, autograd and op-by-op Adam (docs/benchmarks.md, "The fused pixel
+// learner").
 // The maths is LibTorchLearner's, term by term, in steps named after its steps:
 //   critic_target              step 4, eq. (1)                  LibTorchLearner::critic_target
 //   critic_forward             step 5: Q(s, a), deltaC, L_C     LibTorchLearner::critic_terms
@@ -20,10 +24,11 @@
 // (tests/agent/fused_learner_test.cpp bounds the difference after K updates). Runs are still
 // deterministic per seed.
 //
-// Where it applies (unsupported_reason() says why not): state observations, fp32, one critic
-// (no TD3 twin) and no target-policy smoothing, and a CPU with AVX-512. Everything else
-// (consolidated or separate, every routing, both torso updates, the four rules, soft targets,
-// policy delay, critic weight decay) is handled.
+// Where it applies (unsupported_reason() says why not): fp32, one critic (no TD3 twin) and no
+// target-policy smoothing. Everything else (state or pixels, consolidated or separate, every
+// routing, both torso updates, the four rules, soft targets, policy delay, critic weight decay,
+// the action penalty) is handled. `auto` picks it (picked_by_auto) for pixels, and for state
+// networks where the AVX-512 kernels run.
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -40,6 +45,11 @@ class FusedLearner final : public UpdateBackend {
  public:
   // "" when the fused learner can run this configuration, else why not (one phrase).
   static std::string unsupported_reason(const nn::NetConfig& net, const LearnerConfig& cfg);
+  // Whether `auto` takes it where it can run: where it is the faster path.
+  static bool picked_by_auto(const nn::NetConfig& net, const LearnerConfig& cfg);
+  // The dense kernels it runs for `net` (nn/dense.hpp): Eigen's AVX-512 ones for state networks
+  // where they run, oneDNN's otherwise.
+  static const nn::dense::Kernels& kernels_for(const nn::NetConfig& net);
 
   // Works on the learner's networks and optimisers in place: their parameters and Adam states
   // are the training state (checkpoints, target copies and acting see every step).
@@ -77,9 +87,13 @@ class FusedLearner final : public UpdateBackend {
   void torso_gradients(bool with_actor);
   void adam_steps(bool with_actor);
 
-  // d L / d parameters of a torso, from d L / d features, into `grads`.
-  void torso_backward(const std::vector<Dense>& layers, std::size_t first_index, const Pass& pass,
-                      const float* d_features, Gradients& grads);
+  // The actor's (or shared) torso, or the critic's (critic), of `l` on the minibatch's
+  // observations: `obs` for state, `frames` for pixels.
+  const float* torso_forward(const fused::Layers& l, bool critic, const Buffer& obs,
+                             const torch::Tensor& frames, Pass& pass);
+  // d L / d parameters of an online torso (the critic's, or the actor's or shared one), from
+  // d L / d features, into `grads`.
+  void torso_backward(bool critic, const Pass& pass, const float* d_features, Gradients& grads);
   // One Adam step of `opt` on L_A's gradient (use_actor), L_C's, or their sum (both).
   void adam_step(torch::optim::Adam& opt, const std::vector<AdamEntry>& entries, bool use_actor,
                  bool use_critic);
@@ -88,11 +102,12 @@ class FusedLearner final : public UpdateBackend {
   nn::ActorCriticImpl& target_;
   torch::optim::Adam& actor_opt_;
   torch::optim::Adam& critic_opt_;
+  const nn::dense::Kernels& k_;
   ActorRule rule_;
   RuleGuards guards_;
   float gamma_;
   float action_l2_;  // agent.action_l2 (0: the thesis)
-  bool consolidated_, torso_in_both_, actor_reaches_torso_, critic_reaches_torso_;
+  bool pixels_, consolidated_, torso_in_both_, actor_reaches_torso_, critic_reaches_torso_;
   float slope_;
   std::int64_t obs_dim_, features_, hidden_, actions_;
   fused::Layers online_layers_, target_layers_;
@@ -103,8 +118,10 @@ class FusedLearner final : public UpdateBackend {
   Pass torso_, critic_torso_, actor_head_, critic_head_, critic_at_pi_;
   Pass target_torso_, target_critic_torso_, target_actor_, target_critic_;
   Buffer obs_, action_, next_obs_, reward_, terminated_;  // the minibatch, in aligned memory
-  const float* f_actor_ = nullptr;   // the online torso's features for the actor ...
-  const float* f_critic_ = nullptr;  // ... and for the critic (the same when consolidated)
+  torch::Tensor frames_, next_frames_;     // pixels: the minibatch's uint8 frames, contiguous
+  std::vector<std::int64_t> frame_sizes_;  // pixels: [frames, 84, 84]
+  const float* f_actor_ = nullptr;         // the online torso's features for the actor ...
+  const float* f_critic_ = nullptr;        // ... and for the critic (the same when consolidated)
   Buffer y_, delta_c_, dq_da_, d_out_, d_hidden_, d_input_, d_critic_features_, d_actor_features_,
       grad_sum_;
 };

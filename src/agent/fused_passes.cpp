@@ -7,6 +7,7 @@
 
 #include "core/error.hpp"
 #include "nn/dense.hpp"
+#include "nn/layer_shapes.hpp"
 #include "nn/optim_state_key.hpp"
 
 namespace cdacn::agent::fused {
@@ -24,6 +25,13 @@ std::vector<const Dense*> all_layers(const Layers& l) {
 }
 std::size_t actor1_index(const Layers& l) { return l.torso.size() + l.critic_torso.size(); }
 
+std::vector<const Conv*> all_convs(const Layers& l) {
+  std::vector<const Conv*> out;
+  for (const auto& c : l.conv) out.push_back(&c);
+  for (const auto& c : l.critic_conv) out.push_back(&c);
+  return out;
+}
+
 Layers layers_of(nn::ActorCriticImpl& net) {
   Layers l;
   const auto params = net.named_parameters(/*recurse=*/true);
@@ -35,14 +43,33 @@ Layers layers_of(nn::ActorCriticImpl& net) {
       throw Error("fused learner: layer '" + prefix + "' is not contiguous fp32");
     return Dense{*w, *b, w->size(1), w->size(0)};
   };
-  for (const auto& item : params) {
-    const std::string& key = item.key();
-    for (const std::string torso : {"torso", "critic_torso"}) {
-      const std::string head = torso + ".layers.";
-      if (key.rfind(head, 0) == 0 && key.size() > 7 && key.substr(key.size() - 7) == ".weight") {
-        auto& list = torso == "torso" ? l.torso : l.critic_torso;
-        list.push_back(dense(key.substr(0, key.size() - 7)));
+  const auto shapes = nn::layer_shapes(net.config());
+  for (const std::string torso : {"torso", "critic_torso"}) {
+    const std::string head = torso + ".layers.";
+    auto& denses = torso == "torso" ? l.torso : l.critic_torso;
+    auto& convs = torso == "torso" ? l.conv : l.critic_conv;
+    std::vector<nn::LayerShape> conv_shapes;
+    if (net.config().consolidated && torso == "critic_torso") continue;
+    for (const auto& s : nn::find_part(shapes, torso).layers)
+      if (s.kind == nn::LayerShape::Kind::Conv2d) conv_shapes.push_back(s);
+    for (const auto& item : params) {
+      const std::string& key = item.key();
+      if (key.rfind(head, 0) != 0 || key.size() <= 7 || key.substr(key.size() - 7) != ".weight")
+        continue;
+      const std::string prefix = key.substr(0, key.size() - 7);
+      if (item.value().dim() == 2) {
+        denses.push_back(dense(prefix));
+        continue;
       }
+      const auto* b = params.find(prefix + ".bias");
+      const torch::Tensor& w = item.value();
+      if (convs.size() >= conv_shapes.size() || !b || w.dim() != 4)
+        throw Error("fused learner: no conv layer '" + prefix + "'");
+      const nn::LayerShape& s = conv_shapes[convs.size()];
+      if (w.scalar_type() != torch::kFloat32 || !w.is_contiguous() || !b->is_contiguous() ||
+          w.sizes() != torch::IntArrayRef(s.weight_sizes()))
+        throw Error("fused learner: conv layer '" + prefix + "' is not contiguous fp32 OIHW");
+      convs.push_back(Conv{w, *b, {s.in_channels, s.out_channels, s.kernel, s.stride, s.in_side}});
     }
   }
   l.actor1 = dense("actor.fc1");
@@ -58,12 +85,22 @@ Gradients zero_gradients(const Layers& l) {
     g.weight.emplace_back(static_cast<std::size_t>(d->in * d->out), 0.0f);
     g.bias.emplace_back(static_cast<std::size_t>(d->out), 0.0f);
   }
+  for (const Conv* c : all_convs(l)) {
+    g.conv_weight.emplace_back(static_cast<std::size_t>(c->weight.numel()), 0.0f);
+    g.conv_bias.emplace_back(static_cast<std::size_t>(c->bias.numel()), 0.0f);
+  }
   return g;
 }
 
 void size_pass(Pass& p, std::int64_t rows, const std::vector<std::int64_t>& outs,
-               std::int64_t input) {
+               std::int64_t input, const std::vector<Conv>& convs, float slope) {
   p.input.assign(static_cast<std::size_t>(rows * input), 0.0f);
+  p.conv.reset();
+  if (!convs.empty()) {
+    std::vector<nn::conv::Shape> shapes;
+    for (const Conv& c : convs) shapes.push_back(c.shape);
+    p.conv = std::make_unique<nn::conv::Stack>(shapes, rows, slope);
+  }
   p.z.resize(outs.size());
   p.h.resize(outs.size());
   for (std::size_t l = 0; l < outs.size(); ++l) {
@@ -79,51 +116,59 @@ std::vector<std::int64_t> outs_of(const std::vector<Dense>& layers) {
 }
 
 namespace {
-void leaky(const float* z, std::size_t n, float slope, float* h) {
-  dense::leaky_relu(z, static_cast<std::int64_t>(n), slope, h);
+void leaky(const dense::Kernels& k, const Buffer& z, float slope, Buffer& h) {
+  k.leaky_relu(z.data(), static_cast<std::int64_t>(z.size()), slope, h.data());
 }
 }  // namespace
 
-void leaky_backward(const float* z, std::size_t n, float slope, float* d) {
-  dense::leaky_relu_backward(z, static_cast<std::int64_t>(n), slope, d);
-}
-
-const float* torso_forward(const std::vector<Dense>& layers, const float* obs, std::int64_t rows,
-                           float slope, Pass& p) {
+const float* torso_forward(const dense::Kernels& k, const std::vector<Dense>& layers,
+                           const float* obs, std::int64_t rows, float slope, Pass& p) {
   const float* x = obs;
   for (std::size_t l = 0; l < layers.size(); ++l) {
     const Dense& d = layers[l];
-    dense::forward(x, rows, d.in, data(d.weight), data(d.bias), d.out, p.z[l].data());
-    leaky(p.z[l].data(), p.z[l].size(), slope, p.h[l].data());
+    k.forward(x, rows, d.in, data(d.weight), data(d.bias), d.out, p.z[l].data());
+    leaky(k, p.z[l], slope, p.h[l]);
     x = p.h[l].data();
   }
   return x;
 }
 
-const float* actor_forward(const Layers& l, const float* f, std::int64_t rows, float slope,
-                           Pass& p) {
-  dense::forward(f, rows, l.actor1.in, data(l.actor1.weight), data(l.actor1.bias), l.actor1.out,
-                 p.z[0].data());
-  leaky(p.z[0].data(), p.z[0].size(), slope, p.h[0].data());
-  dense::forward(p.h[0].data(), rows, l.actor2.in, data(l.actor2.weight), data(l.actor2.bias),
-                 l.actor2.out, p.z[1].data());
+const float* pixel_torso_forward(const dense::Kernels& k, const std::vector<Conv>& convs,
+                                 const std::vector<Dense>& layers, const std::uint8_t* frames,
+                                 std::int64_t rows, float slope, Pass& p) {
+  std::vector<const float*> weights, biases;
+  for (const Conv& c : convs) {
+    weights.push_back(data(c.weight));
+    biases.push_back(data(c.bias));
+  }
+  return torso_forward(k, layers, p.conv->forward(frames, weights, biases), rows, slope, p);
+}
+
+const float* actor_forward(const dense::Kernels& k, const Layers& l, const float* f,
+                           std::int64_t rows, float slope, Pass& p) {
+  k.forward(f, rows, l.actor1.in, data(l.actor1.weight), data(l.actor1.bias), l.actor1.out,
+            p.z[0].data());
+  leaky(k, p.z[0], slope, p.h[0]);
+  k.forward(p.h[0].data(), rows, l.actor2.in, data(l.actor2.weight), data(l.actor2.bias),
+            l.actor2.out, p.z[1].data());
   std::transform(p.z[1].begin(), p.z[1].end(), p.h[1].begin(),
                  [](float z) { return std::tanh(z); });
   return p.h[1].data();
 }
 
-const float* critic_forward(const Layers& l, const float* f, const float* a, std::int64_t rows,
-                            std::int64_t features, std::int64_t actions, float slope, Pass& p) {
+const float* critic_forward(const dense::Kernels& k, const Layers& l, const float* f,
+                            const float* a, std::int64_t rows, std::int64_t features,
+                            std::int64_t actions, float slope, Pass& p) {
   const std::int64_t in = features + actions;
   for (std::int64_t i = 0; i < rows; ++i) {
     std::copy_n(f + i * features, features, p.input.data() + i * in);
     std::copy_n(a + i * actions, actions, p.input.data() + i * in + features);
   }
-  dense::forward(p.input.data(), rows, in, data(l.critic1.weight), data(l.critic1.bias),
-                 l.critic1.out, p.z[0].data());
-  leaky(p.z[0].data(), p.z[0].size(), slope, p.h[0].data());
-  dense::forward(p.h[0].data(), rows, l.critic2.in, data(l.critic2.weight), data(l.critic2.bias), 1,
-                 p.z[1].data());
+  k.forward(p.input.data(), rows, in, data(l.critic1.weight), data(l.critic1.bias), l.critic1.out,
+            p.z[0].data());
+  leaky(k, p.z[0], slope, p.h[0]);
+  k.forward(p.h[0].data(), rows, l.critic2.in, data(l.critic2.weight), data(l.critic2.bias), 1,
+            p.z[1].data());
   p.h[1] = p.z[1];
   return p.h[1].data();
 }

@@ -32,9 +32,10 @@ const Names<Precision>& precision_names();  // "fp32", "bf16"
 inline std::string to_string(Precision p) { return precision_names().name(p); }
 
 // Which update backend runs Learner::update (agent/update_backend.hpp): LibTorch's autograd
-// (agent/libtorch_learner.hpp, every configuration), or the fused state learner
-// (agent/fused_learner.hpp: state networks, fp32, one critic, AVX-512; the same maths to
-// rounding, several times faster). Auto: the fused one wherever it applies.
+// (agent/libtorch_learner.hpp, every configuration), or the fused learner
+// (agent/fused_learner.hpp: state or pixel networks, fp32, one critic; the same maths to
+// rounding, faster). Auto: the fused one wherever it applies and is the faster path (pixels;
+// state networks on a CPU with AVX-512).
 enum class Implementation { Auto, LibTorch, Fused };
 const Names<Implementation>& implementation_names();  // "auto", "libtorch", "fused"
 inline std::string to_string(Implementation i) { return implementation_names().name(i); }
@@ -142,7 +143,7 @@ class Learner {
   // Steps 4-7 on one minibatch by the backend, then the bookkeeping: the update count, and a
   // soft target update (tau > 0) after an actor step.
   UpdateStats update(const TrainBatch& batch);
-  // The backend update() runs (never Auto), and whether it is the fused state learner.
+  // The backend update() runs (never Auto), and whether it is the fused learner.
   Implementation implementation() const;
   bool fused() const { return implementation() == Implementation::Fused; }
 

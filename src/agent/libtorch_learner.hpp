@@ -1,7 +1,7 @@
 #pragma once
 // Learner::update with LibTorch's autograd: the update backend for every configuration
 // (pixels, bf16, TD3's twin critics and smoothing noise included). Its steps, each beside its
-// twin in the fused state learner (agent/fused_learner.hpp):
+// twin in the fused learner (agent/fused_learner.hpp):
 //   critic_target  step 4, eq. (1)                     FusedLearner::critic_target
 //   critic_terms   step 5: Q(s, a), deltaC, L_C        FusedLearner::critic_forward_backward
 //   actor_terms    rule inputs, deltaA (eq. 2-5), L_A  FusedLearner::actor_direction_and_loss

@@ -50,7 +50,7 @@ ParamSet TrainConfig::params() {
               "fp32 (the thesis), or bf16 autocast of conv/linear layers (faster, lower precision)")
       .legacy("fp32")
       .choice("run.learner", l.implementation, agent::implementation_names(),
-              "update code: auto (the fused state learner where it applies), libtorch, fused")
+              "update code: auto (the fused learner where it is faster), libtorch, fused")
       .legacy("libtorch")
       .boolean("run.channels_last", net.channels_last,
                "conv torso in channels-last layout (faster; rounds differently from NCHW)")

@@ -1,7 +1,8 @@
-// The fused state learner (agent/fused_learner.hpp) against LibTorch's path: the same losses,
-// parameters and Adam states after K updates, for every rule, consolidated and separate, both
-// torso updates, each routing, and the baselines' switches it supports; the dense kernels by
-// hand; where `auto` picks it; and that a recorded config from before it reads as LibTorch.
+// The fused learner (agent/fused_learner.hpp) against LibTorch's path: the same losses,
+// parameters and Adam states after K updates, for state and pixel networks, every rule,
+// consolidated and separate, both torso updates, each routing, and the baselines' switches it
+// supports; each set of dense kernels by hand; where `auto` picks it; and that a recorded
+// config from before it reads as LibTorch. (The conv layers alone: tests/nn/conv_stack_test.cpp.)
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -20,43 +21,63 @@
 namespace cdacn::agent {
 namespace {
 
-#define SKIP_WITHOUT_AVX512()  \
-  if (!nn::dense::available()) \
-  GTEST_SKIP() << "this CPU has no AVX-512: the fused learner cannot run"
+// ---- the kernels, by hand: each set this CPU runs ----
 
-// ---- the kernels, by hand ----
+class Dense : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    if (GetParam() == "avx512" && !nn::dense::avx512_available())
+      GTEST_SKIP() << "this CPU has no AVX-512";
+  }
+  const nn::dense::Kernels& k() const {
+    return GetParam() == "avx512" ? nn::dense::avx512() : nn::dense::onednn();
+  }
+};
 
-TEST(Dense, ForwardIsXTimesWTransposedPlusBias) {
-  SKIP_WITHOUT_AVX512();
+TEST_P(Dense, ForwardIsXTimesWTransposedPlusBias) {
+  const auto& k = this->k();
   // x = [[1, 2, 3], [4, 5, 6]], w = [[1, 0, -1], [2, 1, 0]], b = [0.5, -1]
   const std::vector<float> x{1, 2, 3, 4, 5, 6}, w{1, 0, -1, 2, 1, 0}, b{0.5f, -1};
   std::vector<float> y(4);
-  nn::dense::forward(x.data(), 2, 3, w.data(), b.data(), 2, y.data());
+  k.forward(x.data(), 2, 3, w.data(), b.data(), 2, y.data());
   // row 1: 1-3+0.5 = -1.5, 2+2-1 = 3; row 2: 4-6+0.5 = -1.5, 8+5-1 = 12
   EXPECT_EQ(y, (std::vector<float>{-1.5f, 3, -1.5f, 12}));
 }
 
-TEST(Dense, BackwardGivesInputAndWeightGradients) {
-  SKIP_WITHOUT_AVX512();
+TEST_P(Dense, BackwardGivesInputAndWeightGradients) {
+  const auto& k = this->k();
   const std::vector<float> x{1, 2, 3, 4, 5, 6}, w{1, 0, -1, 2, 1, 0}, dy{1, -1, 2, 0.5f};
-  std::vector<float> dx(6), dw(6), db(2);
-  nn::dense::backward_input(dy.data(), 2, 2, w.data(), 3, dx.data());
+  std::vector<float> dx(6), dw(6), db(2), da(4);
+  k.backward_input(dy.data(), 2, 2, w.data(), 3, dx.data());
   // dx = dy w: row 1 = 1*[1,0,-1] - 1*[2,1,0] = [-1,-1,-1]; row 2 = 2*[1,0,-1] + 0.5*[2,1,0]
   EXPECT_EQ(dx, (std::vector<float>{-1, -1, -1, 3, 0.5f, -2}));
-  nn::dense::backward_weight(dy.data(), x.data(), 2, 2, 3, dw.data(), db.data());
+  k.backward_weight(dy.data(), x.data(), 2, 2, 3, dw.data(), db.data());
   // dw = dy^T x: row 1 = 1*[1,2,3] + 2*[4,5,6]; row 2 = -1*[1,2,3] + 0.5*[4,5,6]
   EXPECT_EQ(dw, (std::vector<float>{9, 12, 15, 1, 0.5f, 0}));
   EXPECT_EQ(db, (std::vector<float>{3, -0.5f}));
+  // Columns 1 and 2 of dx only: dy w[:, 1:3].
+  k.backward_input_columns(dy.data(), 2, 2, w.data(), 3, 1, 2, da.data());
+  EXPECT_EQ(da, (std::vector<float>{-1, -1, 0.5f, -2}));
 }
 
-TEST(Dense, AdamStepByHand) {
-  SKIP_WITHOUT_AVX512();
+TEST_P(Dense, LeakyReluAndItsDerivative) {
+  const auto& k = this->k();
+  const std::vector<float> z{-2, 0, 3};
+  std::vector<float> h(3), d{1, 1, 1};
+  k.leaky_relu(z.data(), 3, 0.25f, h.data());
+  EXPECT_EQ(h, (std::vector<float>{-0.5f, 0, 3}));
+  k.leaky_relu_backward(z.data(), 3, 0.25f, d.data());  // ATen's: the slope at z = 0
+  EXPECT_EQ(d, (std::vector<float>{0.25f, 0.25f, 1}));
+}
+
+TEST_P(Dense, AdamStepByHand) {
+  const auto& k = this->k();
   // First step (t = 1), lr 0.1, betas (0.9, 0.999), eps 1e-8, weight decay 0.5:
   // g' = g + 0.5 p; m = 0.1 g'; v = 0.001 g'^2; bias corrections 0.1 and 0.001, so
   // p -= (0.1/0.1) m / (sqrt(v)/sqrt(0.001) + eps) = 0.1 sign(g') (up to eps).
   std::vector<float> p{1, -2}, g{0.5f, 3}, m{0, 0}, v{0, 0};
   nn::dense::AdamStep s{0.9f, 0.999f, 0.1f, 0.001f, 1e-8f, 0.5f, 1.0f, std::sqrt(0.001f)};
-  nn::dense::adam(p.data(), g.data(), m.data(), v.data(), 2, s);
+  k.adam(p.data(), g.data(), m.data(), v.data(), 2, s);
   // g' = [1, 2]: m = [0.1, 0.2], v = [0.001, 0.004]
   EXPECT_NEAR(m[0], 0.1f, 1e-7);
   EXPECT_NEAR(m[1], 0.2f, 1e-7);
@@ -66,6 +87,21 @@ TEST(Dense, AdamStepByHand) {
   EXPECT_NEAR(p[0], 0.9f, 1e-6);
   EXPECT_NEAR(p[1], -2.1f, 1e-6);
 }
+
+TEST_P(Dense, LongArraysSplitAcrossThreadsGiveTheSameValues) {
+  const auto& k = this->k();
+  // 100k values (past the point where the loops are split): each equals its own short call.
+  const std::int64_t n = 100'000;
+  std::vector<float> z(n), h(n), one(1);
+  for (std::int64_t i = 0; i < n; ++i) z[i] = std::sin(0.37f * static_cast<float>(i));
+  k.leaky_relu(z.data(), n, 0.01f, h.data());
+  for (std::int64_t i = 0; i < n; i += 997) {
+    k.leaky_relu(z.data() + i, 1, 0.01f, one.data());
+    ASSERT_EQ(h[i], one[0]) << i;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Kernels, Dense, ::testing::Values("avx512", "onednn"));
 
 // ---- against LibTorch's path ----
 
@@ -82,14 +118,19 @@ struct Case {
   double action_l2 = 0;
   std::int64_t action_dim = 2;  // every environment has 1; 2 also checks the per-row sums
   int sync_every = 0;           // hard target copies (step 8) between updates, every N
+  bool pixels = false;          // the conv torso on 4x84x84 frames (a batch of 8)
+  int updates = 25;
+  // Pixels over 25 updates: the tolerances below that allow for the chaos of rounding (see
+  // pixel_cases).
+  bool chaotic = false;
 };
 
 std::ostream& operator<<(std::ostream& os, const Case& c) { return os << c.name; }
 
 nn::NetConfig net_of(const Case& c) {
   nn::NetConfig n;
-  n.pixels = false;
-  n.obs_dim = 6;
+  n.pixels = c.pixels;
+  n.obs_dim = c.pixels ? 0 : 6;
   n.action_dim = c.action_dim;
   n.consolidated = c.consolidated;
   n.routing = c.routing;
@@ -115,16 +156,21 @@ LearnerConfig learner_of(const Case& c, Implementation impl) {
   return l;
 }
 
-std::vector<TrainBatch> batches(int k, std::int64_t action_dim = 2) {
+std::vector<TrainBatch> batches(int k, std::int64_t action_dim = 2, bool pixels = false) {
   torch::manual_seed(123);
   std::vector<TrainBatch> out;
+  const std::int64_t rows = pixels ? 8 : 32;
+  const auto observations = [&] {
+    return pixels ? torch::randint(0, 256, {rows, 4, 84, 84}).to(torch::kUInt8)
+                  : torch::randn({rows, 6});
+  };
   for (int i = 0; i < k; ++i) {
     TrainBatch t;
-    t.obs = torch::randn({32, 6});
-    t.next_obs = torch::randn({32, 6});
-    t.action = torch::rand({32, action_dim}) * 2 - 1;
-    t.reward = torch::randn({32, 1});
-    t.terminated = (torch::rand({32, 1}) < 0.2).to(torch::kFloat32);
+    t.obs = observations();
+    t.next_obs = observations();
+    t.action = torch::rand({rows, action_dim}) * 2 - 1;
+    t.reward = torch::randn({rows, 1});
+    t.terminated = (torch::rand({rows, 1}) < 0.2).to(torch::kFloat32);
     out.push_back(t);
   }
   return out;
@@ -141,7 +187,6 @@ void expect_close(double fused, double reference, const std::string& what) {
 class FusedAgainstLibTorch : public ::testing::TestWithParam<Case> {};
 
 TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
-  SKIP_WITHOUT_AVX512();
   const Case& c = GetParam();
   torch::manual_seed(7);
   Learner reference(net_of(c), learner_of(c, Implementation::LibTorch));
@@ -149,10 +194,16 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
   Learner fused(net_of(c), learner_of(c, Implementation::Fused));
   ASSERT_FALSE(reference.fused());
   ASSERT_TRUE(fused.fused());
-  const int k = 25;
+  const int k = c.updates;
+  // Parameters: a coordinate whose gradient is within rounding of zero may take Adam's full step
+  // (lr 2.5e-5) either way, so over 25 pixel updates up to 8 such steps apart. Moments: the
+  // relative norm of their difference (a rounding's flip of one sample's rule decision or of one
+  // leaky ReLU's sign moves a whole row).
+  const double param_tolerance = c.chaotic ? 2e-4 : 1e-5;
+  const double moment_tolerance = c.chaotic ? 0.1 : c.pixels ? 1e-5 : 0;
   int actor_steps = 0;
   int done = 0;
-  for (const TrainBatch& b : batches(k, c.action_dim)) {
+  for (const TrainBatch& b : batches(k, c.action_dim, c.pixels)) {
     const UpdateStats r = reference.update(b);
     const UpdateStats f = fused.update(b);
     if (c.sync_every > 0 && ++done % c.sync_every == 0) {  // step 8: the targets become copies
@@ -179,16 +230,17 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
   double moved = 0;  // guards against a test that passes because nothing moved
   for (const auto& item : ref_params) {
     const torch::Tensor& mine = fused_params[item.key()];
-    EXPECT_LE(max_abs_diff(mine, item.value()), 1e-5) << item.key();
+    EXPECT_LE(max_abs_diff(mine, item.value()), param_tolerance) << item.key();
     const double m = max_abs_diff(item.value(), initial[item.key()]);
     moved = std::max(moved, m);
     if (item.key().rfind("actor", 0) == 0 || item.key().rfind("critic.", 0) == 0) {
       EXPECT_GT(m, 1e-6) << item.key() << " never moved";
     }
   }
-  EXPECT_GT(moved, 2e-4);  // 25 steps of 2.5e-5 move a parameter by up to 6e-4
+  EXPECT_GT(moved, 2e-5 * k / 3);  // k steps of 2.5e-5 move a parameter by up to k * 2.5e-5
   for (const auto& item : reference.target()->named_parameters())
-    EXPECT_LE(max_abs_diff(fused.target()->named_parameters()[item.key()], item.value()), 1e-5)
+    EXPECT_LE(max_abs_diff(fused.target()->named_parameters()[item.key()], item.value()),
+              param_tolerance)
         << "target " << item.key();
 
   // Adam states: one per parameter in each optimiser, the same step counts and moments.
@@ -208,6 +260,16 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
       const auto& fs = static_cast<const torch::optim::AdamParamState&>(
           *fo.state().at(cdacn::nn::optim_state_key(fo, fp[i])));
       EXPECT_EQ(fs.step(), rs.step());
+      const std::string what =
+          std::string(actor ? "actor" : "critic") + " moments " + std::to_string(i);
+      if (moment_tolerance > 0) {  // pixels: relative norms
+        const auto relative = [](const torch::Tensor& a, const torch::Tensor& b) {
+          return ((a - b).norm() / b.norm().clamp_min(1e-30)).item<double>();
+        };
+        EXPECT_LE(relative(fs.exp_avg(), rs.exp_avg()), moment_tolerance) << what;
+        EXPECT_LE(relative(fs.exp_avg_sq(), rs.exp_avg_sq()), moment_tolerance) << what;
+        continue;
+      }
       // The moments carry the gradients themselves (Adam's step hides their scale): they
       // agree to 1e-4 of their largest entry, where a wrong factor anywhere would be O(1).
       const auto scale = [](const torch::Tensor& t) { return t.abs().max().item<double>(); };
@@ -283,68 +345,124 @@ std::vector<Case> cases() {
   return out;
 }
 
+// The pixel networks (Figure 5's conv torso, batches of 8 frames): every rule, both
+// architectures, both torso updates, each routing, and the switches, as for state; each twice.
+// After 3 updates everything agrees to ~1e-6 (measured: at most 2.5e-6 relative for the
+// moments), so the tolerance there is 1e-5, and dropping any term breaks it. Over 25 updates
+// most cases still agree to ~1e-6, but a few diverge to 1e-3..6e-2 (measured, 2026-12-17): a
+// leaky ReLU or a rule's per-sample decision (TD's sign of deltaC, S and H's comparison of
+// Q(s, pi) with Q(s, a)) sits within rounding of its threshold, takes the other side, and the
+// runs part as any two roundings of a chaotic system do; the losses still agree to 1e-5.
+std::vector<Case> pixel_cases(bool long_run) {
+  std::vector<Case> out;
+  for (Case c : cases()) {
+    if (!c.state_hidden.empty()) continue;  // a state torso's setting
+    c.pixels = true;
+    c.updates = long_run ? 25 : 3;
+    c.chaotic = long_run;
+    c.sync_every = c.sync_every > 0 && !long_run ? 1 : c.sync_every;
+    c.name = "pixels_" + c.name + (long_run ? "_25_updates" : "_3_updates");
+    out.push_back(c);
+  }
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(Pixels, FusedAgainstLibTorch, ::testing::ValuesIn(pixel_cases(false)),
+                         [](const auto& info) { return info.param.name; });
+INSTANTIATE_TEST_SUITE_P(PixelsLong, FusedAgainstLibTorch, ::testing::ValuesIn(pixel_cases(true)),
+                         [](const auto& info) { return info.param.name; });
+
 INSTANTIATE_TEST_SUITE_P(Configurations, FusedAgainstLibTorch, ::testing::ValuesIn(cases()),
                          [](const auto& info) { return info.param.name; });
 
 TEST(FusedLearner, DeterministicPerSeed) {
-  SKIP_WITHOUT_AVX512();
-  for (const ActorRule rule :
-       {ActorRule::Sample, ActorRule::TemporalDifference, ActorRule::Gradient, ActorRule::Hybrid}) {
-    Case c;
-    c.rule = rule;
-    torch::manual_seed(3);
-    Learner a(net_of(c), learner_of(c, Implementation::Fused));
-    torch::manual_seed(3);
-    Learner b(net_of(c), learner_of(c, Implementation::Fused));
-    for (const TrainBatch& batch : batches(10)) {
-      a.update(batch);
-      b.update(batch);
+  for (const bool pixels : {false, true})
+    for (const ActorRule rule : {ActorRule::Sample, ActorRule::TemporalDifference,
+                                 ActorRule::Gradient, ActorRule::Hybrid}) {
+      Case c;
+      c.rule = rule;
+      c.pixels = pixels;
+      torch::manual_seed(3);
+      Learner a(net_of(c), learner_of(c, Implementation::Fused));
+      torch::manual_seed(3);
+      Learner b(net_of(c), learner_of(c, Implementation::Fused));
+      for (const TrainBatch& batch : batches(pixels ? 3 : 10, 2, pixels)) {
+        a.update(batch);
+        b.update(batch);
+      }
+      const auto pb = b.online()->named_parameters();
+      for (const auto& item : a.online()->named_parameters())
+        EXPECT_TRUE(torch::equal(item.value(), pb[item.key()]))
+            << (pixels ? "pixels " : "state ") << to_string(rule) << " " << item.key();
     }
-    const auto pb = b.online()->named_parameters();
-    for (const auto& item : a.online()->named_parameters())
-      EXPECT_TRUE(torch::equal(item.value(), pb[item.key()]))
-          << to_string(rule) << " " << item.key();
-  }
 }
 
-TEST(FusedLearner, AutoPicksItOnlyWhereItApplies) {
-  SKIP_WITHOUT_AVX512();
+TEST(FusedLearner, AutoPicksItWhereItIsTheFasterPath) {
   Case c;
   const nn::NetConfig state = net_of(c);
-  EXPECT_TRUE(Learner(state, learner_of(c, Implementation::Auto)).fused());
+  // State networks: with the AVX-512 kernels only (docs/benchmarks.md, "The fused learner").
+  EXPECT_EQ(Learner(state, learner_of(c, Implementation::Auto)).fused(),
+            nn::dense::avx512_available());
   EXPECT_FALSE(Learner(state, learner_of(c, Implementation::LibTorch)).fused());
+  EXPECT_TRUE(Learner(state, learner_of(c, Implementation::Fused)).fused());
+  nn::NetConfig pixels = state;
+  pixels.pixels = true;
+  EXPECT_TRUE(Learner(pixels, learner_of(c, Implementation::Auto)).fused());
+  EXPECT_FALSE(Learner(pixels, learner_of(c, Implementation::LibTorch)).fused());
 
   LearnerConfig bf16 = learner_of(c, Implementation::Auto);
   bf16.precision = Precision::BF16;
   EXPECT_FALSE(Learner(state, bf16).fused());
-  nn::NetConfig twin = state;
+  EXPECT_FALSE(Learner(pixels, bf16).fused());
+  nn::NetConfig twin = pixels;
   twin.twin_critics = true;
   EXPECT_FALSE(Learner(twin, learner_of(c, Implementation::Auto)).fused());
-  nn::NetConfig pixels = state;
-  pixels.pixels = true;
-  EXPECT_FALSE(Learner(pixels, learner_of(c, Implementation::Auto)).fused());
+  LearnerConfig smoothing = learner_of(c, Implementation::Auto);
+  smoothing.target_noise = 0.2;
+  EXPECT_FALSE(Learner(pixels, smoothing).fused());
 
   // Asked for by name where it cannot run: a clear error naming why.
   try {
-    Learner l(pixels, learner_of(c, Implementation::Fused));
+    Learner l(twin, learner_of(c, Implementation::Fused));
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("'fused' cannot run pixel observations"),
+    EXPECT_NE(std::string(e.what()).find("'fused' cannot run twin critics (TD3)"),
               std::string::npos)
         << e.what();
   }
-  EXPECT_THROW(Learner(twin, learner_of(c, Implementation::Fused)), Error);
   bf16.implementation = Implementation::Fused;
-  EXPECT_THROW(Learner(state, bf16), Error);
+  EXPECT_THROW(Learner(pixels, bf16), Error);
+  smoothing.implementation = Implementation::Fused;
+  EXPECT_THROW(Learner(state, smoothing), Error);
 }
 
 TEST(FusedLearner, RefusesAMinibatchOfTheWrongShape) {
-  SKIP_WITHOUT_AVX512();
   Case c;
   Learner l(net_of(c), learner_of(c, Implementation::Fused));
   TrainBatch b = batches(1)[0];
   b.obs = torch::randn({32, 5});
   EXPECT_THROW(l.update(b), Error);
+
+  c.pixels = true;
+  Learner p(net_of(c), learner_of(c, Implementation::Fused));
+  const TrainBatch good = batches(1, 2, true)[0];
+  b = good;
+  b.obs = good.obs.to(torch::kFloat32);  // frames are uint8, as replay keeps them
+  EXPECT_THROW(p.update(b), Error);
+  b = good;
+  b.obs = good.obs.slice(1, 0, 3).contiguous();  // 3 frames, not 4
+  b.next_obs = b.obs;
+  try {
+    p.update(b);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("uint8 frames [B, 4, 84, 84]"), std::string::npos)
+        << e.what();
+  }
+  b = good;
+  b.next_obs = good.next_obs.slice(0, 0, 4);  // fewer next frames than frames
+  EXPECT_THROW(p.update(b), Error);
+  EXPECT_NO_THROW(p.update(good));
 }
 
 TEST(FusedLearner, ConfigKeyAndRecordedConfigsFromBeforeIt) {

@@ -512,7 +512,6 @@ TEST(Learner, TwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
 // The same in the fused learner, which keeps no .grad; its sums run in another order, so the
 // moments agree to rounding.
 TEST(Learner, FusedTwoAdamTorsoUpdateGivesEachAdamOnlyItsOwnLoss) {
-  if (!nn::dense::available()) GTEST_SKIP() << "this CPU has no AVX-512: no fused learner";
   expect_each_adam_took_its_own_loss(Implementation::Fused, 1e-4, 0, 1e-5);
 }
 

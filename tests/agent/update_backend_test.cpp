@@ -142,9 +142,7 @@ TEST(RuleNeeds, BothBackendsAndTheBenchFollowTheRuleFunctions) {
     const train::TrainConfig c =
         state_config(true, nn::TorsoRouting::Both, TorsoUpdate::TwoAdam, rule);
     const nn::NetConfig net = c.net_config(kObs, kActions);
-    std::vector<Implementation> backends{Implementation::LibTorch};
-    if (nn::dense::available()) backends.push_back(Implementation::Fused);
-    for (const Implementation impl : backends) {
+    for (const Implementation impl : {Implementation::LibTorch, Implementation::Fused}) {
       LearnerConfig lc = c.learner_config();
       lc.implementation = impl;
       Learner learner(net, lc);
@@ -186,7 +184,9 @@ TEST(RuleNeeds, BothBackendsAndTheBenchFollowTheRuleFunctions) {
 }
 
 // The backend table: `auto` takes the fused learner exactly where its unsupported_reason is
-// empty, `libtorch` is always LibTorch's, and `fused` elsewhere is refused with the reason.
+// empty and it is the faster path (picked_by_auto: pixels, or state with the AVX-512 kernels),
+// `libtorch` is always LibTorch's, `fused` runs wherever unsupported_reason is empty and is
+// refused elsewhere with the reason.
 TEST(BackendTable, FusedExactlyWhereUnsupportedReasonIsEmpty) {
   int fused = 0, refused = 0;
   for (const bool pixels : {false, true}) {
@@ -206,15 +206,18 @@ TEST(BackendTable, FusedExactlyWhereUnsupportedReasonIsEmpty) {
                                    (noise > 0 ? " noise" : "");
           const std::string why = FusedLearner::unsupported_reason(net, lc);
           EXPECT_EQ(LibTorchLearner::unsupported_reason(net, lc), "") << what;
+          const bool by_auto = why.empty() && (pixels || nn::dense::avx512_available());
+          EXPECT_EQ(FusedLearner::picked_by_auto(net, lc), pixels || nn::dense::avx512_available())
+              << what;
           const Implementation expected =
-              why.empty() ? Implementation::Fused : Implementation::LibTorch;
+              by_auto ? Implementation::Fused : Implementation::LibTorch;
 
           lc.implementation = Implementation::Auto;
           EXPECT_EQ(resolved_implementation(net, lc), expected) << what;
           {
             Learner learner(net, lc);
             EXPECT_EQ(learner.implementation(), expected) << what;
-            EXPECT_EQ(learner.fused(), why.empty()) << what;
+            EXPECT_EQ(learner.fused(), by_auto) << what;
           }
           lc.implementation = Implementation::LibTorch;
           EXPECT_EQ(resolved_implementation(net, lc), Implementation::LibTorch) << what;
@@ -241,7 +244,7 @@ TEST(BackendTable, FusedExactlyWhereUnsupportedReasonIsEmpty) {
     }
   }
   EXPECT_EQ(fused + refused, 16);
-  EXPECT_EQ(fused, nn::dense::available() ? 1 : 0);  // state, fp32, one critic, no noise
+  EXPECT_EQ(fused, 2);  // state and pixels, fp32, one critic, no noise
 }
 
 }  // namespace

@@ -325,13 +325,13 @@ TEST_F(BadCheckpoint, ARowEditedInsideTheCheckpointedLogs) {
   ASSERT_TRUE(resume(run_).finished);
 }
 
-// run.learner = auto picks the fused learner where the CPU has AVX-512: the checkpoint records
-// the backend the run trained with, and the resume keeps it (a mixed cluster must not switch a
-// run's arithmetic halfway), or says why it cannot.
+// run.learner = auto picks the fused learner for state where the CPU has AVX-512: the checkpoint
+// records the backend the run trained with, and the resume keeps it (a mixed cluster must not
+// switch a run's arithmetic halfway), or says why it cannot.
 TEST_F(BadCheckpoint, AnAutoRunResumesWithTheLearnerItTrainedWith) {
   const std::string original = read(ckpt("progress.json"));
   auto j = nlohmann::json::parse(original);
-  const std::string here = nn::dense::available() ? "fused" : "libtorch";
+  const std::string here = nn::dense::avx512_available() ? "fused" : "libtorch";
   ASSERT_TRUE(j.contains("learner"));
   EXPECT_EQ(j["learner"], here);
   const auto write_learner = [&](const std::string& name) {
@@ -341,11 +341,12 @@ TEST_F(BadCheckpoint, AnAutoRunResumesWithTheLearnerItTrainedWith) {
   };
   write_learner("auto");
   expect_refused("learner 'auto' is not a learner backend");
-  if (!nn::dense::available()) {
+  if (!nn::dense::avx512_available()) {
+    // A run that auto started on the fused learner (on a CPU with AVX-512) resumes with it
+    // here too, on oneDNN's kernels: the fused learner runs on every CPU.
     write_learner("fused");
-    expect_refused(
-        "this run trained with the fused learner (run.learner = auto chose it where "
-        "it started) and resumes with it, but it cannot run here");
+    ASSERT_TRUE(resume(run_).finished);
+    return;
   }
   std::ofstream(ckpt("progress.json")) << original;
   reseal(fs::path(run_) / "checkpoint", "progress.json");
