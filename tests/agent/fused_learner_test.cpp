@@ -14,6 +14,8 @@
 #include "core/error.hpp"
 #include "nn/dense.hpp"
 #include "nn/optim_state_key.hpp"
+#include "test_util.hpp"
+#include "train/checkpoint.hpp"
 #include "train/config_file.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
@@ -463,6 +465,60 @@ TEST(FusedLearner, RefusesAMinibatchOfTheWrongShape) {
   b.next_obs = good.next_obs.slice(0, 0, 4);  // fewer next frames than frames
   EXPECT_THROW(p.update(b), Error);
   EXPECT_NO_THROW(p.update(good));
+}
+
+// The fused learner trains the learner's own tensors, so its checkpoints are LibTorch's: a pixel
+// learner's state saved after fused updates loads into a LibTorch learner exactly (parameters,
+// targets, both Adams' moments and step counts), and the next update agrees to rounding; and
+// back.
+TEST(FusedLearner, PixelCheckpointsLoadIntoTheLibTorchPathAndBack) {
+  Case c;
+  c.pixels = true;
+  c.rule = ActorRule::Hybrid;
+  const auto batch = batches(4, 2, true);
+  const cdacn::testing::TempDir dir;
+  for (const bool fused_first : {true, false}) {
+    const Implementation first = fused_first ? Implementation::Fused : Implementation::LibTorch;
+    const Implementation second = fused_first ? Implementation::LibTorch : Implementation::Fused;
+    torch::manual_seed(11);
+    Learner a(net_of(c), learner_of(c, first));
+    for (int i = 0; i < 3; ++i) a.update(batch[i]);
+    a.sync_target();
+    const auto file = dir.path() / (fused_first ? "fused.pt" : "libtorch.pt");
+    train::save_learner_state(a, file);
+    torch::manual_seed(99);  // other initial weights: everything must come from the file
+    Learner b(net_of(c), learner_of(c, second));
+    train::load_learner_state(b, file);
+    ASSERT_EQ(b.fused(), !fused_first);
+    const auto pb = b.online()->named_parameters();
+    for (const auto& item : a.online()->named_parameters())
+      EXPECT_TRUE(torch::equal(item.value(), pb[item.key()])) << item.key();
+    const auto tb = b.target()->named_parameters();
+    for (const auto& item : a.target()->named_parameters())
+      EXPECT_TRUE(torch::equal(item.value(), tb[item.key()])) << "target " << item.key();
+    for (const bool actor : {true, false}) {
+      auto& ao = actor ? a.actor_optimizer() : a.critic_optimizer();
+      auto& bo = actor ? b.actor_optimizer() : b.critic_optimizer();
+      const auto& ap = ao.param_groups()[0].params();
+      const auto& bp = bo.param_groups()[0].params();
+      ASSERT_EQ(ap.size(), bp.size());
+      for (std::size_t i = 0; i < ap.size(); ++i) {
+        const auto& as = static_cast<const torch::optim::AdamParamState&>(
+            *ao.state().at(cdacn::nn::optim_state_key(ao, ap[i])));
+        const auto& bs = static_cast<const torch::optim::AdamParamState&>(
+            *bo.state().at(cdacn::nn::optim_state_key(bo, bp[i])));
+        EXPECT_EQ(as.step(), bs.step());
+        EXPECT_TRUE(torch::equal(as.exp_avg(), bs.exp_avg())) << i;
+        EXPECT_TRUE(torch::equal(as.exp_avg_sq(), bs.exp_avg_sq())) << i;
+      }
+    }
+    const UpdateStats ra = a.update(batch[3]), rb = b.update(batch[3]);
+    expect_close(rb.critic_loss, ra.critic_loss, "critic loss after loading");
+    expect_close(rb.actor_loss, ra.actor_loss, "actor loss after loading");
+    const auto after = b.online()->named_parameters();
+    for (const auto& item : a.online()->named_parameters())
+      EXPECT_LE(max_abs_diff(after[item.key()], item.value()), 1e-5) << item.key();
+  }
 }
 
 TEST(FusedLearner, ConfigKeyAndRecordedConfigsFromBeforeIt) {
