@@ -96,7 +96,7 @@ if(CDACN_BUILD_TESTS)
       "(tests/<layer>/<name>_test.cpp), or it is not built")
   endif()
   # Tests of the learning system link LibTorch; the others only the core library.
-  set(CDACN_TORCH_TESTS slurm_test fused_learner_test conv_stack_test actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
+  set(CDACN_TORCH_TESTS slurm_test fused_learner_test conv_stack_test bounce_state_test actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
     teacher_training_test
     train_test config_strict_test update_backend_test presets_test)
   # Tests that run the real `cdacn` binary.

@@ -269,7 +269,7 @@ def test_standard_wrappers():
     normalized.reset(seed=0)
     for _ in range(10):
         obs = normalized.step(normalized.action_space.sample())[0]
-    assert obs.shape == (5 + 32,) and np.all(np.isfinite(obs))
+    assert obs.shape == (5 + 2,) and np.all(np.isfinite(obs))  # state_blocks = counts
 
     pixels = wrappers.RecordEpisodeStatistics(gymnasium.make("cdacn/Bounce-v0",
                                                              observation="pixels",
@@ -508,7 +508,7 @@ def test_vector_wrappers():
     normalized.reset(seed=0)
     for _ in range(10):
         obs = normalized.step(normalized.action_space.sample())[0]
-    assert obs.shape == (4, 37) and np.all(np.isfinite(obs))
+    assert obs.shape == (4, 7) and np.all(np.isfinite(obs))  # state_blocks = counts
     clipped = vw.ClipAction(cdacn.vector.make("acrobot", 2))
     clipped.reset(seed=0)
     assert clipped.step(np.full((2, 1), 5.0))[0].shape == (2, 6)

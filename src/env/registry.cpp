@@ -19,7 +19,8 @@ EnvInfo entry(std::string name, std::string description, typename EnvT::Config p
           [preset](const Overrides& o) { return build_env<EnvT>(preset, o); },
           [preset](const Overrides& o) { return build_spec<EnvT>(preset, o); },
           [preset] { return describe_config(preset); },
-          std::move(make_controller)};
+          std::move(make_controller),
+          [preset] { return legacy_config(preset); }};
 }
 
 }  // namespace

@@ -26,6 +26,9 @@ struct EnvInfo {
   std::function<EnvSpec(const Overrides&)> spec;                // make(o)->spec(), unbuilt
   std::function<std::vector<std::string>()> describe_settings;  // one line per setting
   std::function<Controller(const Env&)> make_controller;        // a scripted policy
+  // The settings added after runs first recorded this environment's config, each with its
+  // legacy value: what a recorded config without the key ran with (ParamSet::legacy).
+  std::function<Overrides()> legacy_settings;
 };
 
 const std::vector<EnvInfo>& registered_envs();
@@ -53,6 +56,15 @@ EnvSpec build_spec(typename EnvT::Config config, const Overrides& overrides) {
 template <class Config>
 std::vector<std::string> describe_config(Config config) {
   return config.params().describe();
+}
+
+template <class Config>
+Overrides legacy_config(Config config) {
+  Overrides out;
+  const ParamSet params = config.params();  // binds `config`, which outlives it here
+  for (const auto& p : params.params())
+    if (p.legacy) out.emplace_back(p.name, *p.legacy);
+  return out;
 }
 
 }  // namespace cdacn::env

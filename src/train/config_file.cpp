@@ -1,5 +1,7 @@
 #include "train/config_file.hpp"
 
+#include <algorithm>
+
 #include <cerrno>
 #include <charconv>
 #include <cstring>
@@ -237,8 +239,20 @@ TrainConfig recorded_config(const toml::table& root, const std::string& name) {
     if (!recorded(root, p.name) && !p.legacy) throw missing(p.name);
   apply_legacy_values(c, root);
   apply_toml(c, root, name);
-  for (const auto& [key, kind] : env_setting_kinds(c.run.env))
-    if (!recorded(root, "env." + key)) throw missing("env." + key);
+  // An environment setting added after the config was recorded reads as its legacy value.
+  Overrides legacy;
+  try {
+    legacy = env::env_info(c.run.env).legacy_settings();
+  } catch (const Error&) {
+    // An unknown environment: validate() names it.
+  }
+  for (const auto& [key, kind] : env_setting_kinds(c.run.env)) {
+    if (recorded(root, "env." + key)) continue;
+    const auto it = std::find_if(legacy.begin(), legacy.end(),
+                                 [&key](const auto& kv) { return kv.first == key; });
+    if (it == legacy.end()) throw missing("env." + key);
+    c.set("env." + key, it->second);
+  }
   return c;
 }
 }  // namespace

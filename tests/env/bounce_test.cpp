@@ -504,7 +504,7 @@ TEST(Bounce, ClearingTheGreensBuildsANewWallAtTheNextPaddleContact) {
 }
 
 TEST(Bounce, ObservationAndTimeLimit) {
-  auto env = make();
+  auto env = make({{"state_blocks", "codes"}});
   EXPECT_EQ(env->spec().name, "bounce");
   EXPECT_EQ(env->spec().observation.size(), 5u + kBlocks);
   EXPECT_EQ(env->spec().max_episode_steps, 2000);
@@ -527,6 +527,43 @@ TEST(Bounce, ObservationAndTimeLimit) {
   for (int t = 0; t < 2000; ++t) r = step(*env, 0);
   EXPECT_TRUE(r.truncated);
   EXPECT_FALSE(r.terminated);
+}
+
+// env.state_blocks: what the observation says about the wall (the ball and paddle inputs are
+// the same in every mode). The wall below: one green and one red block, the other 30 broken.
+TEST(Bounce, StateBlocksSettingChoosesTheWallInputs) {
+  const auto observe = [](const std::string& mode) {
+    auto env = make({{"state_blocks", mode}});
+    env->reset(0);
+    env->set_physical_state(
+        state(20, 41, -1, 2, 30, {{index(0, 0), Bounce::kGreen}, {index(0, 1), Bounce::kRed}}));
+    std::vector<float> obs(env->spec().observation.size());
+    env->observe(obs);
+    EXPECT_TRUE(env->spec().observation.contains(obs)) << mode;
+    EXPECT_EQ(env->spec().observation_names.size(), obs.size()) << mode;
+    EXPECT_EQ(env->spec().physical_state_names.size(), 5u + kBlocks) << mode;  // unchanged
+    EXPECT_FLOAT_EQ(obs[0], 0.25f) << mode;
+    EXPECT_FLOAT_EQ(obs[4], 0.375f) << mode;
+    return obs;
+  };
+  EXPECT_EQ(make()->config().state_blocks, "counts");  // the default since 2026-12-18
+  EXPECT_EQ(make()->spec().observation.size(), 7u);
+  const auto codes = observe("codes");
+  ASSERT_EQ(codes.size(), 5u + kBlocks);
+  EXPECT_FLOAT_EQ(codes[5], 1.0f);
+  EXPECT_FLOAT_EQ(codes[6], -1.0f);
+  const auto scaled = observe("scaled");
+  ASSERT_EQ(scaled.size(), 5u + kBlocks);
+  EXPECT_FLOAT_EQ(scaled[5], 1.0f / 32);
+  EXPECT_FLOAT_EQ(scaled[6], -1.0f / 32);
+  EXPECT_FLOAT_EQ(scaled[7], 0.0f);
+  const auto counts = observe("counts");
+  ASSERT_EQ(counts.size(), 7u);
+  EXPECT_FLOAT_EQ(counts[5], 1.0f / 32);  // green fraction
+  EXPECT_FLOAT_EQ(counts[6], 1.0f / 32);  // red fraction
+  EXPECT_EQ(make({{"state_blocks", "counts"}})->spec().observation_names[5], "green_fraction");
+  EXPECT_EQ(observe("none").size(), 5u);
+  EXPECT_THROW(make({{"state_blocks", "all"}}), Error);
 }
 
 TEST(Bounce, PassesTheEnvChecker) {

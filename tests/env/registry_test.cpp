@@ -61,9 +61,13 @@ TEST(Registry, SpecWithoutAnInstanceFollowsTheOverrides) {
     // The overrides reached the spec (not just both sides at the preset).
     EXPECT_FALSE(unbuilt == env_spec(c.env)) << c.env;
   }
-  // Sizes that depend on the settings: bounce has one observation per block.
-  EXPECT_EQ(env_spec("bounce", {{"block_rows", "2"}, {"block_cols", "3"}}).observation.size(),
-            5u + 6u);
+  // Sizes that depend on the settings: bounce's block codes are one observation per block; its
+  // default (state_blocks = counts) is two whatever the wall.
+  EXPECT_EQ(
+      env_spec("bounce", {{"block_rows", "2"}, {"block_cols", "3"}, {"state_blocks", "codes"}})
+          .observation.size(),
+      5u + 6u);
+  EXPECT_EQ(env_spec("bounce", {{"block_rows", "2"}, {"block_cols", "3"}}).observation.size(), 7u);
   EXPECT_EQ(env_spec("pendulum", {{"max_speed", "4"}}).observation.high[2], 4.0);
   EXPECT_EQ(env_spec("acrobot", {{"max_episode_steps", "99"}}).max_episode_steps, 99);
 }

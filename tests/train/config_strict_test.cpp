@@ -21,6 +21,7 @@
 
 #include "cli/failure.hpp"
 #include "core/error.hpp"
+#include "env/registry.hpp"
 #include "test_util.hpp"
 #include "train/config_file.hpp"
 #include "train/presets.hpp"
@@ -181,6 +182,38 @@ TEST(RecordedConfig, AnEmptyOrIncompleteRunConfigurationIsRefused) {
   EXPECT_EQ(user.learner.gamma, 0.9);
   load_toml(user, dir.write("empty.toml", ""));
   EXPECT_EQ(user.learner.gamma, 0.9);
+}
+
+// An environment setting added after configs were recorded (bounce's state_blocks) reads as its
+// legacy value when a recorded config lacks it; every other setting is still required, and the
+// value a config records wins.
+TEST(RecordedConfig, AnEnvironmentSettingAddedLaterReadsAsItsLegacyValue) {
+  const auto env_value = [](const TrainConfig& t, const std::string& key) {
+    std::string v = "(unset)";
+    for (const auto& [k, value] : t.env_settings)
+      if (k == key) v = value;
+    return v;
+  };
+  TrainConfig c = preset("bounce-state");
+  c.set("env.state_blocks", "none");
+  const std::string text = c.to_toml();
+  const std::string line = "state_blocks = \"none\"\n";
+  const auto at = text.find(line);
+  ASSERT_NE(at, std::string::npos) << text;
+  EXPECT_EQ(env_value(load_recorded_config_text(text, "rec"), "state_blocks"), "none");
+  std::string old = text;
+  old.erase(at, line.size());
+  const TrainConfig read = load_recorded_config_text(old, "rec");
+  EXPECT_EQ(env_value(read, "state_blocks"), "codes");
+  EXPECT_EQ(cdacn::env::env_info("bounce").legacy_settings(),
+            (cdacn::Overrides{{"state_blocks", "codes"}}));
+  EXPECT_TRUE(cdacn::env::env_info("acrobot").legacy_settings().empty());
+  std::string no_width = old;
+  no_width.erase(
+      no_width.find("\nwidth = ") + 1,
+      no_width.find('\n', no_width.find("\nwidth = ") + 1) - no_width.find("\nwidth = "));
+  expect_parts(error_of([&] { load_recorded_config_text(no_width, "rec"); }),
+               {"config rec: env.width is missing"}, "no env.width");
 }
 
 // The legacy values as they were listed by hand before each key's declaration carried its own

@@ -41,7 +41,11 @@ ParamSet Bounce::Config::params() {
       .real("reward_green", reward_green, -100.0, 100.0, "reward for hitting a green block")
       .real("reward_red", reward_red, -100.0, 100.0, "reward for hitting a red block")
       .real("reward_lost", reward_lost, -100.0, 100.0, "reward for losing the ball")
-      .integer("max_episode_steps", max_episode_steps, 1, 1'000'000'000, "time limit (steps)");
+      .integer("max_episode_steps", max_episode_steps, 1, 1'000'000'000, "time limit (steps)")
+      .choice("state_blocks", state_blocks, {"counts", "codes", "scaled", "none"},
+              "the wall in the state observation: the green and red fractions, a code per "
+              "block (+1 green, -1 red, 0 broken), the codes / blocks, or nothing")
+      .legacy("codes");
   return p;
 }
 
@@ -100,20 +104,7 @@ EnvSpec Bounce::spec_of(Config c) {
   validate(c);
   EnvSpec s;
   s.name = "bounce";
-  const auto n = static_cast<std::size_t>(c.block_rows * c.block_cols);
-  // Positions over the box size, velocities over max_speed(), blocks +1 green / -1 red /
-  // 0 broken. A falling ball is re-served once its top passes the bottom edge, so y stays
-  // below height + radius; the bound has one more radius of slack for float rounding.
-  s.observation.low = {0.0, 0.0, -1.0, -1.0, 0.0};
-  s.observation.high = {1.0, (c.height + 2 * c.ball_radius) / c.height, 1.0, 1.0, 1.0};
-  s.observation_names = {"ball_x", "ball_y", "ball_vx", "ball_vy", "paddle_x"};
-  s.physical_state_names = {"ball_x", "ball_y", "ball_vx", "ball_vy", "paddle_x"};
-  for (std::size_t i = 0; i < n; ++i) {
-    s.observation.low.push_back(-1.0);
-    s.observation.high.push_back(1.0);
-    s.observation_names.push_back("block_" + std::to_string(i));
-    s.physical_state_names.push_back("block_" + std::to_string(i));
-  }
+  add_state_observation(c, s);  // state_observation.cpp
   s.action_dim = 1;
   s.max_episode_steps = c.max_episode_steps;
   s.rgb_width = s.rgb_height = 336;
@@ -409,16 +400,6 @@ void Bounce::set_physical_state_impl(std::span<const double> s) {
     }
     static_dirty_ = true;
   }
-}
-
-void Bounce::observe(std::span<float> out) const {
-  out[0] = static_cast<float>(x_ / cfg_.width);
-  out[1] = static_cast<float>(y_ / cfg_.height);
-  out[2] = static_cast<float>(vx_ / max_speed_);
-  out[3] = static_cast<float>(vy_ / max_speed_);
-  out[4] = static_cast<float>(paddle_x_ / cfg_.width);
-  for (std::size_t i = 0; i < blocks_.size(); ++i)
-    out[kStateHead + i] = blocks_[i] == kGreen ? 1.0f : blocks_[i] == kRed ? -1.0f : 0.0f;
 }
 
 std::unique_ptr<Env> make_bounce(const Overrides& overrides) {

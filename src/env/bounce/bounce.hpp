@@ -57,12 +57,19 @@ class Bounce final : public Env {
     double reward_red = -0.5;
     double reward_lost = -1.0;
     std::int64_t max_episode_steps = 2000;
+    // What the state observation says about the wall (docs/env/bounce.md, "Observation"):
+    // "counts" (the default since 2026-12-18, chosen by measurement: docs/results.md), two
+    // inputs, the fractions of the wall's blocks that are green and red; "codes", one input per
+    // block (+1 green, -1 red, 0 broken; every run recorded before the setting); "scaled", the
+    // same codes divided by the number of blocks; "none", no block input.
+    std::string state_blocks = "counts";
     ParamSet params();
   };
 
   // Block codes, as in physical_state().
   enum Block : std::uint8_t { kBroken = 0, kGreen = 1, kRed = 2 };
-  // ball_x, ball_y, ball_vx, ball_vy, paddle_x, then optionally one code per block.
+  // ball_x, ball_y, ball_vx, ball_vy, paddle_x, then optionally one code per block (the
+  // physical state; the observation's block inputs follow Config::state_blocks).
   static constexpr std::size_t kStateHead = 5;
 
   // Colours of the RGB frame; the gray frame uses their luma().
@@ -87,6 +94,8 @@ class Bounce final : public Env {
   // env_spec: callers that only need sizes do not pay for an instance).
   // Error for settings that are inconsistent together (docs/env/bounce.md).
   static EnvSpec spec_of(Config config);
+  // The observation's bounds and names, and the physical state's names, into `s`.
+  static void add_state_observation(const Config& c, EnvSpec& s);
 
   explicit Bounce(const Config& config);
 
