@@ -20,12 +20,6 @@ std::string FusedLearner::unsupported_reason(const nn::NetConfig& net, const Lea
   return "";
 }
 
-bool FusedLearner::picked_by_auto(const nn::NetConfig& net, const LearnerConfig&) {
-  // Where it is faster than LibTorch's path (docs/benchmarks.md, "The fused learner"): pixels
-  // everywhere; state networks with the AVX-512 kernels only.
-  return net.pixels || dense::avx512_available();
-}
-
 const nn::dense::Kernels& FusedLearner::kernels_for(const nn::NetConfig& net) {
   return !net.pixels && dense::avx512_available() ? dense::avx512() : dense::onednn();
 }

@@ -27,8 +27,7 @@
 // Where it applies (unsupported_reason() says why not): fp32, one critic (no TD3 twin) and no
 // target-policy smoothing. Everything else (state or pixels, consolidated or separate, every
 // routing, both torso updates, the four rules, soft targets, policy delay, critic weight decay,
-// the action penalty) is handled. `auto` picks it (picked_by_auto) for pixels, and for state
-// networks where the AVX-512 kernels run.
+// the action penalty) is handled, on every x86-64 CPU; `auto` picks it wherever it applies.
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -45,8 +44,6 @@ class FusedLearner final : public UpdateBackend {
  public:
   // "" when the fused learner can run this configuration, else why not (one phrase).
   static std::string unsupported_reason(const nn::NetConfig& net, const LearnerConfig& cfg);
-  // Whether `auto` takes it where it can run: where it is the faster path.
-  static bool picked_by_auto(const nn::NetConfig& net, const LearnerConfig& cfg);
   // The dense kernels it runs for `net` (nn/dense.hpp): Eigen's AVX-512 ones for state networks
   // where they run, oneDNN's otherwise.
   static const nn::dense::Kernels& kernels_for(const nn::NetConfig& net);

@@ -34,8 +34,7 @@ inline std::string to_string(Precision p) { return precision_names().name(p); }
 // Which update backend runs Learner::update (agent/update_backend.hpp): LibTorch's autograd
 // (agent/libtorch_learner.hpp, every configuration), or the fused learner
 // (agent/fused_learner.hpp: state or pixel networks, fp32, one critic; the same maths to
-// rounding, faster). Auto: the fused one wherever it applies and is the faster path (pixels;
-// state networks on a CPU with AVX-512).
+// rounding, faster). Auto: the fused one wherever it applies.
 enum class Implementation { Auto, LibTorch, Fused };
 const Names<Implementation>& implementation_names();  // "auto", "libtorch", "fused"
 inline std::string to_string(Implementation i) { return implementation_names().name(i); }

@@ -14,8 +14,6 @@ struct BackendEntry {
   Implementation implementation;
   // "" when the backend can run (net, cfg), else why not (one phrase).
   std::string (*unsupported_reason)(const nn::NetConfig& net, const LearnerConfig& cfg);
-  // Whether `auto` takes it where it can run (nullptr: always).
-  bool (*picked_by_auto)(const nn::NetConfig& net, const LearnerConfig& cfg);
   std::unique_ptr<UpdateBackend> (*make)(const LearnerParts& parts);
 };
 
@@ -24,14 +22,12 @@ std::unique_ptr<UpdateBackend> make(const LearnerParts& parts) {
   return std::make_unique<Backend>(parts);
 }
 
-// Every backend, in the order `auto` tries them: the first that can run a configuration and
-// is picked by auto there is taken. LibTorch's runs every one, so it comes last.
+// Every backend, in the order `auto` tries them: the first that can run a configuration is
+// taken. LibTorch's runs every one, so it comes last.
 const std::vector<BackendEntry>& backends() {
   static const std::vector<BackendEntry> table{
-      {Implementation::Fused, &FusedLearner::unsupported_reason, &FusedLearner::picked_by_auto,
-       &make<FusedLearner>},
-      {Implementation::LibTorch, &LibTorchLearner::unsupported_reason, nullptr,
-       &make<LibTorchLearner>},
+      {Implementation::Fused, &FusedLearner::unsupported_reason, &make<FusedLearner>},
+      {Implementation::LibTorch, &LibTorchLearner::unsupported_reason, &make<LibTorchLearner>},
   };
   return table;
 }
@@ -47,8 +43,7 @@ const BackendEntry& entry_of(Implementation implementation) {
 Implementation resolved_implementation(const nn::NetConfig& net, const LearnerConfig& cfg) {
   if (cfg.implementation != Implementation::Auto) return cfg.implementation;
   for (const BackendEntry& e : backends())
-    if (e.unsupported_reason(net, cfg).empty() && (!e.picked_by_auto || e.picked_by_auto(net, cfg)))
-      return e.implementation;
+    if (e.unsupported_reason(net, cfg).empty()) return e.implementation;
   throw Error("no learner implementation can run this configuration");  // LibTorch runs all
 }
 

@@ -399,12 +399,10 @@ TEST(FusedLearner, DeterministicPerSeed) {
     }
 }
 
-TEST(FusedLearner, AutoPicksItWhereItIsTheFasterPath) {
+TEST(FusedLearner, AutoPicksItWhereverItApplies) {
   Case c;
   const nn::NetConfig state = net_of(c);
-  // State networks: with the AVX-512 kernels only (docs/benchmarks.md, "The fused learner").
-  EXPECT_EQ(Learner(state, learner_of(c, Implementation::Auto)).fused(),
-            nn::dense::avx512_available());
+  EXPECT_TRUE(Learner(state, learner_of(c, Implementation::Auto)).fused());
   EXPECT_FALSE(Learner(state, learner_of(c, Implementation::LibTorch)).fused());
   EXPECT_TRUE(Learner(state, learner_of(c, Implementation::Fused)).fused());
   nn::NetConfig pixels = state;

@@ -184,9 +184,8 @@ TEST(RuleNeeds, BothBackendsAndTheBenchFollowTheRuleFunctions) {
 }
 
 // The backend table: `auto` takes the fused learner exactly where its unsupported_reason is
-// empty and it is the faster path (picked_by_auto: pixels, or state with the AVX-512 kernels),
-// `libtorch` is always LibTorch's, `fused` runs wherever unsupported_reason is empty and is
-// refused elsewhere with the reason.
+// empty (state or pixels, on every CPU), `libtorch` is always LibTorch's, and `fused` elsewhere
+// is refused with the reason.
 TEST(BackendTable, FusedExactlyWhereUnsupportedReasonIsEmpty) {
   int fused = 0, refused = 0;
   for (const bool pixels : {false, true}) {
@@ -206,9 +205,7 @@ TEST(BackendTable, FusedExactlyWhereUnsupportedReasonIsEmpty) {
                                    (noise > 0 ? " noise" : "");
           const std::string why = FusedLearner::unsupported_reason(net, lc);
           EXPECT_EQ(LibTorchLearner::unsupported_reason(net, lc), "") << what;
-          const bool by_auto = why.empty() && (pixels || nn::dense::avx512_available());
-          EXPECT_EQ(FusedLearner::picked_by_auto(net, lc), pixels || nn::dense::avx512_available())
-              << what;
+          const bool by_auto = why.empty();
           const Implementation expected =
               by_auto ? Implementation::Fused : Implementation::LibTorch;
 

@@ -248,8 +248,7 @@ TEST(GridPlan, ARunFromBeforeTheLearnerKeyResumesWhereAutoMeansLibTorch) {
   spec.consolidated = {true};
   spec.seeds = {0};
   // A recorded config without run.learner ran LibTorch's path; auto now picks the fused
-  // learner for pixels (everywhere) and for state (with AVX-512): the grid refuses to plan it as
-  // the same run, unless run.learner = libtorch is given.
+  // learner: the grid refuses to plan it as the same run, unless run.learner = libtorch is given.
   write_without_learner_key(plan_grid(spec, root)[0]);
   EXPECT_THROW(plan_grid(spec, root), Error);
   spec.overrides = {{"run.learner", "libtorch"}};
@@ -257,10 +256,7 @@ TEST(GridPlan, ARunFromBeforeTheLearnerKeyResumesWhereAutoMeansLibTorch) {
   spec.overrides = {};
   spec.observation = Observation::State;
   write_without_learner_key(plan_grid(spec, root)[0]);
-  if (nn::dense::avx512_available())
-    EXPECT_THROW(plan_grid(spec, root), Error);
-  else
-    EXPECT_EQ(plan_grid(spec, root)[0].status, RunStatus::Interrupted);
+  EXPECT_THROW(plan_grid(spec, root), Error);
   spec.overrides = {{"run.learner", "libtorch"}};
   EXPECT_EQ(plan_grid(spec, root)[0].status, RunStatus::Interrupted);
 }

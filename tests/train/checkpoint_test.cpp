@@ -325,15 +325,14 @@ TEST_F(BadCheckpoint, ARowEditedInsideTheCheckpointedLogs) {
   ASSERT_TRUE(resume(run_).finished);
 }
 
-// run.learner = auto picks the fused learner for state where the CPU has AVX-512: the checkpoint
-// records the backend the run trained with, and the resume keeps it (a mixed cluster must not
-// switch a run's arithmetic halfway), or says why it cannot.
+// run.learner = auto picks the fused learner: the checkpoint records the backend the run trained
+// with, and the resume keeps it (a run started before the fused learner applied, or moved across
+// builds, must not switch its arithmetic halfway).
 TEST_F(BadCheckpoint, AnAutoRunResumesWithTheLearnerItTrainedWith) {
   const std::string original = read(ckpt("progress.json"));
   auto j = nlohmann::json::parse(original);
-  const std::string here = nn::dense::avx512_available() ? "fused" : "libtorch";
   ASSERT_TRUE(j.contains("learner"));
-  EXPECT_EQ(j["learner"], here);
+  EXPECT_EQ(j["learner"], "fused");
   const auto write_learner = [&](const std::string& name) {
     j["learner"] = name;
     std::ofstream(ckpt("progress.json")) << j.dump() << '\n';
@@ -341,15 +340,9 @@ TEST_F(BadCheckpoint, AnAutoRunResumesWithTheLearnerItTrainedWith) {
   };
   write_learner("auto");
   expect_refused("learner 'auto' is not a learner backend");
-  if (!nn::dense::avx512_available()) {
-    // A run that auto started on the fused learner (on a CPU with AVX-512) resumes with it
-    // here too, on oneDNN's kernels: the fused learner runs on every CPU.
-    write_learner("fused");
-    ASSERT_TRUE(resume(run_).finished);
-    return;
-  }
-  std::ofstream(ckpt("progress.json")) << original;
-  reseal(fs::path(run_) / "checkpoint", "progress.json");
+  // A run that auto started on LibTorch's path (before the fused learner applied to it) resumes
+  // on LibTorch's path.
+  write_learner("libtorch");
   ASSERT_TRUE(resume(run_).finished);
 }
 
