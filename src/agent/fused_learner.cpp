@@ -67,35 +67,27 @@ FusedLearner::FusedLearner(const LearnerParts& p)
 }
 
 std::vector<FusedLearner::AdamEntry> FusedLearner::entries_of(torch::optim::Adam& opt) {
-  const auto layers = fused::all_layers(online_layers_);
-  std::vector<AdamEntry> entries;
-  for (const auto& p : opt.param_groups().at(0).params()) {
-    bool found = false;
-    for (std::size_t i = 0; i < layers.size() && !found; ++i) {
+  // The entry of parameter p if it is the weight or bias of one of `layers` (linear or conv),
+  // whose gradients are in the given buffers of grad_actor_ and grad_critic_.
+  const auto find_in = [&](const torch::Tensor& p, const auto& layers, auto weights, auto biases,
+                           std::vector<AdamEntry>& out) {
+    for (std::size_t i = 0; i < layers.size(); ++i)
       for (const bool weight : {true, false}) {
         const torch::Tensor& mine = weight ? layers[i]->weight : layers[i]->bias;
         if (mine.unsafeGetTensorImpl() != p.unsafeGetTensorImpl()) continue;
-        const auto& ga = weight ? grad_actor_.weight[i] : grad_actor_.bias[i];
-        const auto& gc = weight ? grad_critic_.weight[i] : grad_critic_.bias[i];
-        entries.push_back({p, ga.data(), gc.data()});
-        found = true;
-        break;
+        const auto buffers = weight ? weights : biases;
+        out.push_back({p, (grad_actor_.*buffers)[i].data(), (grad_critic_.*buffers)[i].data()});
+        return true;
       }
-    }
-    const auto convs = fused::all_convs(online_layers_);
-    for (std::size_t i = 0; i < convs.size() && !found; ++i) {
-      for (const bool weight : {true, false}) {
-        const torch::Tensor& mine = weight ? convs[i]->weight : convs[i]->bias;
-        if (mine.unsafeGetTensorImpl() != p.unsafeGetTensorImpl()) continue;
-        const auto& ga = weight ? grad_actor_.conv_weight[i] : grad_actor_.conv_bias[i];
-        const auto& gc = weight ? grad_critic_.conv_weight[i] : grad_critic_.conv_bias[i];
-        entries.push_back({p, ga.data(), gc.data()});
-        found = true;
-        break;
-      }
-    }
-    if (!found) throw Error("fused learner: an optimiser holds a parameter of no layer");
-  }
+    return false;
+  };
+  const auto layers = fused::all_layers(online_layers_);
+  const auto convs = fused::all_convs(online_layers_);
+  std::vector<AdamEntry> entries;
+  for (const auto& p : opt.param_groups().at(0).params())
+    if (!find_in(p, layers, &Gradients::weight, &Gradients::bias, entries) &&
+        !find_in(p, convs, &Gradients::conv_weight, &Gradients::conv_bias, entries))
+      throw Error("fused learner: an optimiser holds a parameter of no layer");
   return entries;
 }
 

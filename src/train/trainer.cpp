@@ -95,6 +95,10 @@ class Run {
                   "but it cannot run here: " +
                   e.what());
     }
+    // Which update backend trains this run, among the small files a result keeps (the
+    // checkpoint, which also records it, is removed when the run finishes).
+    write_file_atomically(fs::path(out_) / "learner.txt",
+                          agent::to_string(learner_->implementation()) + "\n");
   }
 
   TrainOutcome run(bool resume) {

@@ -34,11 +34,13 @@ TEST(KeepResults, CopiesFinishedRunsSmallFilesOnlyAndNeverOverwrites) {
     tmp.write((run / "checkpoint/replay.bin").lexically_relative(tmp.path()).string(), "big");
   }
   tmp.write((done / "model.pt").lexically_relative(tmp.path()).string(), "model");
+  tmp.write((done / "learner.txt").lexically_relative(tmp.path()).string(), "fused\n");
 
   ASSERT_EQ(keep(grid, dest), 0);
   const fs::path kept = dest / "acrobot-state/C-DACN-S/seed0";
   EXPECT_EQ(read_file(kept / "metrics.csv"), "metrics.csv\n");
   EXPECT_TRUE(fs::exists(kept / "timing.csv"));
+  EXPECT_EQ(read_file(kept / "learner.txt"), "fused\n");  // kept where the run wrote one
   EXPECT_FALSE(fs::exists(kept / "model.pt"));
   EXPECT_FALSE(fs::exists(kept / "checkpoint"));
   EXPECT_FALSE(fs::exists(dest / "acrobot-state/C-DACN-S/seed1"));  // unfinished

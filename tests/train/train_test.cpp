@@ -347,6 +347,12 @@ TEST(Train, PixelObservationsRunThroughTheConvTorso) {
   train(c, root + "/px");
   const auto metrics = lines(read(root + "/px/metrics.csv"));
   EXPECT_EQ(metrics.size(), 4u);
+  // learner.txt names the backend the run trained with: auto takes the fused learner for
+  // pixels; asked for by name, LibTorch's path.
+  EXPECT_EQ(read(root + "/px/learner.txt"), "fused\n");
+  c.learner.implementation = cdacn::agent::Implementation::LibTorch;
+  train(c, root + "/px-libtorch");
+  EXPECT_EQ(read(root + "/px-libtorch/learner.txt"), "libtorch\n");
 }
 
 // The tiny config's learner for pendulum (3 observations, 1 action), networks from seed 0.
