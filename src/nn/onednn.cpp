@@ -3,7 +3,9 @@
 namespace cdacn::nn::onednn {
 
 const dnnl::engine& engine() {
-  thread_local const dnnl::engine e(dnnl::engine::kind::cpu, 0);
+  // One for the process: memory objects and primitives made on it may run on any thread's
+  // stream (oneDNN engines are thread-safe; a stream is not shared between threads).
+  static const dnnl::engine e(dnnl::engine::kind::cpu, 0);
   return e;
 }
 

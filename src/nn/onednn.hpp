@@ -1,7 +1,7 @@
 #pragma once
 // The oneDNN CPU engine and stream the fused learner's primitives run on (nn/dense_onednn.cpp,
-// nn/conv_stack.cpp): one of each per thread, made on first use. oneDNN runs on OpenMP's
-// threads, as many as LibTorch sets (run.threads).
+// nn/conv_stack.cpp): one engine for the process, one stream per thread, made on first use.
+// oneDNN runs on OpenMP's threads, as many as LibTorch sets (run.threads).
 #include <dnnl.hpp>
 
 namespace cdacn::nn::onednn {

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "agent/fused_learner.hpp"
@@ -517,6 +518,34 @@ TEST(FusedLearner, PixelCheckpointsLoadIntoTheLibTorchPathAndBack) {
     for (const auto& item : a.online()->named_parameters())
       EXPECT_LE(max_abs_diff(after[item.key()], item.value()), 1e-5) << item.key();
   }
+}
+
+// A learner made on one thread and updated on another (oneDNN's memory and primitives live on
+// the process's engine; each thread has its own stream): the same update as on the first.
+TEST(FusedLearner, APixelLearnerMadeOnOneThreadUpdatesOnAnother) {
+  Case c;
+  c.pixels = true;
+  const auto batch = batches(2, 2, true);
+  torch::manual_seed(5);
+  Learner here(net_of(c), learner_of(c, Implementation::Fused));
+  torch::manual_seed(5);
+  Learner there(net_of(c), learner_of(c, Implementation::Fused));
+  here.update(batch[0]);
+  there.update(batch[0]);
+  std::string error;
+  std::thread other([&] {
+    try {
+      there.update(batch[1]);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+  });
+  other.join();
+  ASSERT_EQ(error, "");
+  here.update(batch[1]);
+  const auto pt = there.online()->named_parameters();
+  for (const auto& item : here.online()->named_parameters())
+    EXPECT_LE(max_abs_diff(pt[item.key()], item.value()), 1e-6) << item.key();
 }
 
 TEST(FusedLearner, ConfigKeyAndRecordedConfigsFromBeforeIt) {
