@@ -5,6 +5,8 @@
 #include <optional>
 
 #include "report/aggregate.hpp"
+#include "report/difference.hpp"
+#include "report/stats.hpp"
 
 namespace cdacn::report {
 
@@ -151,6 +153,42 @@ std::string improvement_rows(const Scores& s, std::uint64_t seed) {
   return t;
 }
 
+// Per rule and group, C-DACN's mean final score minus DACN's with Welch's interval, and where
+// that holds 0 the seeds per variant that would separate it at the observed spread.
+std::string difference_rows(const Scores& s) {
+  std::string t;
+  for (const Improvement& r : all_groups_improvement(s, kBootstrapSeed))
+    for (const auto& g : s.groups) {
+      const auto& runs = s.by.at(g);
+      if (!runs.count(r.consolidated) || !runs.count(r.separate)) continue;
+      const std::vector<double>&x = runs.at(r.consolidated), &y = runs.at(r.separate);
+      t += "| " + r.rule + " | " + g + " | " + std::to_string(x.size()) + " + " +
+           std::to_string(y.size()) + " | ";
+      if (x.size() < 2 || y.size() < 2) {
+        t += fixed(estimate(x).mean - estimate(y).mean, 4) +
+             " | - | needs 2 or more seeds of each | - |\n";
+        continue;
+      }
+      const Difference d = welch_difference(x, y);
+      t += fixed(d.mean, 4) + " | [" + fixed(d.lower, 4) + ", " + fixed(d.upper, 4) + "] | ";
+      if (d.separated()) {
+        t += std::string(d.mean > 0 ? "yes: C-DACN higher" : "yes: DACN higher") + " | - |\n";
+        continue;
+      }
+      const std::optional<int> n = seeds_to_separate(d.mean, *estimate(x).sd, *estimate(y).sd);
+      t += "no | " +
+           (n             ? std::to_string(*n)
+            : d.mean == 0 ? std::string("never (equal means)")
+                          : "more than " + std::to_string(kSeedCap)) +
+           " |\n";
+    }
+  if (t.empty()) return "";
+  return "| rule | group | seeds (C-DACN + DACN) | C-DACN - DACN, final | 95% interval (Welch) | "
+         "separated | seeds of each to separate at this spread "
+         "|\n|---|---|---:|---:|---:|---|---:|\n" +
+         t;
+}
+
 }  // namespace
 
 std::string aggregate_data_file() { return "data/aggregate.dat"; }
@@ -232,6 +270,15 @@ std::string aggregate_markdown(const std::vector<VariantSummary>& summaries, std
         "stratified-bootstrap interval. Above 0.5 favours consolidation; an interval that "
         "holds 0.5 does not tell the two apart.\n\n" +
         poi;
+  const std::string diff = difference_rows(s);
+  if (!diff.empty())
+    md +=
+        "\nConsolidated minus separate per rule and group: the difference of the mean final "
+        "average reward per step with Welch's 95% interval (unequal variances). Where the "
+        "interval holds 0 the runs do not tell the two apart; the last column is the number of "
+        "seeds of each variant whose interval would exclude 0 if the true difference and "
+        "spreads were the ones observed (a planning figure, not a promise).\n\n" +
+        diff;
   return md;
 }
 

@@ -145,6 +145,23 @@ TEST(AggregateMarkdown, IqmAndImprovementOnATinyGrid) {
                     "0.38 [0.00, 0.50] |\n"),
             std::string::npos)
       << md;
+  // C-DACN-S - DACN-S. g1: 0.1, a = b = 0.02 / 2, df 2, half-width 4.302653 * sqrt(0.02) =
+  // 0.608488; the seeds: t(0.975, 2 (n - 1)) / sqrt(n) < 0.5 first at n = 17 (2.036933 / 4.1231
+  // = 0.4940; n = 16: 2.042272 / 4 = 0.5106). g2: one seed a side, no interval.
+  EXPECT_NE(md.find("| S | g1 | 2 + 2 | 0.1000 | [-0.5085, 0.7085] | no | 17 |\n"
+                    "| S | g2 | 1 + 1 | -1.0000 | - | needs 2 or more seeds of each | - |\n"),
+            std::string::npos)
+      << md;
+  // Separated (welch_difference's hand case), and two stuck actors scoring the same.
+  const std::string md2 =
+      aggregate_markdown({summary("g", "C-DACN-G", {1, 2, 3}), summary("g", "DACN-G", {4, 5, 6}),
+                          summary("g", "C-DACN-TD", {1, 1}), summary("g", "DACN-TD", {1, 1})});
+  EXPECT_NE(md2.find("| G | g | 3 + 3 | -3.0000 | [-5.2670, -0.7330] | yes: DACN higher | - |\n"),
+            std::string::npos)
+      << md2;
+  EXPECT_NE(md2.find("| TD | g | 2 + 2 | 0.0000 | [0.0000, 0.0000] | no | never (equal means) |\n"),
+            std::string::npos)
+      << md2;
   EXPECT_EQ(md.find("DDPG"), std::string::npos);
   EXPECT_EQ(aggregate_markdown({summary("g", "DDPG", {1})}), "");
   EXPECT_EQ(aggregate_markdown(s), md);  // seeded
