@@ -1,9 +1,10 @@
-// cdacn report: a grid directory of training runs -> figures (PNG, via gnuplot) and a
+// cdacn report: one or more grid directories of training runs -> figures (PNG, via gnuplot) and a
 // markdown results table (docs/report.md).
 #include <cstdlib>
 #include <iostream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
@@ -16,7 +17,7 @@ namespace cdacn::cli {
 namespace {
 
 struct ReportCliOptions {
-  std::string grid;
+  std::vector<std::string> grids;
   std::string out;
   bool force = false;
 };
@@ -35,7 +36,7 @@ double gnuplot_timeout() {
 
 int run(const ReportCliOptions& o) {
   report::ReportOptions options;
-  options.grid = o.grid;
+  for (const std::string& g : o.grids) options.grids.emplace_back(g);
   options.out = o.out;
   options.force = o.force;
   options.gnuplot_timeout = gnuplot_timeout();
@@ -53,9 +54,11 @@ void add_report_command(CLI::App& app, int& status) {
   auto o = std::make_shared<ReportCliOptions>();
   auto* cmd = app.add_subcommand(
       "report", "figures (average reward and Q vs iteration) and a results table of a grid");
-  cmd->add_option("GRID", o->grid, "grid directory: GRID/<group>/<variant>/seed<K>/metrics.csv")
+  cmd->add_option("GRID", o->grids,
+                  "grid directories, read as one: GRID/<group>/<variant>/seed<K>/metrics.csv")
       ->required();
-  cmd->add_option("--out", o->out, "output folder (default GRID/report)")->type_name("DIR");
+  cmd->add_option("--out", o->out, "output folder (default GRID/report; required with two grids)")
+      ->type_name("DIR");
   cmd->add_flag("--force", o->force, "overwrite existing report files");
   cmd->callback([o, &status] { status = run(*o); });
 }

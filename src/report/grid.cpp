@@ -295,4 +295,28 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
   return grid;
 }
 
+Grid merge_grids(std::vector<Grid> grids) {
+  if (grids.empty()) throw Error("report: no grid to read");
+  if (grids.size() == 1) return std::move(grids.front());
+  Grid merged;
+  merged.dir = grids.front().dir;
+  std::map<std::pair<std::string, std::string>, fs::path> seen;  // (group, variant) -> grid
+  for (Grid& g : grids) {
+    for (VariantRuns& v : g.variants) {
+      const auto [it, fresh] = seen.emplace(std::pair{v.group, v.name}, g.dir);
+      if (!fresh)
+        throw Error("report: " + printable(v.group + "/" + v.name) + " is in both '" +
+                    it->second.string() + "' and '" + g.dir.string() +
+                    "'; report them apart, or copy the seeds into one grid");
+      merged.variants.push_back(std::move(v));
+    }
+    for (std::string& n : g.notes) merged.notes.push_back(std::move(n));
+  }
+  std::stable_sort(merged.variants.begin(), merged.variants.end(),
+                   [](const VariantRuns& a, const VariantRuns& b) {
+                     return a.group != b.group ? a.group < b.group : display_before(a, b);
+                   });
+  return merged;
+}
+
 }  // namespace cdacn::report

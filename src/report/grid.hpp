@@ -71,6 +71,11 @@ struct Grid {
 // that has rows, and every malformed metrics.csv (read_metrics).
 Grid scan_grid(const std::filesystem::path& dir, const std::filesystem::path& exclude = {});
 
+// Several grids read as one (`cdacn report A B`): their variants together, ordered by group and
+// then display_before, their notes in order. Error when one group's variant is in two of them
+// (its seeds would mix two grids' runs), naming both; `dir` is the first grid's.
+Grid merge_grids(std::vector<Grid> grids);
+
 // Sort key within a group: consolidated S, TD, G, H (each before its -summed form), then the
 // same for separate, then references by name (those without -summed first).
 bool display_before(const VariantRuns& a, const VariantRuns& b);

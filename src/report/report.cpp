@@ -28,8 +28,18 @@ void write_text(const fs::path& path, const std::string& text) {
 
 ReportResult make_report(const ReportOptions& o) {
   ReportResult r;
-  r.out = o.out.empty() ? o.grid / "report" : o.out;
-  Grid grid = scan_grid(o.grid, r.out);
+  if (o.grids.empty()) throw Error("report: no grid directory given");
+  if (o.grids.size() > 1 && o.out.empty())
+    throw Error("report: with " + std::to_string(o.grids.size()) +
+                " grids, say where the report goes (--out DIR)");
+  r.out = o.out.empty() ? o.grids.front() / "report" : o.out;
+  std::vector<Grid> scanned;
+  std::string label;
+  for (const fs::path& dir : o.grids) {
+    scanned.push_back(scan_grid(dir, r.out));
+    label += (label.empty() ? "" : " + ") + dir.string();
+  }
+  Grid grid = merge_grids(std::move(scanned));
   r.notes = grid.notes;
   const std::vector<VariantSummary> summaries = summarize_grid(grid, r.notes);
   const std::vector<Figure> figures = plan_figures(summaries);
@@ -86,7 +96,7 @@ ReportResult make_report(const ReportOptions& o) {
     draw(aggregate_gp, aggregate_png, aggregate.script);
     aggregate_link = aggregate_png.filename().string();
   }
-  r.markdown = results_markdown(o.grid.string(), summaries, links, aggregate_link);
+  r.markdown = results_markdown(label, summaries, links, aggregate_link);
   write_text(r.out / "results.md", r.markdown);
   r.files.push_back(r.out / "results.md");
   return r;

@@ -1,6 +1,6 @@
 #pragma once
-// `cdacn report`: a grid directory of runs -> figures (PNG via gnuplot, with their data and
-// scripts) and results.md (docs/report.md).
+// `cdacn report`: one or more grid directories of runs -> figures (PNG via gnuplot, with their data
+// and scripts) and results.md (docs/report.md).
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -10,8 +10,8 @@
 namespace cdacn::report {
 
 struct ReportOptions {
-  std::filesystem::path grid;
-  std::filesystem::path out;                        // empty: GRID/report
+  std::vector<std::filesystem::path> grids;         // read as one (merge_grids)
+  std::filesystem::path out;                        // empty: GRID/report (one grid only)
   bool force = false;                               // overwrite existing report files
   std::string gnuplot = "gnuplot";                  // program name (looked up in PATH) or path
   double gnuplot_timeout = kGnuplotTimeoutSeconds;  // seconds one figure may take
@@ -25,10 +25,11 @@ struct ReportResult {
   std::size_t figures = 0;
 };
 
-// Scans the grid, checks before writing anything that gnuplot exists and that no file it
+// Scans the grids, checks before writing anything that gnuplot exists and that no file it
 // would write exists (unless force; Error "'FILE' already exists (use --force ...)"), then
 // writes OUT/data/<group>/<variant>.dat, OUT/<group>-<architecture>.gp and .png per figure
 // and, last, OUT/results.md.
+// Error for no grid, or several without an output folder.
 ReportResult make_report(const ReportOptions& options);
 
 }  // namespace cdacn::report

@@ -351,6 +351,36 @@ TEST(ScanGrid, FindsRunsInThesisOrderAndNotesWhatItLeavesOut) {
   EXPECT_EQ(grid.notes.size(), 5u) << notes;  // seed0 of DACN-G, seed3, seed4, logs, DACN-G
 }
 
+// `cdacn report A B`: the grids read as one, by group then in the thesis's order; a variant of
+// one group in two grids is an error naming both.
+TEST(MergeGrids, VariantsOfSeveralGridsByGroupAndRefusesADuplicate) {
+  TempDir dir;
+  const fs::path a = dir.path() / "a", b = dir.path() / "b";
+  const std::string rows = metrics({{10, 0, 0}});
+  write(a / "bounce-pixels/C-DACN-G/seed0/metrics.csv", rows);
+  write(a / "acrobot-pixels/C-DACN-G/seed0/metrics.csv", rows);
+  write(a / "acrobot-pixels/DACN-G/seed0/metrics.csv", rows);
+  write(b / "acrobot-pixels/C-DACN-S/seed1/metrics.csv", rows);
+  write(b / "acrobot-pixels/C-DACN-G/seed0/metrics.txt", "");  // not a run: a note
+  const Grid grid = merge_grids({scan_grid(a), scan_grid(b)});
+  std::vector<std::string> names;
+  for (const auto& v : grid.variants) names.push_back(v.group + "/" + v.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"acrobot-pixels/C-DACN-S", "acrobot-pixels/C-DACN-G",
+                                             "acrobot-pixels/DACN-G", "bounce-pixels/C-DACN-G"}));
+  EXPECT_EQ(grid.dir, a);
+  ASSERT_EQ(grid.notes.size(), 2u);  // b's seed0 without metrics.csv, and its variant
+  EXPECT_NE(grid.notes[0].find("no metrics.csv"), std::string::npos) << grid.notes[0];
+
+  write(b / "bounce-pixels/C-DACN-G/seed1/metrics.csv", rows);
+  expect_error(
+      [&] {
+        merge_grids({scan_grid(a), scan_grid(b)});
+      },
+      {"bounce-pixels/C-DACN-G is in both '" + a.string() + "' and '" + b.string() + "'"});
+  expect_error([&] { merge_grids({}); }, {"no grid"});
+  EXPECT_EQ(merge_grids({scan_grid(a)}).variants.size(), 3u);
+}
+
 TEST(ScanGrid, BadGridsAreErrors) {
   TempDir dir;
   const fs::path g = dir.path();
@@ -563,7 +593,7 @@ TEST(MakeReport, WritesPngsScriptsDataAndTableAndRefusesToOverwrite) {
   const fs::path grid = dir.path() / "grid";
   tiny_grid(grid);
   ReportOptions o;
-  o.grid = grid;
+  o.grids = {grid};
   const ReportResult r = make_report(o);
   const fs::path out = grid / "report";
   EXPECT_EQ(r.out, out);
@@ -632,7 +662,7 @@ TEST(MakeReport, MissingOrFailingGnuplotIsAnErrorAndWritesNothingBrokenUnderItsN
   const fs::path grid = dir.path() / "grid";
   tiny_grid(grid);
   ReportOptions o;
-  o.grid = grid;
+  o.grids = {grid};
   o.out = dir.path() / "out";
   o.gnuplot = "cdacn-no-such-gnuplot";
   expect_error([&] { make_report(o); }, {"cdacn-no-such-gnuplot", "not found", "gnuplot-nox"});
@@ -677,7 +707,7 @@ TEST(MakeReport, NamesAreDataNeverScript) {
   write(grid / "g/ref|x \\/seed0/metrics.csv", run);
   write(grid / "g/ref`touch PWNED3`/seed0/metrics.csv", run);  // a double-quoted string ran it
   ReportOptions o;
-  o.grid = grid;
+  o.grids = {grid};
   o.out = dir.path() / "out";
   const ReportResult r = make_report(o);
   for (const auto& f : fs::recursive_directory_iterator(dir.path())) {
@@ -721,7 +751,7 @@ TEST(MakeReport, AHungGnuplotIsKilledAfterTheTimeLimit) {
   write(fake, "#!/bin/sh\nexec sleep 30\n");
   chmod(fake.c_str(), 0755);
   ReportOptions o;
-  o.grid = grid;
+  o.grids = {grid};
   o.out = dir.path() / "out";
   o.gnuplot = fake.string();
   o.gnuplot_timeout = 0.5;
@@ -786,6 +816,37 @@ TEST(ReportCli, BadGridExitsTwoGoodGridWritesFilesAndOverwriteIsRefused) {
   r = run_cdacn({"report", grid.string(), "--out", out.string(), "--force"}, dir.path());
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(r.out, slurp(out / "results.md"));
+}
+
+// Two grids, one report: both groups in the aggregate statistics; without --out, an error.
+TEST(ReportCli, TwoGridsMakeOneReportWithAnOutputFolder) {
+  TempDir dir;
+  const fs::path one = dir.path() / "one", two = dir.path() / "two";
+  tiny_grid(one);
+  write(two / "h/C-DACN-S/seed0/metrics.csv", metrics({{10, 0.5, 1}, {20, 0.7, 2}}));
+  write(two / "h/DACN-S/seed0/metrics.csv", metrics({{10, 0.1, 1}, {20, 0.2, 2}}));
+
+  Result r = run_cdacn({"report", one.string(), two.string()}, dir.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err, "cdacn: error: report: with 2 grids, say where the report goes (--out DIR)\n");
+  EXPECT_FALSE(fs::exists(one / "report"));
+
+  const fs::path out = dir.path() / "rep";
+  r = run_cdacn({"report", one.string(), two.string(), "--out", out.string()}, dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("# Results: " + one.string() + " + " + two.string() + "\n", 0), 0u)
+      << r.out;
+  EXPECT_NE(r.out.find("| variant | g | h | all groups (normalised) |"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("| h | C-DACN-S | 1 | 20 |"), std::string::npos) << r.out;
+  for (const char* png : {"g-consolidated.png", "h-consolidated.png", "h-separate.png"})
+    EXPECT_TRUE(has_png_signature(out / png)) << png;
+
+  r = run_cdacn({"report", one.string(), one.string(), "--out", (dir.path() / "x").string()},
+                dir.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("is in both"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir.path() / "x"));
 }
 
 // The gnuplot the report finds first in PATH hangs: `cdacn report` ends with one error line
