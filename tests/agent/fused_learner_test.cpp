@@ -183,6 +183,28 @@ double max_abs_diff(const torch::Tensor& a, const torch::Tensor& b) {
   return (a - b).abs().max().item<double>();
 }
 
+// Calls f(what, a's Adam state, b's) for each parameter of the two learners' actor and critic
+// optimisers, in order (what: "actor 3"); a state is null before its parameter's first step.
+template <typename F>
+void for_each_adam_pair(Learner& a, Learner& b, F f) {
+  for (const bool actor : {true, false}) {
+    auto& ao = actor ? a.actor_optimizer() : a.critic_optimizer();
+    auto& bo = actor ? b.actor_optimizer() : b.critic_optimizer();
+    const auto& ap = ao.param_groups()[0].params();
+    const auto& bp = bo.param_groups()[0].params();
+    ASSERT_EQ(ap.size(), bp.size()) << (actor ? "actor" : "critic");
+    const auto state = [](torch::optim::Adam& o, const torch::Tensor& p) {
+      const auto it = o.state().find(nn::optim_state_key(o, p));
+      return it == o.state().end()
+                 ? nullptr
+                 : static_cast<const torch::optim::AdamParamState*>(it->second.get());
+    };
+    for (std::size_t i = 0; i < ap.size(); ++i)
+      f(std::string(actor ? "actor " : "critic ") + std::to_string(i), state(ao, ap[i]),
+        state(bo, bp[i]));
+  }
+}
+
 void expect_close(double fused, double reference, const std::string& what) {
   EXPECT_NEAR(fused, reference, 1e-5 * std::max(1.0, std::abs(reference))) << what;
 }
@@ -247,42 +269,28 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
         << "target " << item.key();
 
   // Adam states: one per parameter in each optimiser, the same step counts and moments.
-  for (const bool actor : {true, false}) {
-    auto& ro = actor ? reference.actor_optimizer() : reference.critic_optimizer();
-    auto& fo = actor ? fused.actor_optimizer() : fused.critic_optimizer();
-    const auto& rp = ro.param_groups()[0].params();
-    const auto& fp = fo.param_groups()[0].params();
-    ASSERT_EQ(rp.size(), fp.size());
-    for (std::size_t i = 0; i < rp.size(); ++i) {
-      const bool has_r = ro.state().count(cdacn::nn::optim_state_key(ro, rp[i])) > 0;
-      ASSERT_EQ(fo.state().count(cdacn::nn::optim_state_key(fo, fp[i])) > 0, has_r)
-          << (actor ? "actor" : "critic") << " " << i;
-      if (!has_r) continue;
-      const auto& rs = static_cast<const torch::optim::AdamParamState&>(
-          *ro.state().at(cdacn::nn::optim_state_key(ro, rp[i])));
-      const auto& fs = static_cast<const torch::optim::AdamParamState&>(
-          *fo.state().at(cdacn::nn::optim_state_key(fo, fp[i])));
-      EXPECT_EQ(fs.step(), rs.step());
-      const std::string what =
-          std::string(actor ? "actor" : "critic") + " moments " + std::to_string(i);
-      if (moment_tolerance > 0) {  // pixels: relative norms
-        const auto relative = [](const torch::Tensor& a, const torch::Tensor& b) {
-          return ((a - b).norm() / b.norm().clamp_min(1e-30)).item<double>();
-        };
-        EXPECT_LE(relative(fs.exp_avg(), rs.exp_avg()), moment_tolerance) << what;
-        EXPECT_LE(relative(fs.exp_avg_sq(), rs.exp_avg_sq()), moment_tolerance) << what;
-        continue;
-      }
-      // The moments carry the gradients themselves (Adam's step hides their scale): they
-      // agree to 1e-4 of their largest entry, where a wrong factor anywhere would be O(1).
-      const auto scale = [](const torch::Tensor& t) { return t.abs().max().item<double>(); };
-      EXPECT_LE(max_abs_diff(fs.exp_avg(), rs.exp_avg()), 1e-4 * scale(rs.exp_avg()) + 1e-12)
-          << (actor ? "actor" : "critic") << " exp_avg " << i;
-      EXPECT_LE(max_abs_diff(fs.exp_avg_sq(), rs.exp_avg_sq()),
-                1e-4 * scale(rs.exp_avg_sq()) + 1e-20)
-          << (actor ? "actor" : "critic") << " exp_avg_sq " << i;
-    }
-  }
+  for_each_adam_pair(
+      fused, reference, [&](const std::string& what, const auto* fs, const auto* rs) {
+        ASSERT_EQ(fs != nullptr, rs != nullptr) << what;
+        if (!rs) return;
+        EXPECT_EQ(fs->step(), rs->step()) << what;
+        if (moment_tolerance > 0) {  // pixels: relative norms
+          const auto relative = [](const torch::Tensor& a, const torch::Tensor& b) {
+            return ((a - b).norm() / b.norm().clamp_min(1e-30)).item<double>();
+          };
+          EXPECT_LE(relative(fs->exp_avg(), rs->exp_avg()), moment_tolerance) << what;
+          EXPECT_LE(relative(fs->exp_avg_sq(), rs->exp_avg_sq()), moment_tolerance) << what;
+          return;
+        }
+        // The moments carry the gradients themselves (Adam's step hides their scale): they
+        // agree to 1e-4 of their largest entry, where a wrong factor anywhere would be O(1).
+        const auto scale = [](const torch::Tensor& t) { return t.abs().max().item<double>(); };
+        EXPECT_LE(max_abs_diff(fs->exp_avg(), rs->exp_avg()), 1e-4 * scale(rs->exp_avg()) + 1e-12)
+            << what << " exp_avg";
+        EXPECT_LE(max_abs_diff(fs->exp_avg_sq(), rs->exp_avg_sq()),
+                  1e-4 * scale(rs->exp_avg_sq()) + 1e-20)
+            << what << " exp_avg_sq";
+      });
 }
 
 std::vector<Case> cases() {
@@ -495,22 +503,12 @@ TEST(FusedLearner, PixelCheckpointsLoadIntoTheLibTorchPathAndBack) {
     const auto tb = b.target()->named_parameters();
     for (const auto& item : a.target()->named_parameters())
       EXPECT_TRUE(torch::equal(item.value(), tb[item.key()])) << "target " << item.key();
-    for (const bool actor : {true, false}) {
-      auto& ao = actor ? a.actor_optimizer() : a.critic_optimizer();
-      auto& bo = actor ? b.actor_optimizer() : b.critic_optimizer();
-      const auto& ap = ao.param_groups()[0].params();
-      const auto& bp = bo.param_groups()[0].params();
-      ASSERT_EQ(ap.size(), bp.size());
-      for (std::size_t i = 0; i < ap.size(); ++i) {
-        const auto& as = static_cast<const torch::optim::AdamParamState&>(
-            *ao.state().at(cdacn::nn::optim_state_key(ao, ap[i])));
-        const auto& bs = static_cast<const torch::optim::AdamParamState&>(
-            *bo.state().at(cdacn::nn::optim_state_key(bo, bp[i])));
-        EXPECT_EQ(as.step(), bs.step());
-        EXPECT_TRUE(torch::equal(as.exp_avg(), bs.exp_avg())) << i;
-        EXPECT_TRUE(torch::equal(as.exp_avg_sq(), bs.exp_avg_sq())) << i;
-      }
-    }
+    for_each_adam_pair(a, b, [](const std::string& what, const auto* as, const auto* bs) {
+      ASSERT_TRUE(as && bs) << what;
+      EXPECT_EQ(as->step(), bs->step()) << what;
+      EXPECT_TRUE(torch::equal(as->exp_avg(), bs->exp_avg())) << what;
+      EXPECT_TRUE(torch::equal(as->exp_avg_sq(), bs->exp_avg_sq())) << what;
+    });
     const UpdateStats ra = a.update(batch[3]), rb = b.update(batch[3]);
     expect_close(rb.critic_loss, ra.critic_loss, "critic loss after loading");
     expect_close(rb.actor_loss, ra.actor_loss, "actor loss after loading");
