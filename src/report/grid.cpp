@@ -7,6 +7,7 @@
 #include <map>
 #include <optional>
 #include <string_view>
+#include <tuple>
 
 #include "core/error.hpp"
 #include "core/text.hpp"
@@ -300,15 +301,27 @@ Grid merge_grids(std::vector<Grid> grids) {
   if (grids.size() == 1) return std::move(grids.front());
   Grid merged;
   merged.dir = grids.front().dir;
-  std::map<std::pair<std::string, std::string>, fs::path> seen;  // (group, variant) -> grid
+  // (group, variant) -> its place in merged.variants; (group, variant, seed) -> its grid.
+  std::map<std::pair<std::string, std::string>, std::size_t> index;
+  std::map<std::tuple<std::string, std::string, int>, fs::path> seeds;
   for (Grid& g : grids) {
     for (VariantRuns& v : g.variants) {
-      const auto [it, fresh] = seen.emplace(std::pair{v.group, v.name}, g.dir);
-      if (!fresh)
-        throw Error("report: " + printable(v.group + "/" + v.name) + " is in both '" +
-                    it->second.string() + "' and '" + g.dir.string() +
-                    "'; report them apart, or copy the seeds into one grid");
-      merged.variants.push_back(std::move(v));
+      for (const SeedRun& run : v.runs) {
+        const auto [it, fresh] = seeds.emplace(std::tuple{v.group, v.name, run.seed_number}, g.dir);
+        if (!fresh)
+          throw Error("report: " + printable(v.group + "/" + v.name + "/" + run.seed) +
+                      " is in both '" + it->second.string() + "' and '" + g.dir.string() +
+                      "'; a seed can be reported once");
+      }
+      const auto [at, fresh] = index.emplace(std::pair{v.group, v.name}, merged.variants.size());
+      if (fresh) {
+        merged.variants.push_back(std::move(v));
+        continue;
+      }
+      std::vector<SeedRun>& runs = merged.variants[at->second].runs;
+      for (SeedRun& run : v.runs) runs.push_back(std::move(run));
+      std::sort(runs.begin(), runs.end(),
+                [](const SeedRun& x, const SeedRun& y) { return x.seed_number < y.seed_number; });
     }
     for (std::string& n : g.notes) merged.notes.push_back(std::move(n));
   }

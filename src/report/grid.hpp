@@ -72,8 +72,9 @@ struct Grid {
 Grid scan_grid(const std::filesystem::path& dir, const std::filesystem::path& exclude = {});
 
 // Several grids read as one (`cdacn report A B`): their variants together, ordered by group and
-// then display_before, their notes in order. Error when one group's variant is in two of them
-// (its seeds would mix two grids' runs), naming both; `dir` is the first grid's.
+// then display_before, their notes in order. A variant of one group found in several grids has
+// all their seeds (seeds 0 in one grid, 1 and 2 in another); the same seed of a variant in two
+// grids is an error naming both. `dir` is the first grid's.
 Grid merge_grids(std::vector<Grid> grids);
 
 // Sort key within a group: consolidated S, TD, G, H (each before its -summed form), then the

@@ -351,9 +351,9 @@ TEST(ScanGrid, FindsRunsInThesisOrderAndNotesWhatItLeavesOut) {
   EXPECT_EQ(grid.notes.size(), 5u) << notes;  // seed0 of DACN-G, seed3, seed4, logs, DACN-G
 }
 
-// `cdacn report A B`: the grids read as one, by group then in the thesis's order; a variant of
-// one group in two grids is an error naming both.
-TEST(MergeGrids, VariantsOfSeveralGridsByGroupAndRefusesADuplicate) {
+// `cdacn report A B`: the grids read as one, by group then in the thesis's order; a variant's
+// seeds from several grids together; the same seed in two grids is an error naming both.
+TEST(MergeGrids, VariantsAndSeedsOfSeveralGridsAndRefusesADuplicateSeed) {
   TempDir dir;
   const fs::path a = dir.path() / "a", b = dir.path() / "b";
   const std::string rows = metrics({{10, 0, 0}});
@@ -371,12 +371,23 @@ TEST(MergeGrids, VariantsOfSeveralGridsByGroupAndRefusesADuplicate) {
   ASSERT_EQ(grid.notes.size(), 2u);  // b's seed0 without metrics.csv, and its variant
   EXPECT_NE(grid.notes[0].find("no metrics.csv"), std::string::npos) << grid.notes[0];
 
+  // More seeds of a variant from other grids join it, in seed order.
   write(b / "bounce-pixels/C-DACN-G/seed1/metrics.csv", rows);
+  write(dir.path() / "c/bounce-pixels/C-DACN-G/seed2/metrics.csv", rows);
+  const Grid three = merge_grids({scan_grid(dir.path() / "c"), scan_grid(a), scan_grid(b)});
+  ASSERT_EQ(three.variants.size(), 4u);
+  const VariantRuns& bounce = three.variants[3];
+  EXPECT_EQ(bounce.group + "/" + bounce.name, "bounce-pixels/C-DACN-G");
+  ASSERT_EQ(bounce.runs.size(), 3u);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(bounce.runs[k].seed_number, k);
+  EXPECT_EQ(bounce.runs[1].dir, b / "bounce-pixels/C-DACN-G/seed1");
+
+  write(b / "bounce-pixels/C-DACN-G/seed0/metrics.csv", rows);  // a's seed 0 again
   expect_error(
       [&] {
         merge_grids({scan_grid(a), scan_grid(b)});
       },
-      {"bounce-pixels/C-DACN-G is in both '" + a.string() + "' and '" + b.string() + "'"});
+      {"bounce-pixels/C-DACN-G/seed0 is in both '" + a.string() + "' and '" + b.string() + "'"});
   expect_error([&] { merge_grids({}); }, {"no grid"});
   EXPECT_EQ(merge_grids({scan_grid(a)}).variants.size(), 3u);
 }
@@ -818,13 +829,15 @@ TEST(ReportCli, BadGridExitsTwoGoodGridWritesFilesAndOverwriteIsRefused) {
   EXPECT_EQ(r.out, slurp(out / "results.md"));
 }
 
-// Two grids, one report: both groups in the aggregate statistics; without --out, an error.
+// Two grids, one report: both groups in the aggregate statistics, a variant's seeds from both;
+// without --out, an error.
 TEST(ReportCli, TwoGridsMakeOneReportWithAnOutputFolder) {
   TempDir dir;
   const fs::path one = dir.path() / "one", two = dir.path() / "two";
   tiny_grid(one);
   write(two / "h/C-DACN-S/seed0/metrics.csv", metrics({{10, 0.5, 1}, {20, 0.7, 2}}));
   write(two / "h/DACN-S/seed0/metrics.csv", metrics({{10, 0.1, 1}, {20, 0.2, 2}}));
+  write(two / "g/C-DACN-S/seed5/metrics.csv", metrics({{10, 0.2, 1}, {20, 0.4, 2}}));  // a 3rd seed
 
   Result r = run_cdacn({"report", one.string(), two.string()}, dir.path());
   EXPECT_EQ(r.status, 2);
@@ -839,6 +852,8 @@ TEST(ReportCli, TwoGridsMakeOneReportWithAnOutputFolder) {
   EXPECT_NE(r.out.find("| variant | g | h | all groups (normalised) |"), std::string::npos)
       << r.out;
   EXPECT_NE(r.out.find("| h | C-DACN-S | 1 | 20 |"), std::string::npos) << r.out;
+  // g's C-DACN-S: seeds 0 and 1 from one grid, 5 from the other; finals 0.3, 0.5, 0.4.
+  EXPECT_NE(r.out.find("| g | C-DACN-S | 3 | 20 | 0.4000 ±"), std::string::npos) << r.out;
   for (const char* png : {"g-consolidated.png", "h-consolidated.png", "h-separate.png"})
     EXPECT_TRUE(has_png_signature(out / png)) << png;
 
