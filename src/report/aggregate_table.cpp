@@ -82,29 +82,44 @@ std::vector<std::pair<std::string, Interval>> all_groups_iqm(const Scores& s, st
   return out;
 }
 
-// Each rule's P(C-DACN > DACN) over the groups where both ran.
-struct Improvement {
+// A rule's consolidated and separate variants, where both ran in some group.
+struct RulePair {
   std::string rule, consolidated, separate;
-  Interval all;
 };
 
-std::vector<Improvement> all_groups_improvement(const Scores& s, std::uint64_t seed) {
-  std::vector<Improvement> out;
+std::vector<RulePair> rule_pairs(const Scores& s) {
+  std::vector<RulePair> out;
   for (const auto& name : s.variants) {
     const agent::Variant& v = *s.any.at(name)->variant;
     if (!v.consolidated || v.summed) continue;
     agent::Variant separate = v;
     separate.consolidated = false;
     const std::string other = separate.to_string();
+    for (const auto& g : s.groups)
+      if (s.by.at(g).count(name) && s.by.at(g).count(other)) {
+        out.push_back({agent::to_string(v.rule), name, other});
+        break;
+      }
+  }
+  return out;
+}
+
+// Each rule's P(C-DACN > DACN) over the groups where both ran.
+struct Improvement : RulePair {
+  Interval all;
+};
+
+std::vector<Improvement> all_groups_improvement(const Scores& s, std::uint64_t seed) {
+  std::vector<Improvement> out;
+  for (const RulePair& p : rule_pairs(s)) {
     TaskScores x, y;
     for (const auto& g : s.groups) {
       const auto& runs = s.by.at(g);
-      if (!runs.count(name) || !runs.count(other)) continue;
-      x.push_back(runs.at(name));
-      y.push_back(runs.at(other));
+      if (!runs.count(p.consolidated) || !runs.count(p.separate)) continue;
+      x.push_back(runs.at(p.consolidated));
+      y.push_back(runs.at(p.separate));
     }
-    if (!x.empty())
-      out.push_back({agent::to_string(v.rule), name, other, improvement_interval(x, y, seed)});
+    out.push_back({p, improvement_interval(x, y, seed)});
   }
   return out;
 }
@@ -157,7 +172,7 @@ std::string improvement_rows(const Scores& s, std::uint64_t seed) {
 // that holds 0 the seeds per variant that would separate it at the observed spread.
 std::string difference_rows(const Scores& s) {
   std::string t;
-  for (const Improvement& r : all_groups_improvement(s, kBootstrapSeed))
+  for (const RulePair& r : rule_pairs(s))
     for (const auto& g : s.groups) {
       const auto& runs = s.by.at(g);
       if (!runs.count(r.consolidated) || !runs.count(r.separate)) continue;
