@@ -53,11 +53,13 @@ int run(const ReportCliOptions& o) {
 void add_report_command(CLI::App& app, int& status) {
   auto o = std::make_shared<ReportCliOptions>();
   auto* cmd = app.add_subcommand(
-      "report", "figures (average reward and Q vs iteration) and a results table of a grid");
+      "report",
+      "figures (average reward and Q vs iteration) and a results table of one or more grids");
   cmd->add_option("GRID", o->grids,
                   "grid directories, read as one: GRID/<group>/<variant>/seed<K>/metrics.csv")
       ->required();
-  cmd->add_option("--out", o->out, "output folder (default GRID/report; required with two grids)")
+  cmd->add_option("--out", o->out,
+                  "output folder (default GRID/report; required with several grids)")
       ->type_name("DIR");
   cmd->add_flag("--force", o->force, "overwrite existing report files");
   cmd->callback([o, &status] { status = run(*o); });
