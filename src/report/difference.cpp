@@ -11,24 +11,12 @@ namespace cdacn::report {
 
 namespace {
 
-struct Moments {
-  double n = 0, mean = 0, var = 0;  // sample variance, divisor n - 1
-};
-
-Moments moments(std::span<const double> x, const char* side) {
+// Mean and variance of one side from report::estimate (which refuses non-finite scores).
+Estimate side(std::span<const double> x, const char* name) {
   if (x.size() < 2)
-    throw Error(std::string("a difference of means needs two or more runs on each side; ") + side +
+    throw Error(std::string("a difference of means needs two or more runs on each side; ") + name +
                 " has " + std::to_string(x.size()));
-  Moments m;
-  m.n = static_cast<double>(x.size());
-  for (double v : x) {
-    if (!std::isfinite(v)) throw Error("a difference of means of a non-finite score");
-    m.mean += v;
-  }
-  m.mean /= m.n;
-  for (double v : x) m.var += (v - m.mean) * (v - m.mean);
-  m.var /= m.n - 1;
-  return m;
+  return estimate(x);
 }
 
 // Welch-Satterthwaite: (a + b)^2 / (a^2 / (nx - 1) + b^2 / (ny - 1)), a = vx / nx, b = vy / ny.
@@ -45,11 +33,12 @@ double t975(double df) {
 }  // namespace
 
 Difference welch_difference(std::span<const double> x, std::span<const double> y) {
-  const Moments mx = moments(x, "the first"), my = moments(y, "the second");
-  const double a = mx.var / mx.n, b = my.var / my.n;
+  const Estimate ex = side(x, "the first"), ey = side(y, "the second");
+  const double nx = ex.n, ny = ey.n;
+  const double a = *ex.sd * *ex.sd / nx, b = *ey.sd * *ey.sd / ny;
   Difference d;
-  d.mean = mx.mean - my.mean;
-  d.df = welch_df(a, mx.n, b, my.n);
+  d.mean = ex.mean - ey.mean;
+  d.df = welch_df(a, nx, b, ny);
   const double half = a + b == 0 ? 0.0 : t975(d.df) * std::sqrt(a + b);
   d.lower = d.mean - half;
   d.upper = d.mean + half;
