@@ -9,6 +9,7 @@
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "core/error.hpp"
+#include "report/metric.hpp"
 #include "report/plot.hpp"
 #include "report/report.hpp"
 
@@ -20,6 +21,9 @@ struct ReportCliOptions {
   std::vector<std::string> grids;
   std::string out;
   bool force = false;
+  std::string metric = std::string(report::kAvgReward.column);
+  std::string last, threshold;  // "" when not given
+  bool per_seed = false;
 };
 
 // CDACN_GNUPLOT_TIMEOUT: seconds one figure may take (default 120), for a slow machine or a
@@ -40,6 +44,17 @@ int run(const ReportCliOptions& o) {
   options.out = o.out;
   options.force = o.force;
   options.gnuplot_timeout = gnuplot_timeout();
+  try {
+    options.table.metric = report::metric_named(o.metric);
+  } catch (const Error& e) {
+    throw Error("--metric: " + std::string(e.what()));
+  }
+  if (!o.last.empty())
+    options.table.summary.last =
+        static_cast<std::size_t>(parse_integer(o.last, "--last", 1, 1000000));
+  if (!o.threshold.empty())
+    options.table.summary.threshold = parse_real(o.threshold, "--threshold");
+  options.table.per_seed = o.per_seed;
   const report::ReportResult r = report::make_report(options);
   for (const std::string& note : r.notes) std::cerr << "cdacn: note: " << note << "\n";
   std::cout << r.markdown;
@@ -62,6 +77,19 @@ void add_report_command(CLI::App& app, int& status) {
                   "output folder (default GRID/report; required with several grids)")
       ->type_name("DIR");
   cmd->add_flag("--force", o->force, "overwrite existing report files");
+  cmd->add_option("--metric", o->metric,
+                  "the metrics.csv column every table and figure measures: avg_reward (the "
+                  "thesis's average reward per step) or eval_return (the mean return of whole "
+                  "evaluation episodes)")
+      ->type_name("NAME")
+      ->default_str(o->metric);
+  cmd->add_option("--last", o->last,
+                  "add the mean of each seed's last K evaluations (a steadier final score)")
+      ->type_name("K");
+  cmd->add_option("--threshold", o->threshold,
+                  "add each seed's first evaluation whose score is at least X")
+      ->type_name("X");
+  cmd->add_flag("--per-seed", o->per_seed, "add a table with one row per seed");
   cmd->callback([o, &status] { status = run(*o); });
 }
 

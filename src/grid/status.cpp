@@ -59,7 +59,7 @@ Progress progress_of(const fs::path& dir) {
       const report::Curve curve = report::read_metrics(dir / "metrics.csv");
       if (!curve.iteration.empty()) {
         p.iteration = curve.iteration.back();
-        p.avg_reward = curve.avg_reward.back();
+        p.avg_reward = curve.score.back();  // read_metrics reads avg_reward by default
       }
     } catch (const Error& e) {
       p.damaged = e.what();

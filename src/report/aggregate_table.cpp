@@ -209,10 +209,11 @@ std::string difference_rows(const Scores& s) {
 std::string aggregate_data_file() { return "data/aggregate.dat"; }
 
 namespace {
-std::string aggregate_gnuplot_script(bool with_improvement);
+std::string aggregate_gnuplot_script(bool with_improvement, const Metric& metric);
 }  // namespace
 
-AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, std::uint64_t seed) {
+AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, const Metric& metric,
+                                 std::uint64_t seed) {
   const Scores s = scores_of(summaries);
   if (s.variants.empty()) return {};
   const auto line = [](const std::pair<std::string, Interval>& r) {
@@ -228,11 +229,11 @@ AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, s
     t += "\n\n# block 1: rule P(C-DACN > DACN) lower upper\n";
     for (const auto& r : poi) t += line({r.rule, r.all});
   }
-  return {t, aggregate_gnuplot_script(!poi.empty())};
+  return {t, aggregate_gnuplot_script(!poi.empty(), metric)};
 }
 
 namespace {
-std::string aggregate_gnuplot_script(bool with_improvement) {
+std::string aggregate_gnuplot_script(bool with_improvement, const Metric& metric) {
   std::string g =
       "# cdacn report: aggregate statistics over all groups (docs/report.md)\n"
       "# Draw again from this folder: gnuplot aggregate.gp\n"
@@ -248,7 +249,9 @@ std::string aggregate_gnuplot_script(bool with_improvement) {
       "set border 3\n"
       "set tics nomirror\n"
       "set offsets 0, 0, 0.5, 0.5\n"
-      "set title 'IQM of the final average reward per step (min-max normalised per group)'\n"
+      "set title 'IQM of the final " +
+      std::string(metric.name) +
+      " (min-max normalised per group)'\n"
       "set xrange [-0.05:1.05]\n"
       "plot 'data/aggregate.dat' index 0 using 2:0:3:4:ytic(1) with xerrorbars pt 7 ps 1.3 "
       "lc rgb '#1f77b4' notitle\n";
@@ -263,12 +266,15 @@ std::string aggregate_gnuplot_script(bool with_improvement) {
 }
 }  // namespace
 
-std::string aggregate_markdown(const std::vector<VariantSummary>& summaries, std::uint64_t seed) {
+std::string aggregate_markdown(const std::vector<VariantSummary>& summaries, const Metric& metric,
+                               std::uint64_t seed) {
   const Scores s = scores_of(summaries);
   if (s.variants.empty()) return "";
   std::string md =
       "## Aggregate statistics\n\n"
-      "Interquartile mean (IQM) of the final average reward per step over a variant's seeds "
+      "Interquartile mean (IQM) of the final " +
+      std::string(metric.name) +
+      " over a variant's seeds "
       "(the number of seeds in parentheses), with its 95% stratified-bootstrap interval in "
       "brackets (" +
       std::to_string(kBootstrapReps) + " resamples, seed " + std::to_string(seed) +
@@ -287,13 +293,13 @@ std::string aggregate_markdown(const std::vector<VariantSummary>& summaries, std
         poi;
   const std::string diff = difference_rows(s);
   if (!diff.empty())
-    md +=
-        "\nConsolidated minus separate per rule and group: the difference of the mean final "
-        "average reward per step with Welch's 95% interval (unequal variances). Where the "
-        "interval holds 0 the runs do not tell the two apart; the last column is the number of "
-        "seeds of each variant whose interval would exclude 0 if the true difference and "
-        "spreads were the ones observed (a planning figure, not a promise).\n\n" +
-        diff;
+    md += "\nConsolidated minus separate per rule and group: the difference of the mean final " +
+          std::string(metric.name) +
+          " with Welch's 95% interval (unequal variances). Where the "
+          "interval holds 0 the runs do not tell the two apart; the last column is the number of "
+          "seeds of each variant whose interval would exclude 0 if the true difference and "
+          "spreads were the ones observed (a planning figure, not a promise).\n\n" +
+          diff;
   return md;
 }
 

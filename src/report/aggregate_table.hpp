@@ -7,14 +7,17 @@
 #include <string>
 #include <vector>
 
+#include "report/metric.hpp"
 #include "report/summary.hpp"
 
 namespace cdacn::report {
 
 inline constexpr std::uint64_t kBootstrapSeed = 0;
 
-// The section's Markdown ("" when no thesis variant ran). Lines end in '\n'.
+// The section's Markdown ("" when no thesis variant ran), its prose naming `metric` (the one
+// the summaries' scores are of). Lines end in '\n'.
 std::string aggregate_markdown(const std::vector<VariantSummary>& summaries,
+                               const Metric& metric = kAvgReward,
                                std::uint64_t seed = kBootstrapSeed);
 
 // The figure of the "all groups" columns (report/aggregate.png): IQM per variant and
@@ -25,6 +28,7 @@ struct AggregateFigure {
   std::string data, script;
 };
 AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries,
+                                 const Metric& metric = kAvgReward,
                                  std::uint64_t seed = kBootstrapSeed);
 std::string aggregate_data_file();  // data/aggregate.dat, relative to the report folder
 

@@ -102,11 +102,13 @@ namespace {
 // layouts of train/metrics_columns.hpp, and any other order, have them).
 struct ReportColumns {
   std::vector<std::string> header;
-  std::size_t iteration = 0, reward = 0, q = 0;
+  std::size_t iteration = 0, score = 0, q = 0;
+  std::string_view nan_reason;           // the metric's, for a NaN in its column
   std::optional<std::size_t> saturated;  // absent from runs written before it existed
 };
 
-ReportColumns report_columns(const std::string& header_line, const std::string& name) {
+ReportColumns report_columns(const std::string& header_line, const std::string& name,
+                             const Metric& metric) {
   ReportColumns c;
   for (std::string_view f : split_fields(header_line)) c.header.emplace_back(f);
   const auto column = [&](std::string_view wanted) {
@@ -117,7 +119,8 @@ ReportColumns report_columns(const std::string& header_line, const std::string& 
   };
   namespace col = train::metrics_column;  // names from metrics.csv's column table
   c.iteration = column(col::iteration);
-  c.reward = column(col::avg_reward);
+  c.score = column(metric.column);
+  c.nan_reason = metric.nan_reason;
   c.q = column(col::avg_q);
   const auto sat_at = std::find(c.header.begin(), c.header.end(), col::saturated_fraction);
   if (sat_at != c.header.end()) c.saturated = static_cast<std::size_t>(sat_at - c.header.begin());
@@ -140,7 +143,9 @@ void add_metrics_row(const ReportColumns& c, const std::string& row, const std::
     if (!v) throw Error(where + " " + field + ": '" + std::string(fields[i]) + "' is not a number");
     if (!std::isfinite(*v))
       throw Error(where + " " + field + ": '" + std::string(fields[i]) +
-                  "' is not finite (NaN and inf are not allowed)");
+                  "' is not finite (NaN and inf are not allowed)" +
+                  (i == c.score && !c.nan_reason.empty() ? "; " + std::string(c.nan_reason)
+                                                         : std::string()));
     return *v;
   };
   const std::string_view iter_text = fields[c.iteration];
@@ -154,7 +159,7 @@ void add_metrics_row(const ReportColumns& c, const std::string& row, const std::
   if (!curve.iteration.empty() && *iteration <= curve.iteration.back())
     throw Error(where + ": iteration " + std::to_string(*iteration) + " does not follow " +
                 std::to_string(curve.iteration.back()) + " (iterations must increase)");
-  const double reward = real(c.reward), q = real(c.q);
+  const double score = real(c.score), q = real(c.q);
   if (c.saturated) {
     const double saturated = real(*c.saturated);
     if (saturated < 0 || saturated > 1)
@@ -163,13 +168,13 @@ void add_metrics_row(const ReportColumns& c, const std::string& row, const std::
     curve.saturated_fraction.push_back(saturated);
   }
   curve.iteration.push_back(*iteration);
-  curve.avg_reward.push_back(reward);
+  curve.score.push_back(score);
   curve.avg_q.push_back(q);
 }
 
 }  // namespace
 
-Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
+Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes, const Metric& metric) {
   const std::string name = "'" + printable(csv.string()) + "'";
   std::error_code ec;
   if (fs::is_directory(csv, ec)) throw Error(name + " is a directory, not a metrics file");
@@ -181,7 +186,7 @@ Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes) {
   std::size_t line_no = 0;
   if (!std::getline(in, line)) throw Error(name + " is empty (expected a header line)");
   ++line_no;
-  const ReportColumns columns = report_columns(line, name);
+  const ReportColumns columns = report_columns(line, name, metric);
   Curve curve;
   while (std::getline(in, line)) {
     ++line_no;
@@ -224,7 +229,7 @@ bool display_before(const VariantRuns& a, const VariantRuns& b) {
   return key(a) < key(b);
 }
 
-Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
+Grid scan_grid(const fs::path& dir, const fs::path& exclude, const Metric& metric) {
   std::error_code ec;
   if (!fs::exists(dir, ec)) throw Error("grid directory '" + dir.string() + "' does not exist");
   if (!fs::is_directory(dir, ec)) throw Error("grid '" + dir.string() + "' is not a directory");
@@ -265,7 +270,8 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude) {
                                "': no metrics.csv (not started?)");
           continue;
         }
-        SeedRun run{run_dir.filename().string(), *number, run_dir, read_metrics(csv, &grid.notes)};
+        SeedRun run{run_dir.filename().string(), *number, run_dir,
+                    read_metrics(csv, &grid.notes, metric)};
         if (run.curve.size() == 0) {
           grid.notes.push_back("skipping '" + printable(run_dir.string()) +
                                "': metrics.csv has no rows yet");

@@ -14,13 +14,14 @@
 #include <vector>
 
 #include "agent/variant.hpp"
+#include "report/metric.hpp"
 
 namespace cdacn::report {
 
 // The columns the report reads from metrics.csv, by name (others are ignored).
 struct Curve {
   std::vector<std::int64_t> iteration;  // strictly increasing
-  std::vector<double> avg_reward;       // average reward per step of the evaluation
+  std::vector<double> score;            // the report's metric (report/metric.hpp) per evaluation
   std::vector<double> avg_q;            // average Q(s, pi(s)) of the evaluation
   // The share of the greedy actions at the tanh bound, one per row; empty when the file has
   // no saturated_fraction column (runs written before it).
@@ -28,13 +29,14 @@ struct Curve {
   std::size_t size() const { return iteration.size(); }
 };
 
-// Reads metrics.csv: a header naming at least iteration, avg_reward and avg_q, then one row
-// per evaluation. Blank lines are skipped. Error naming the file and the 1-based line for a
-// missing column, a row with the wrong number of fields, a value that is not a number (or not
-// an integer iteration), NaN/inf in a column it reads, or iterations that do not increase.
-// Except on the last line if it has no newline (a run writing it now): that line is left out,
-// with a note in `notes` (if given).
-Curve read_metrics(const std::filesystem::path& csv, std::vector<std::string>* notes = nullptr);
+// Reads metrics.csv: a header naming at least iteration, the metric's column (avg_reward by
+// default) and avg_q, then one row per evaluation. Blank lines are skipped. Error naming the file
+// and the 1-based line for a missing column, a row with the wrong number of fields, a value that is
+// not a number (or not an integer iteration), NaN/inf in a column it reads, or iterations that do
+// not increase. Except on the last line if it has no newline (a run writing it now): that line is
+// left out, with a note in `notes` (if given).
+Curve read_metrics(const std::filesystem::path& csv, std::vector<std::string>* notes = nullptr,
+                   const Metric& metric = kAvgReward);
 
 enum class Architecture { Consolidated, Separate, Reference };
 
@@ -68,8 +70,9 @@ struct Grid {
 
 // Scans GRID. `exclude` (e.g. the report's own output folder inside GRID) is skipped; so are
 // hidden entries and plain files. Error for a missing or unreadable GRID, a grid with no run
-// that has rows, and every malformed metrics.csv (read_metrics).
-Grid scan_grid(const std::filesystem::path& dir, const std::filesystem::path& exclude = {});
+// that has rows, and every malformed metrics.csv (read_metrics with `metric`).
+Grid scan_grid(const std::filesystem::path& dir, const std::filesystem::path& exclude = {},
+               const Metric& metric = kAvgReward);
 
 // Several grids read as one (`cdacn report A B`): their variants together, ordered by group and
 // then display_before, their notes in order. A variant of one group found in several grids has

@@ -65,7 +65,7 @@ std::string seeds_label(const VariantSummary& s) {
 }
 
 // The plot command of one panel: bands first (so every line is drawn over every band).
-// Columns: reward 2-4, Q 5-7 (mean, lower, upper).
+// Columns: the metric 2-4, Q 5-7 (mean, lower, upper).
 std::string panel(const Figure& f, int mean_column) {
   std::vector<std::string> bands, lines;
   std::size_t reference = 0;
@@ -98,7 +98,8 @@ std::string panel(const Figure& f, int mean_column) {
 
 }  // namespace
 
-std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries) {
+std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries,
+                                 const Metric& metric) {
   std::vector<Figure> figures;
   std::vector<std::string> groups;
   for (const auto& s : summaries)
@@ -116,7 +117,8 @@ std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries) {
                group + ": " +
                    (a == Architecture::Consolidated ? "consolidated networks (C-DACN)"
                                                     : "separate actor and critic networks (DACN)"),
-               {}};
+               {},
+               metric};
       for (const auto& s : summaries)
         if (s.group == group && architecture_of(s.variant) == a) f.lines.push_back(&s);
       if (f.lines.empty()) continue;
@@ -126,7 +128,7 @@ std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries) {
     }
     if (!any)
       figures.push_back(Figure{group, Architecture::Reference, group + "-reference",
-                               group + ": reference algorithms", references});
+                               group + ": reference algorithms", references, metric});
   }
   return figures;
 }
@@ -135,16 +137,18 @@ fs::path data_file(const VariantSummary& s) {
   return fs::path("data") / s.group / (s.name + ".dat");
 }
 
-std::string data_text(const VariantSummary& s) {
+std::string data_text(const VariantSummary& s, const Metric& metric) {
   std::string seeds;
   for (const auto& seed : s.seeds) seeds += " " + seed;
   std::string t = comment("cdacn report: " + s.group + "/" + s.name + ", " +
                           std::to_string(s.seeds_used()) + " seed(s):" + seeds) +
                   "# mean over seeds and its 95% confidence interval (Student's t); "
                   "lower = upper = mean with one seed\n"
-                  "# iteration reward_mean reward_lower reward_upper q_mean q_lower q_upper\n";
+                  "# iteration " +
+                  std::string(metric.data_id) + "_mean " + std::string(metric.data_id) + "_lower " +
+                  std::string(metric.data_id) + "_upper q_mean q_lower q_upper\n";
   for (std::size_t k = 0; k < s.iterations.size(); ++k) {
-    const Estimate& r = s.reward[k];
+    const Estimate& r = s.score[k];
     const Estimate& q = s.q[k];
     t += std::to_string(s.iterations[k]) + " " + num(r.mean) + " " + num(r.lower()) + " " +
          num(r.upper()) + " " + num(q.mean) + " " + num(q.lower()) + " " + num(q.upper()) + "\n";
@@ -178,8 +182,11 @@ std::string gnuplot_script(const Figure& f) {
        "set format x '%.0s%c'\n"
        "set xrange [0:*]\n";
   g += "unset key\n"
-       "set title 'average reward per step (greedy evaluation)'\n"
-       "set ylabel 'average reward per step'\n";
+       "set title " +
+       quote(std::string(f.metric.name) + " (greedy evaluation)") +
+       "\n"
+       "set ylabel " +
+       quote(std::string(f.metric.name)) + "\n";
   g += panel(f, 2);
   g += "set key at screen 0.815, 0.86 left top vertical Left reverse samplen 3 spacing 1.3\n"
        "set title 'average Q(s, pi(s)) over the evaluation'\n"

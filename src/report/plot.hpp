@@ -1,13 +1,14 @@
 #pragma once
 // Figures in the layout of the thesis's Figures 7 and 8, drawn by gnuplot (Debian package
-// gnuplot-nox): per group and architecture one PNG with two panels (average reward per step
-// and average Q against iteration), one line per rule, mean over seeds with a shaded 95% CI
-// band; the group's reference algorithms dashed in each. The data files and the .gp script
-// stay next to the PNG, so `cd OUT && gnuplot NAME.gp` draws it again.
+// gnuplot-nox): per group and architecture one PNG with two panels (the report's metric,
+// average reward per step by default, and average Q against iteration), one line per rule, mean
+// over seeds with a shaded 95% CI band; the group's reference algorithms dashed in each. The data
+// files and the .gp script stay next to the PNG, so `cd OUT && gnuplot NAME.gp` draws it again.
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "report/metric.hpp"
 #include "report/summary.hpp"
 
 namespace cdacn::report {
@@ -18,18 +19,20 @@ struct Figure {
   std::string stem;           // "acrobot-state-consolidated": stem.png, stem.gp
   std::string title;
   std::vector<const VariantSummary*> lines;  // the architecture's rules, then references
+  Metric metric = kAvgReward;                // what the first panel shows
 };
 
 // One figure per group and architecture present; references join each figure of their
 // group (and get one of their own if the group has no thesis variant).
-std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries);
+std::vector<Figure> plan_figures(const std::vector<VariantSummary>& summaries,
+                                 const Metric& metric = kAvgReward);
 
 // The data file of a variant, relative to the report folder: data/<group>/<variant>.dat.
 std::filesystem::path data_file(const VariantSummary& s);
 // Its text: a comment header, then per evaluation
 // "iteration reward_mean reward_lower reward_upper q_mean q_lower q_upper" (lower = upper =
-// mean with one seed).
-std::string data_text(const VariantSummary& s);
+// mean with one seed; "return_mean ..." for eval_return: the metric's data_id).
+std::string data_text(const VariantSummary& s, const Metric& metric = kAvgReward);
 
 // The gnuplot script for a figure (paths relative to the report folder).
 std::string gnuplot_script(const Figure& f);

@@ -1,5 +1,7 @@
 #include "report/report.hpp"
 
+#include <cmath>
+
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "report/aggregate_table.hpp"
@@ -33,16 +35,21 @@ ReportResult make_report(const ReportOptions& o) {
     throw Error("report: with " + std::to_string(o.grids.size()) +
                 " grids, say where the report goes (--out DIR)");
   r.out = o.out.empty() ? o.grids.front() / "report" : o.out;
+  const TableOptions& table = o.table;
+  if (table.summary.last && *table.summary.last == 0)
+    throw Error("report: the mean of the last 0 evaluations is undefined (--last must be >= 1)");
+  if (table.summary.threshold && !std::isfinite(*table.summary.threshold))
+    throw Error("report: the threshold must be a finite number");
   std::vector<Grid> scanned;
   std::string label;
   for (const fs::path& dir : o.grids) {
-    scanned.push_back(scan_grid(dir, r.out));
+    scanned.push_back(scan_grid(dir, r.out, table.metric));
     label += (label.empty() ? "" : " + ") + dir.string();
   }
   Grid grid = merge_grids(std::move(scanned));
   r.notes = grid.notes;
-  const std::vector<VariantSummary> summaries = summarize_grid(grid, r.notes);
-  const std::vector<Figure> figures = plan_figures(summaries);
+  const std::vector<VariantSummary> summaries = summarize_grid(grid, r.notes, table.summary);
+  const std::vector<Figure> figures = plan_figures(summaries, table.metric);
   const fs::path gnuplot = find_gnuplot(o.gnuplot);
   if (!(o.gnuplot_timeout > 0)) throw Error("report: the gnuplot time limit must be > 0 seconds");
 
@@ -51,7 +58,7 @@ ReportResult make_report(const ReportOptions& o) {
   for (const auto& f : figures) planned.push_back(r.out / (f.stem + ".png"));
   for (const auto& f : figures) planned.push_back(r.out / (f.stem + ".gp"));
   for (const auto& s : summaries) planned.push_back(r.out / data_file(s));
-  const AggregateFigure aggregate = aggregate_figure(summaries);
+  const AggregateFigure aggregate = aggregate_figure(summaries, table.metric);
   const fs::path aggregate_png = r.out / (std::string(kAggregateStem) + ".png");
   const fs::path aggregate_gp = r.out / (std::string(kAggregateStem) + ".gp");
   if (!aggregate.data.empty())
@@ -64,7 +71,7 @@ ReportResult make_report(const ReportOptions& o) {
         throw Error("'" + p.string() + "' already exists (use --force to overwrite it)");
 
   for (const auto& s : summaries) {
-    write_text(r.out / data_file(s), data_text(s));
+    write_text(r.out / data_file(s), data_text(s, table.metric));
     r.files.push_back(r.out / data_file(s));
   }
   // Writes a figure's script, runs gnuplot on it and checks its PNG.
@@ -96,7 +103,7 @@ ReportResult make_report(const ReportOptions& o) {
     draw(aggregate_gp, aggregate_png, aggregate.script);
     aggregate_link = aggregate_png.filename().string();
   }
-  r.markdown = results_markdown(label, summaries, links, aggregate_link);
+  r.markdown = results_markdown(label, summaries, links, aggregate_link, table);
   write_text(r.out / "results.md", r.markdown);
   r.files.push_back(r.out / "results.md");
   return r;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "report/plot.hpp"
+#include "report/table.hpp"
 
 namespace cdacn::report {
 
@@ -15,6 +16,9 @@ struct ReportOptions {
   bool force = false;                               // overwrite existing report files
   std::string gnuplot = "gnuplot";                  // program name (looked up in PATH) or path
   double gnuplot_timeout = kGnuplotTimeoutSeconds;  // seconds one figure may take
+  // The metric every table and figure measures, the extra columns (--last K, --threshold X)
+  // and the per-seed table (--per-seed).
+  TableOptions table;
 };
 
 struct ReportResult {
@@ -29,7 +33,7 @@ struct ReportResult {
 // would write exists (unless force; Error "'FILE' already exists (use --force ...)"), then
 // writes OUT/data/<group>/<variant>.dat, OUT/<group>-<architecture>.gp and .png per figure
 // and, last, OUT/results.md.
-// Error for no grid, or several without an output folder.
+// Error for no grid, several without an output folder, --last 0, or a NaN/inf threshold.
 ReportResult make_report(const ReportOptions& options);
 
 }  // namespace cdacn::report

@@ -111,11 +111,25 @@ Estimate estimate(std::span<const double> samples) {
   return e;
 }
 
-double area_under_curve(std::span<const double> avg_reward) {
-  if (avg_reward.empty()) throw Error("area under the curve of an empty curve");
+double area_under_curve(std::span<const double> scores) {
+  if (scores.empty()) throw Error("area under the curve of an empty curve");
   double sum = 0;
-  for (double v : avg_reward) sum += v;
-  return sum / static_cast<double>(avg_reward.size());
+  for (double v : scores) sum += v;
+  return sum / static_cast<double>(scores.size());
+}
+
+double mean_of_last(std::span<const double> scores, std::size_t k) {
+  if (k == 0) throw Error("the mean of the last 0 evaluations is undefined (k must be >= 1)");
+  if (scores.size() < k)
+    throw Error("the mean of the last " + std::to_string(k) + " evaluations of a curve of " +
+                std::to_string(scores.size()));
+  return area_under_curve(scores.last(k));
+}
+
+std::optional<std::size_t> first_reaching(std::span<const double> scores, double threshold) {
+  for (std::size_t i = 0; i < scores.size(); ++i)
+    if (scores[i] >= threshold) return i;
+  return std::nullopt;
 }
 
 }  // namespace cdacn::report

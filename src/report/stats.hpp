@@ -1,6 +1,7 @@
 #pragma once
 // Statistics over seeds: mean, sample standard deviation and the 95% confidence interval of
 // the mean from Student's t distribution (docs/report.md).
+#include <cstddef>
 #include <optional>
 #include <span>
 
@@ -31,9 +32,17 @@ struct Estimate {
 // Error for an empty sample or a non-finite value.
 Estimate estimate(std::span<const double> samples);
 
-// Area under a learning curve: the mean of avg_reward over its evaluation points (equal
+// Area under a learning curve: the mean of its scores over its evaluation points (equal
 // weight each; with the protocol's evenly spaced evaluations this is the area under the
 // curve divided by its length in iterations). Error for an empty curve.
-double area_under_curve(std::span<const double> avg_reward);
+double area_under_curve(std::span<const double> scores);
+
+// The mean of a curve's last k scores, a final score less at the mercy of one evaluation's
+// start states (`cdacn report --last K`). Error for k = 0 or a curve shorter than k.
+double mean_of_last(std::span<const double> scores, std::size_t k);
+
+// The index of the first score >= threshold (how soon a run reaches a level: `cdacn report
+// --threshold X`); nullopt if none does.
+std::optional<std::size_t> first_reaching(std::span<const double> scores, double threshold);
 
 }  // namespace cdacn::report

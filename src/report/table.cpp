@@ -41,21 +41,76 @@ std::string format_estimate(const Estimate& e) {
   return e.ci ? fixed4(e.mean) + " ± " + fixed4(*e.ci) : fixed4(e.mean) + " (no CI)";
 }
 
-std::string markdown_table(const std::vector<VariantSummary>& summaries) {
+namespace {
+
+std::string number(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+// A table's header row and its alignment row, built a column at a time.
+struct TableHead {
+  std::string head = "|", align = "|";
+  void add(const std::string& name, const std::string& alignment) {
+    head += " " + name + " |";
+    align += alignment + "|";
+  }
+  std::string text() const { return head + "\n" + align + "\n"; }
+};
+
+// The columns of a table of scores: group, variant, `key` (seeds or seed), iterations, final,
+// best, AUC in the metric's unit, then the asked-for ones (the threshold's name + `suffix`).
+TableHead score_head(const TableOptions& o, const std::string& key, const std::string& key_align,
+                     const std::string& suffix, const std::string& threshold_align) {
+  const std::string unit(o.metric.short_name);
+  TableHead h;
+  h.add("group", "---");
+  h.add("variant", "---");
+  h.add(key, key_align);
+  h.add("iterations", "---:");
+  h.add("final " + unit, "---:");
+  h.add("best " + unit, "---:");
+  h.add("AUC (mean " + unit + ")", "---:");
+  if (o.summary.last)
+    h.add("mean of the last " + std::to_string(*o.summary.last) + " evaluations", "---:");
+  if (o.summary.threshold)
+    h.add("first evaluation >= " + number(*o.summary.threshold) + suffix, threshold_align);
+  return h;
+}
+
+std::string first_reaching_cell(const SeedScores& seed) {
+  return seed.first_reaching ? std::to_string(*seed.first_reaching) : std::string("never");
+}
+
+// Each seed's first evaluation at the threshold, then how many reached it: "4000 never (1 of 2)".
+std::string threshold_cell(const VariantSummary& s) {
+  std::string cell;
+  int reached = 0;
+  for (const SeedScores& seed : s.per_seed) {
+    cell += (cell.empty() ? "" : " ") + first_reaching_cell(seed);
+    reached += seed.first_reaching ? 1 : 0;
+  }
+  return cell + " (" + std::to_string(reached) + " of " + std::to_string(s.per_seed.size()) + ")";
+}
+
+}  // namespace
+
+std::string markdown_table(const std::vector<VariantSummary>& summaries, const TableOptions& o) {
   // The column of actions at the bound appears once any variant logged it (runs from before
   // the column show "-").
   bool saturation = false;
   for (const VariantSummary& s : summaries) saturation = saturation || s.final_saturated;
-  std::string t =
-      "| group | variant | seeds | iterations | final avg reward/step | best avg reward/step "
-      "| AUC (mean avg reward/step) |" +
-      std::string(saturation ? " final share of actions at the bound |" : "") + "\n" +
-      "|---|---|---:|---:|---:|---:|---:|" + (saturation ? "---:|" : "") + "\n";
+  TableHead h = score_head(o, "seeds", "---:", ", per seed", "---");
+  if (saturation) h.add("final share of actions at the bound", "---:");
+  std::string t = h.text();
   for (const VariantSummary& s : summaries) {
     t += "| " + md_cell(s.group) + " | " + md_cell(s.name) + " | " +
          std::to_string(s.seeds_used()) + " | " + std::to_string(s.iterations.back()) + " | " +
-         format_estimate(s.final_reward) + " | " + format_estimate(s.best_reward) + " | " +
+         format_estimate(s.final_score) + " | " + format_estimate(s.best_score) + " | " +
          format_estimate(s.auc) + " |";
+    if (o.summary.last) t += " " + (s.last_mean ? format_estimate(*s.last_mean) : "-") + " |";
+    if (o.summary.threshold) t += " " + threshold_cell(s) + " |";
     if (saturation)
       t +=
           " " + (s.final_saturated ? format_estimate(*s.final_saturated) : std::string("-")) + " |";
@@ -64,20 +119,46 @@ std::string markdown_table(const std::vector<VariantSummary>& summaries) {
   return t;
 }
 
+std::string per_seed_table(const std::vector<VariantSummary>& summaries, const TableOptions& o) {
+  std::string t = score_head(o, "seed", "---", "", "---:").text();
+  for (const VariantSummary& s : summaries)
+    for (const SeedScores& seed : s.per_seed) {
+      t += "| " + md_cell(s.group) + " | " + md_cell(s.name) + " | " + md_cell(seed.seed) + " | " +
+           std::to_string(s.iterations.back()) + " | " + fixed4(seed.final_score) + " | " +
+           fixed4(seed.best) + " | " + fixed4(seed.auc) + " |";
+      if (o.summary.last) t += " " + (seed.last_mean ? fixed4(*seed.last_mean) : "-") + " |";
+      if (o.summary.threshold) t += " " + first_reaching_cell(seed) + " |";
+      t += "\n";
+    }
+  return t;
+}
+
 std::string results_markdown(const std::string& grid_label,
                              const std::vector<VariantSummary>& summaries,
                              const std::vector<FigureLink>& figures,
-                             const std::string& aggregate_png) {
+                             const std::string& aggregate_png, const TableOptions& o) {
+  const std::string name(o.metric.name);
   std::string md = "# Results: " + grid_label + "\n\n";
   md +=
       "Each cell is the mean over seeds ± the half-width of its 95% confidence interval "
       "(Student's t with n - 1 degrees of freedom; \"no CI\" with one seed). A variant uses the "
-      "evaluations all its seeds have; `iterations` is the last of them. final: average reward "
-      "per step at that evaluation; best: the highest average reward per step over the "
-      "evaluations; AUC: the mean of average reward per step over the evaluations (area under "
-      "the learning curve divided by its length). See docs/report.md.\n\n";
-  md += markdown_table(summaries);
-  if (const std::string aggregate = aggregate_markdown(summaries); !aggregate.empty()) {
+      "evaluations all its seeds have; `iterations` is the last of them. final: " +
+      name + " at that evaluation; best: the highest " + name +
+      " over the evaluations; AUC: the mean of " + name +
+      " over the evaluations (area under the learning curve divided by its length)";
+  if (o.summary.last)
+    md += "; the mean of the last " + std::to_string(*o.summary.last) +
+          " evaluations: each seed's " + name + " averaged over its last " +
+          std::to_string(*o.summary.last) + " evaluations";
+  if (o.summary.threshold)
+    md += "; first evaluation >= " + number(*o.summary.threshold) +
+          ": per seed, the iteration of its first evaluation (the untrained one at iteration 0 "
+          "included) whose " +
+          name + " is at least " + number(*o.summary.threshold) + ", \"never\" if none is";
+  md += ". See docs/report.md.\n\n";
+  md += markdown_table(summaries, o);
+  if (o.per_seed) md += "\n## Per seed\n\n" + per_seed_table(summaries, o);
+  if (const std::string aggregate = aggregate_markdown(summaries, o.metric); !aggregate.empty()) {
     md += "\n" + aggregate;
     if (!aggregate_png.empty())
       md += "\n![aggregate statistics over all groups](" + md_link_target(aggregate_png) + ")\n";

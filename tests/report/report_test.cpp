@@ -104,7 +104,7 @@ VariantRuns variant_of(const std::vector<Rows>& curves) {
   for (std::size_t i = 0; i < curves.size(); ++i) {
     Curve c;
     c.iteration = curves[i].iteration;
-    c.avg_reward = curves[i].avg_reward;
+    c.score = curves[i].avg_reward;
     c.avg_q = curves[i].avg_q;
     v.runs.push_back({"seed" + std::to_string(i), static_cast<int>(i), {}, std::move(c)});
   }
@@ -197,7 +197,7 @@ TEST(ReadMetrics, ReadsColumnsByNameInAnyOrderAndIgnoresTheRest) {
   const Curve c = read_metrics(csv);
   ASSERT_EQ(c.size(), 2u);
   EXPECT_EQ(c.iteration, (std::vector<std::int64_t>{2000, 4000}));
-  EXPECT_EQ(c.avg_reward, (std::vector<double>{-0.04, 0.025}));
+  EXPECT_EQ(c.score, (std::vector<double>{-0.04, 0.025}));
   EXPECT_EQ(c.avg_q, (std::vector<double>{-0.5, 1.25}));
 
   write(csv, "iteration,avg_reward,avg_q\n");  // an unfinished run: only the header
@@ -429,14 +429,14 @@ TEST(SummarizeVariant, HandComputedScoresOverSeeds) {
   EXPECT_EQ(s.seeds_used(), 2);
   EXPECT_EQ(s.iterations, (std::vector<std::int64_t>{10, 20, 30}));
   const double t1 = std::tan(M_PI * 0.475);  // t(0.975, 1); with 2 seeds ci = t1 |a - b| / 2
-  EXPECT_NEAR(s.final_reward.mean, 0.3, 1e-15);
-  EXPECT_NEAR(*s.final_reward.ci, t1 * 0.1, 1e-9);
-  EXPECT_NEAR(s.best_reward.mean, 0.35, 1e-15);  // best 0.3 and 0.4
-  EXPECT_NEAR(*s.best_reward.ci, t1 * 0.05, 1e-9);
+  EXPECT_NEAR(s.final_score.mean, 0.3, 1e-15);
+  EXPECT_NEAR(*s.final_score.ci, t1 * 0.1, 1e-9);
+  EXPECT_NEAR(s.best_score.mean, 0.35, 1e-15);  // best 0.3 and 0.4
+  EXPECT_NEAR(*s.best_score.ci, t1 * 0.05, 1e-9);
   EXPECT_NEAR(s.auc.mean, (0.2 + 0.8 / 3) / 2, 1e-15);  // AUC 0.6/3 and 0.8/3
   EXPECT_NEAR(*s.auc.ci, t1 * (0.2 / 3) / 2, 1e-9);
-  ASSERT_EQ(s.reward.size(), 3u);
-  EXPECT_NEAR(s.reward[1].mean, 0.2, 1e-15);
+  ASSERT_EQ(s.score.size(), 3u);
+  EXPECT_NEAR(s.score[1].mean, 0.2, 1e-15);
   EXPECT_NEAR(s.q[2].mean, 4, 1e-15);
   EXPECT_NEAR(s.q[2].upper(), 4 + t1, 1e-9);
 }
@@ -448,10 +448,10 @@ TEST(SummarizeVariant, TheUntrainedRowIsInTheCurveButNotInBestOrAuc) {
   std::vector<std::string> notes;
   const VariantSummary s = summarize_variant(v, notes);
   EXPECT_EQ(s.iterations, (std::vector<std::int64_t>{0, 10, 20}));
-  EXPECT_NEAR(s.reward[0].mean, 0.8, 1e-15);        // in the curve
-  EXPECT_NEAR(s.best_reward.mean, 0.3, 1e-15);      // 0.3 and 0.3, not 0.9 and 0.7
+  EXPECT_NEAR(s.score[0].mean, 0.8, 1e-15);         // in the curve
+  EXPECT_NEAR(s.best_score.mean, 0.3, 1e-15);       // 0.3 and 0.3, not 0.9 and 0.7
   EXPECT_NEAR(s.auc.mean, (0.2 + 0.2) / 2, 1e-15);  // (0.1 + 0.3) / 2 and (0.3 + 0.1) / 2
-  EXPECT_NEAR(s.final_reward.mean, 0.2, 1e-15);
+  EXPECT_NEAR(s.final_score.mean, 0.2, 1e-15);
   // Only the untrained row: it is all there is.
   const VariantSummary only = summarize_variant(variant_of({{{0}, {0.5}, {1}}}), notes);
   EXPECT_NEAR(only.auc.mean, 0.5, 1e-15);
@@ -466,7 +466,7 @@ TEST(SummarizeVariant, UnequalSeedsUseTheEvaluationsAllHave) {
   const VariantSummary s = summarize_variant(v, notes);
   EXPECT_EQ(s.iterations, (std::vector<std::int64_t>{20}));
   EXPECT_EQ(s.seeds_used(), 3);
-  EXPECT_DOUBLE_EQ(s.final_reward.mean, (2 + 4 + 5) / 3.0);
+  EXPECT_DOUBLE_EQ(s.final_score.mean, (2 + 4 + 5) / 3.0);
   EXPECT_DOUBLE_EQ(s.auc.mean, (2 + 4 + 5) / 3.0);
   ASSERT_EQ(notes.size(), 1u);
   EXPECT_NE(notes[0].find("g/C-DACN-G: seeds differ"), std::string::npos) << notes[0];
@@ -478,8 +478,8 @@ TEST(SummarizeVariant, UnequalSeedsUseTheEvaluationsAllHave) {
       variant_of({{{10, 20, 30}, {1, 2, 9}, {0, 0, 0}}, {{10, 20}, {3, 6}, {0, 0}}});
   const VariantSummary p = summarize_variant(prefix, notes);
   EXPECT_EQ(p.iterations, (std::vector<std::int64_t>{10, 20}));
-  EXPECT_DOUBLE_EQ(p.final_reward.mean, 4);  // 2 and 6
-  EXPECT_DOUBLE_EQ(p.best_reward.mean, 4);   // 2 and 6, not 9
+  EXPECT_DOUBLE_EQ(p.final_score.mean, 4);  // 2 and 6
+  EXPECT_DOUBLE_EQ(p.best_score.mean, 4);   // 2 and 6, not 9
   EXPECT_DOUBLE_EQ(p.auc.mean, (1.5 + 4.5) / 2);
 
   const VariantRuns disjoint = variant_of({{{10}, {1}, {0}}, {{20}, {1}, {0}}});
@@ -862,6 +862,61 @@ TEST(ReportCli, TwoGridsMakeOneReportWithAnOutputFolder) {
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("is in both"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir.path() / "x"));
+}
+
+// --metric, --last, --threshold and --per-seed from the command line, and their bad values:
+// each one error line, exit 2, nothing written.
+TEST(ReportCli, TheMetricAndTheExtraColumnsFromTheCommandLine) {
+  TempDir dir;
+  const fs::path grid = dir.path() / "grid";
+  const std::string head = "iteration,avg_reward,avg_q,eval_return\n";
+  write(grid / "p/C-DACN-G/seed0/metrics.csv",
+        head + "0,-1,0,-300\n10,-0.5,0,-150\n20,-0.2,0,-40\n");
+  write(grid / "p/C-DACN-G/seed1/metrics.csv",
+        head + "0,-1,0,-310\n10,-0.9,0,-250\n20,-0.4,0,-80\n");
+  const fs::path out = dir.path() / "rep";
+  Result r = run_cdacn({"report", grid.string(), "--out", out.string(), "--metric", "eval_return",
+                        "--last", "2", "--threshold", "-200", "--per-seed"},
+                       dir.path());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out, slurp(out / "results.md"));
+  // Final -40 and -80: -60; last 2: -95 and -165: -130; first >= -200 at 10 and 20.
+  EXPECT_NE(r.out.find("| p | C-DACN-G | 2 | 20 | -60.0000 ± "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| -130.0000 ± "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| 10 20 (2 of 2) |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| p | C-DACN-G | seed1 | 20 | -80.0000 | -80.0000 | -165.0000 | -165.0000 "
+                       "| 20 |"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(slurp(out / "p-consolidated.gp").find("set ylabel 'evaluation return'"),
+            std::string::npos);
+  EXPECT_TRUE(has_png_signature(out / "p-consolidated.png"));
+
+  const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
+      {{"--metric", "return"}, "unknown metric 'return' (choose avg_reward or eval_return)"},
+      {{"--last", "0"}, "--last: 0 is outside [1, 1000000]"},
+      {{"--last", "two"}, "--last: 'two' is not an integer"},
+      {{"--threshold", "nan"}, "--threshold"},
+      {{"--threshold", "-1e999"}, "--threshold"},
+  };
+  for (const auto& [args, message] : bad) {
+    std::vector<std::string> argv = {"report", grid.string(), "--out", (dir.path() / "x").string()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    r = run_cdacn(argv, dir.path());
+    EXPECT_EQ(r.status, 2) << args[0];
+    EXPECT_EQ(r.err.rfind("cdacn: error: ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(dir.path() / "x")) << args[0];
+  }
+  // A run whose evaluations had no whole episode: eval_return is nan, and the report says so.
+  write(grid / "p/C-DACN-G/seed1/metrics.csv", head + "0,-1,0,nan\n");
+  r = run_cdacn(
+      {"report", grid.string(), "--out", (dir.path() / "y").string(), "--metric", "eval_return"},
+      dir.path());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("no evaluation episode ended"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir.path() / "y"));
 }
 
 // The gnuplot the report finds first in PATH hangs: `cdacn report` ends with one error line
