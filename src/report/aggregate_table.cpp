@@ -7,6 +7,7 @@
 #include "report/aggregate.hpp"
 #include "report/difference.hpp"
 #include "report/stats.hpp"
+#include "report/table.hpp"
 
 namespace cdacn::report {
 
@@ -126,7 +127,7 @@ std::vector<Improvement> all_groups_improvement(const Scores& s, std::uint64_t s
 
 std::string iqm_rows(const Scores& s, std::uint64_t seed) {
   std::string t = "| variant |";
-  for (const auto& g : s.groups) t += " " + g + " |";
+  for (const auto& g : s.groups) t += " " + markdown_cell(g) + " |";
   t += " all groups (normalised) |\n|---|";
   for (std::size_t i = 0; i <= s.groups.size(); ++i) t += "---:|";
   t += "\n";
@@ -147,7 +148,7 @@ std::string improvement_rows(const Scores& s, std::uint64_t seed) {
   const std::vector<Improvement> rows = all_groups_improvement(s, seed);
   if (rows.empty()) return "";
   std::string t = "| rule |";
-  for (const auto& g : s.groups) t += " " + g + " |";
+  for (const auto& g : s.groups) t += " " + markdown_cell(g) + " |";
   t += " all groups |\n|---|";
   for (std::size_t i = 0; i <= s.groups.size(); ++i) t += "---:|";
   t += "\n";
@@ -168,6 +169,25 @@ std::string improvement_rows(const Scores& s, std::uint64_t seed) {
   return t;
 }
 
+// The cells after a difference's seed counts: mean(x) - mean(y), Welch's interval, whether it
+// separates (naming the higher side) and, where it does not, the seeds per side that would at
+// the observed spread. "needs 2 or more seeds of each" with fewer.
+std::string difference_cells(const std::vector<double>& x, const std::vector<double>& y,
+                             const std::string& x_name, const std::string& y_name) {
+  if (x.size() < 2 || y.size() < 2)
+    return fixed(estimate(x).mean - estimate(y).mean, 4) +
+           " | - | needs 2 or more seeds of each | - |";
+  const Difference d = welch_difference(x, y);
+  std::string t = fixed(d.mean, 4) + " | [" + fixed(d.lower, 4) + ", " + fixed(d.upper, 4) + "] | ";
+  if (d.separated()) return t + "yes: " + (d.mean > 0 ? x_name : y_name) + " higher | - |";
+  const std::optional<int> n = seeds_to_separate(d.mean, *estimate(x).sd, *estimate(y).sd);
+  return t + "no | " +
+         (n             ? std::to_string(*n)
+          : d.mean == 0 ? std::string("never (equal means)")
+                        : "more than " + std::to_string(kSeedCap)) +
+         " |";
+}
+
 // Per rule and group, C-DACN's mean final score minus DACN's with Welch's interval, and where
 // that holds 0 the seeds per variant that would separate it at the observed spread.
 std::string difference_rows(const Scores& s) {
@@ -177,29 +197,38 @@ std::string difference_rows(const Scores& s) {
       const auto& runs = s.by.at(g);
       if (!runs.count(r.consolidated) || !runs.count(r.separate)) continue;
       const std::vector<double>&x = runs.at(r.consolidated), &y = runs.at(r.separate);
-      t += "| " + r.rule + " | " + g + " | " + std::to_string(x.size()) + " + " +
-           std::to_string(y.size()) + " | ";
-      if (x.size() < 2 || y.size() < 2) {
-        t += fixed(estimate(x).mean - estimate(y).mean, 4) +
-             " | - | needs 2 or more seeds of each | - |\n";
-        continue;
-      }
-      const Difference d = welch_difference(x, y);
-      t += fixed(d.mean, 4) + " | [" + fixed(d.lower, 4) + ", " + fixed(d.upper, 4) + "] | ";
-      if (d.separated()) {
-        t += std::string(d.mean > 0 ? "yes: C-DACN higher" : "yes: DACN higher") + " | - |\n";
-        continue;
-      }
-      const std::optional<int> n = seeds_to_separate(d.mean, *estimate(x).sd, *estimate(y).sd);
-      t += "no | " +
-           (n             ? std::to_string(*n)
-            : d.mean == 0 ? std::string("never (equal means)")
-                          : "more than " + std::to_string(kSeedCap)) +
-           " |\n";
+      t += "| " + r.rule + " | " + markdown_cell(g) + " | " + std::to_string(x.size()) + " + " +
+           std::to_string(y.size()) + " | " + difference_cells(x, y, "C-DACN", "DACN") + "\n";
     }
   if (t.empty()) return "";
   return "| rule | group | seeds (C-DACN + DACN) | C-DACN - DACN, final | 95% interval (Welch) | "
          "separated | seeds of each to separate at this spread "
+         "|\n|---|---|---:|---:|---:|---|---:|\n" +
+         t;
+}
+
+// Per environment with both a "<env>-pixels" and a "<env>-state" group, and per thesis variant
+// in both, the pixel runs' mean final score minus the state runs' (the same cell from pixels
+// and from state; issue 30: "how the pixel results compare with the state results").
+std::string observation_rows(const Scores& s) {
+  const std::string pixels = "-pixels";
+  std::string t;
+  for (const auto& g : s.groups) {
+    if (g.size() <= pixels.size() || g.compare(g.size() - pixels.size(), pixels.size(), pixels))
+      continue;
+    const std::string env = g.substr(0, g.size() - pixels.size()), state = env + "-state";
+    if (!s.by.count(state)) continue;
+    for (const std::string& name : s.variants) {
+      const auto &p = s.by.at(g), &q = s.by.at(state);
+      if (!p.count(name) || !q.count(name)) continue;
+      const std::vector<double>&x = p.at(name), &y = q.at(name);
+      t += "| " + name + " | " + markdown_cell(env) + " | " + std::to_string(x.size()) + " + " +
+           std::to_string(y.size()) + " | " + difference_cells(x, y, "pixels", "state") + "\n";
+    }
+  }
+  if (t.empty()) return "";
+  return "| variant | environment | seeds (pixels + state) | pixels - state, final | 95% interval "
+         "(Welch) | separated | seeds of each to separate at this spread "
          "|\n|---|---|---:|---:|---:|---|---:|\n" +
          t;
 }
@@ -300,6 +329,13 @@ std::string aggregate_markdown(const std::vector<VariantSummary>& summaries, con
           "seeds of each variant whose interval would exclude 0 if the true difference and "
           "spreads were the ones observed (a planning figure, not a promise).\n\n" +
           diff;
+  const std::string observation = observation_rows(s);
+  if (!observation.empty())
+    md +=
+        "\nPixels minus state per variant, for each environment with both an `<env>-pixels` "
+        "and an `<env>-state` group: the difference of the mean final " +
+        std::string(metric.name) + " with Welch's 95% interval, read as the table above.\n\n" +
+        observation;
   return md;
 }
 

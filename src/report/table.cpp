@@ -28,14 +28,14 @@ std::string md_escape(const std::string& s, const std::string& special) {
   return out;
 }
 
-std::string md_cell(const std::string& s) { return md_escape(s, "|"); }
-
 std::string md_link_target(const std::string& path) {
   if (path.find_first_of(" ()<>\\") == std::string::npos) return path;
   return "<" + md_escape(path, "<>") + ">";
 }
 
 }  // namespace
+
+std::string markdown_cell(const std::string& s) { return md_escape(s, "|"); }
 
 std::string format_estimate(const Estimate& e) {
   return e.ci ? fixed4(e.mean) + " ± " + fixed4(*e.ci) : fixed4(e.mean) + " (no CI)";
@@ -105,7 +105,7 @@ std::string markdown_table(const std::vector<VariantSummary>& summaries, const T
   if (saturation) h.add("final share of actions at the bound", "---:");
   std::string t = h.text();
   for (const VariantSummary& s : summaries) {
-    t += "| " + md_cell(s.group) + " | " + md_cell(s.name) + " | " +
+    t += "| " + markdown_cell(s.group) + " | " + markdown_cell(s.name) + " | " +
          std::to_string(s.seeds_used()) + " | " + std::to_string(s.iterations.back()) + " | " +
          format_estimate(s.final_score) + " | " + format_estimate(s.best_score) + " | " +
          format_estimate(s.auc) + " |";
@@ -123,9 +123,9 @@ std::string per_seed_table(const std::vector<VariantSummary>& summaries, const T
   std::string t = score_head(o, "seed", "---", "", "---:").text();
   for (const VariantSummary& s : summaries)
     for (const SeedScores& seed : s.per_seed) {
-      t += "| " + md_cell(s.group) + " | " + md_cell(s.name) + " | " + md_cell(seed.seed) + " | " +
-           std::to_string(s.iterations.back()) + " | " + fixed4(seed.final_score) + " | " +
-           fixed4(seed.best) + " | " + fixed4(seed.auc) + " |";
+      t += "| " + markdown_cell(s.group) + " | " + markdown_cell(s.name) + " | " +
+           markdown_cell(seed.seed) + " | " + std::to_string(s.iterations.back()) + " | " +
+           fixed4(seed.final_score) + " | " + fixed4(seed.best) + " | " + fixed4(seed.auc) + " |";
       if (o.summary.last) t += " " + (seed.last_mean ? fixed4(*seed.last_mean) : "-") + " |";
       if (o.summary.threshold) t += " " + first_reaching_cell(seed) + " |";
       t += "\n";

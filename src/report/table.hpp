@@ -16,6 +16,10 @@ struct TableOptions {
   bool per_seed = false;
 };
 
+// A name from a folder as the text of a Markdown table cell: '|' and '\' escaped, so a group
+// called "a|b" stays one cell.
+std::string markdown_cell(const std::string& s);
+
 // "0.0194 ± 0.0180" (mean ± 95% CI half-width), or "0.0271 (no CI)" for one seed.
 std::string format_estimate(const Estimate& e);
 

@@ -167,5 +167,37 @@ TEST(AggregateMarkdown, IqmAndImprovementOnATinyGrid) {
   EXPECT_EQ(aggregate_markdown(s), md);  // seeded
 }
 
+// The same cells from pixels and from state: "<env>-pixels" minus "<env>-state" per variant in
+// both, with the hand cases above; a group's '|' escaped; no pair of groups, no table.
+TEST(AggregateMarkdown, PixelsMinusStateForTheSameCell) {
+  const std::string md = aggregate_markdown(
+      {summary("acrobot-pixels", "C-DACN-G", {1, 2, 3}),
+       summary("acrobot-pixels", "DACN-S", {0.1, 0.3}),
+       summary("acrobot-pixels", "C-DACN-H", {1, 2}),  // no state run: not in the table
+       summary("acrobot-state", "C-DACN-G", {4, 5, 6}),
+       summary("acrobot-state", "DACN-S", {0.0, 0.2}), summary("b|x-pixels", "C-DACN-S", {1}),
+       summary("b|x-state", "C-DACN-S", {0.5})});
+  const std::size_t at = md.find("\nPixels minus state per variant");
+  ASSERT_NE(at, std::string::npos) << md;
+  EXPECT_NE(
+      md.find("| variant | environment | seeds (pixels + state) | pixels - state, final | 95% "
+              "interval (Welch) | separated | seeds of each to separate at this spread |\n"
+              "|---|---|---:|---:|---:|---|---:|\n"
+              "| C-DACN-G | acrobot | 3 + 3 | -3.0000 | [-5.2670, -0.7330] | yes: state higher "
+              "| - |\n"
+              "| DACN-S | acrobot | 2 + 2 | 0.1000 | [-0.5085, 0.7085] | no | 17 |\n"
+              "| C-DACN-S | b\\|x | 1 + 1 | 0.5000 | - | needs 2 or more seeds of each | - |\n",
+              at),
+      std::string::npos)
+      << md;
+  EXPECT_EQ(md.find("| C-DACN-H | acrobot |"), std::string::npos) << md;
+  // The group names of the other tables are escaped too.
+  EXPECT_NE(md.find("| b\\|x-pixels |"), std::string::npos) << md;
+  EXPECT_EQ(aggregate_markdown({summary("acrobot-pixels", "C-DACN-G", {1, 2}),
+                                summary("bounce-state", "C-DACN-G", {1, 2})})
+                .find("Pixels minus state"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace cdacn::report
