@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <optional>
 #include <string_view>
@@ -205,6 +206,22 @@ Curve read_metrics(const fs::path& csv, std::vector<std::string>* notes, const M
   return curve;
 }
 
+std::string read_learner(const fs::path& run_dir) {
+  const fs::path file = run_dir / "learner.txt";
+  std::error_code ec;
+  if (!fs::exists(file, ec)) return "";
+  std::ifstream in(file, std::ios::binary);
+  const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  if (!in && !in.eof()) throw Error("cannot read '" + printable(file.string()) + "'");
+  // The names agent::implementation_names() writes (src/agent/learner.hpp; the report does
+  // not link the learners).
+  const std::string_view name = trim(text);
+  if (name != "fused" && name != "libtorch")
+    throw Error("'" + printable(file.string()) + "' holds '" + printable(std::string(name)) +
+                "', not a learner's name (fused or libtorch)");
+  return std::string(name);
+}
+
 Architecture architecture_of(const std::optional<agent::Variant>& variant) {
   if (!variant || variant->algorithm != agent::Algorithm::Thesis) return Architecture::Reference;
   return variant->consolidated ? Architecture::Consolidated : Architecture::Separate;
@@ -271,7 +288,7 @@ Grid scan_grid(const fs::path& dir, const fs::path& exclude, const Metric& metri
           continue;
         }
         SeedRun run{run_dir.filename().string(), *number, run_dir,
-                    read_metrics(csv, &grid.notes, metric)};
+                    read_metrics(csv, &grid.notes, metric), read_learner(run_dir)};
         if (run.curve.size() == 0) {
           grid.notes.push_back("skipping '" + printable(run_dir.string()) +
                                "': metrics.csv has no rows yet");

@@ -51,7 +51,14 @@ struct SeedRun {
   int seed_number = 0;
   std::filesystem::path dir;
   Curve curve;  // at least one row
+  // learner.txt's update backend, "fused" or "libtorch" (docs/training.md); empty for a run
+  // made before the file existed.
+  std::string learner;
 };
+
+// A run's learner.txt: "" if absent; Error naming the file if it holds anything but one of
+// the trainer's names (fused, libtorch) on one line.
+std::string read_learner(const std::filesystem::path& run_dir);
 
 // One variant's runs in one group.
 struct VariantRuns {

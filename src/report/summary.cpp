@@ -75,6 +75,7 @@ VariantSummary summarize_variant(const VariantRuns& v, std::vector<std::string>&
     const std::vector<double>& r = scores.back();
     SeedScores seed;
     seed.seed = run.seed;
+    seed.learner = run.learner;
     seed.final_score = r.back();
     // Best and AUC are over the trained evaluations: the iteration-0 row (the untrained policy,
     // docs/training.md) stands for no training interval. A curve of that row alone keeps it.

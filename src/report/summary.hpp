@@ -22,6 +22,7 @@ struct SummaryOptions {
 // One seed's scores, over the variant's common evaluations.
 struct SeedScores {
   std::string seed;
+  std::string learner;  // SeedRun::learner: "fused", "libtorch" or "" (not recorded)
   double final_score = 0, best = 0, auc = 0;
   std::optional<double> last_mean;  // with SummaryOptions::last, if the curve has K evaluations
   // With SummaryOptions::threshold: the iteration of the first evaluation at or above it

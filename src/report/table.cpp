@@ -120,7 +120,13 @@ std::string markdown_table(const std::vector<VariantSummary>& summaries, const T
 }
 
 std::string per_seed_table(const std::vector<VariantSummary>& summaries, const TableOptions& o) {
-  std::string t = score_head(o, "seed", "---", "", "---:").text();
+  // Which learner made each run, once any run recorded it (learner.txt; "-" before the file).
+  bool learners = false;
+  for (const VariantSummary& s : summaries)
+    for (const SeedScores& seed : s.per_seed) learners = learners || !seed.learner.empty();
+  TableHead h = score_head(o, "seed", "---", "", "---:");
+  if (learners) h.add("learner", "---");
+  std::string t = h.text();
   for (const VariantSummary& s : summaries)
     for (const SeedScores& seed : s.per_seed) {
       t += "| " + markdown_cell(s.group) + " | " + markdown_cell(s.name) + " | " +
@@ -128,6 +134,7 @@ std::string per_seed_table(const std::vector<VariantSummary>& summaries, const T
            fixed4(seed.final_score) + " | " + fixed4(seed.best) + " | " + fixed4(seed.auc) + " |";
       if (o.summary.last) t += " " + (seed.last_mean ? fixed4(*seed.last_mean) : "-") + " |";
       if (o.summary.threshold) t += " " + first_reaching_cell(seed) + " |";
+      if (learners) t += " " + (seed.learner.empty() ? std::string("-") : seed.learner) + " |";
       t += "\n";
     }
   return t;

@@ -106,7 +106,7 @@ VariantRuns variant_of(const std::vector<Rows>& curves) {
     c.iteration = curves[i].iteration;
     c.score = curves[i].avg_reward;
     c.avg_q = curves[i].avg_q;
-    v.runs.push_back({"seed" + std::to_string(i), static_cast<int>(i), {}, std::move(c)});
+    v.runs.push_back({"seed" + std::to_string(i), static_cast<int>(i), {}, std::move(c), ""});
   }
   return v;
 }

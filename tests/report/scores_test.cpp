@@ -199,3 +199,33 @@ TEST(Figures, TheFirstPanelAndTheDataFilesNameTheMetric) {
   EXPECT_NE(data_text(summaries[0]).find("# iteration reward_mean reward_lower"),
             std::string::npos);
 }
+
+// Which learner made each run: learner.txt's name in the per-seed table ("-" for a run from
+// before the file); a damaged file is an error naming it.
+TEST(Table, ThePerSeedTableSaysWhichLearnerMadeEachRun) {
+  TempDir dir;
+  return_grid(dir.path());
+  std::vector<std::string> notes;
+  const auto table = [&] { return per_seed_table(summarize_grid(scan_grid(dir.path()), notes)); };
+  EXPECT_EQ(table().find("learner"), std::string::npos);  // no run recorded one
+  write(dir.path() / "p/C-DACN-G/seed1/learner.txt", "fused\n");
+  const std::string t = table();
+  EXPECT_NE(
+      t.find("| AUC (mean avg reward/step) | learner |\n|---|---|---|---:|---:|---:|---:|---|\n"),
+      std::string::npos)
+      << t;
+  EXPECT_NE(t.find("| seed0 | 30 | -0.5000 | -0.5000 | -0.8333 | - |\n"), std::string::npos) << t;
+  EXPECT_NE(t.find("| seed1 | 30 | -0.9500 | -0.9000 | -0.9667 | fused |\n"), std::string::npos)
+      << t;
+  EXPECT_EQ(read_learner(dir.path() / "p/C-DACN-G/seed1"), "fused");
+  EXPECT_EQ(read_learner(dir.path() / "p/C-DACN-G/seed0"), "");
+  write(dir.path() / "p/C-DACN-G/seed0/learner.txt", "libtorch");  // no newline: fine
+  EXPECT_EQ(read_learner(dir.path() / "p/C-DACN-G/seed0"), "libtorch");
+  write(dir.path() / "p/C-DACN-G/seed0/learner.txt",
+        "fuse\x01"
+        "d\n");
+  const std::string e = error_of([&] { scan_grid(dir.path()); });
+  EXPECT_NE(e.find("learner.txt' holds 'fuse\\x01d', not a learner's name (fused or libtorch)"),
+            std::string::npos)
+      << e;
+}
