@@ -6,11 +6,13 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <optional>
 #include <thread>
@@ -19,9 +21,11 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "env/registry.hpp"
 #include "train/config_file.hpp"
+#include "train/evaluation.hpp"
 #include "train/observer.hpp"
 #include "train/presets.hpp"
 #include "train/train_config.hpp"
@@ -182,16 +186,52 @@ struct EvalOptions {
   std::string run;
   std::string steps = "2000";
   std::string seed = "0";
+  std::string trace;  // CSV of every greedy step; "" for none
+  bool force = false;
+};
+
+// `cdacn eval --trace`: one row per greedy step, so a reader can see what the policy does
+// (which sign a saturated actor's torque has where, when an episode ends), not only its means.
+class TraceCsv {
+ public:
+  explicit TraceCsv(std::size_t action_dim) {
+    text_ = "step,episode,q,reward,done";
+    for (std::size_t k = 0; k < action_dim; ++k) text_ += ",a" + std::to_string(k);
+    text_ += "\n";
+  }
+  void add(const train::EvalStep& s) {
+    text_ += std::to_string(s.step) + "," + std::to_string(s.episode) + "," + real(s.q) + "," +
+             real(s.reward) + "," + (s.done ? "1" : "0");
+    for (double a : s.action) text_ += "," + real(a);
+    text_ += "\n";
+  }
+  const std::string& text() const { return text_; }
+
+ private:
+  static std::string real(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return buf;
+  }
+  std::string text_;
 };
 
 void run_eval(const EvalOptions& o) {
   const std::int64_t steps = parse_integer(o.steps, "--steps", 1, 1'000'000'000);
   const std::uint64_t seed = parse_seed(o.seed, "--seed");
+  if (!o.trace.empty()) check_output_file(o.trace, o.force);  // before the slow part
   auto loaded = train::load_run(o.run);
   auto env = env::make_env(loaded.config.run.env, loaded.config.env_settings);
   train::Observer observer(*env, loaded.config.pixels(),
                            static_cast<int>(loaded.config.net.frames));
-  const auto e = train::evaluate(*loaded.learner, observer, steps, seed);
+  TraceCsv trace(static_cast<std::size_t>(env->spec().action_dim));
+  std::function<void(const train::EvalStep&)> on_step;
+  if (!o.trace.empty()) on_step = [&trace](const train::EvalStep& s) { trace.add(s); };
+  const auto e = *train::evaluate(*loaded.learner, observer, steps, seed, {}, on_step);
+  if (!o.trace.empty()) {
+    prepare_output_file(o.trace, o.force);
+    write_file_atomically(o.trace, trace.text());
+  }
   nlohmann::json j = {{"run", o.run},
                       {"variant", loaded.config.variant().to_string()},
                       {"env", loaded.config.run.env},
@@ -199,6 +239,9 @@ void run_eval(const EvalOptions& o) {
                       {"avg_reward", e.avg_reward},
                       {"avg_q", e.avg_q},
                       {"episodes", e.episodes},
+                      // the mean return of the episodes that ended; null if none did
+                      {"eval_return", std::isfinite(e.avg_return) ? nlohmann::json(e.avg_return)
+                                                                  : nlohmann::json()},
                       {"mean_abs_action", e.mean_abs_action},
                       {"saturated_fraction", e.saturated_fraction}};
   std::cout << j.dump() << '\n';
@@ -238,6 +281,11 @@ void add_eval_command(CLI::App& app, int& status) {
   cmd->add_option("--run", opts->run, "run directory written by 'cdacn train'")->required();
   cmd->add_option("--steps", opts->steps, "greedy steps (default 2000)");
   cmd->add_option("--seed", opts->seed, "evaluation environment seed (default 0)");
+  cmd->add_option("--trace", opts->trace,
+                  "write every greedy step to this CSV: step, episode, q, reward, done, the "
+                  "action's components")
+      ->type_name("FILE.csv");
+  cmd->add_flag("--force", opts->force, "overwrite an existing --trace file");
   cmd->callback([opts, &status] {
     run_eval(*opts);
     status = kExitOk;

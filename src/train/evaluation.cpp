@@ -36,7 +36,8 @@ EvalResult evaluate(agent::Learner& learner, Observer& o, std::int64_t steps, st
 }
 
 std::optional<EvalResult> evaluate(agent::Learner& learner, Observer& o, std::int64_t steps,
-                                   std::uint64_t seed, const std::function<bool()>& interrupted) {
+                                   std::uint64_t seed, const std::function<bool()>& interrupted,
+                                   const std::function<void(const EvalStep&)>& on_step) {
   o.reset(seed);
   EvalResult e;
   double reward = 0, q = 0, episode_return = 0, returns = 0;
@@ -45,12 +46,14 @@ std::optional<EvalResult> evaluate(agent::Learner& learner, Observer& o, std::in
   for (std::int64_t i = 0; i < steps; ++i) {
     if (interrupted && i % kInterruptCheckSteps == 0 && i > 0 && interrupted()) return std::nullopt;
     const auto out = learner.act_and_value(o.tensor());
-    q += out.q.item<double>();
+    const double q_here = out.q.item<double>();
+    q += q_here;
     action = to_doubles(out.action);
     actions.add(action);
     const auto r = o.step(action);
     reward += r.reward;
     episode_return += r.reward;
+    if (on_step) on_step({i, e.episodes, q_here, action, r.reward, r.done()});
     if (r.done()) {
       ++e.episodes;
       returns += episode_return;

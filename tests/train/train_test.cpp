@@ -517,6 +517,53 @@ TEST(TrainCli, TrainThenEvalPrintsBothFigures) {
   EXPECT_LE(j["avg_reward"].get<double>(), 0.0);  // pendulum rewards are never positive
   r = run_cli("eval --run " + root + "/nowhere", root);
   EXPECT_EQ(r.status, 2);
+
+  // --trace: every greedy step as a row, and the figures are the rows' means. Pendulum's
+  // episodes are 200 steps: 250 steps end one, whose return is eval_return.
+  const std::string trace = root + "/trace/steps.csv";  // its folder is made
+  r = run_cli("eval --run " + root + "/run --steps 250 --seed 4 --trace " + trace, root);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto e = nlohmann::json::parse(r.out);
+  const std::vector<std::string> rows = lines(read(trace));
+  ASSERT_EQ(rows.size(), 251u);
+  EXPECT_EQ(rows[0], "step,episode,q,reward,done,a0");
+  double reward = 0, q = 0, first_episode = 0;
+  int ends = 0;
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    std::stringstream in(rows[i]);
+    std::string f[6];
+    for (auto& field : f) std::getline(in, field, ',');
+    EXPECT_EQ(std::stoll(f[0]), static_cast<long long>(i - 1));
+    EXPECT_EQ(std::stoi(f[1]), i <= 200 ? 0 : 1) << rows[i];
+    q += std::stod(f[2]);
+    reward += std::stod(f[3]);
+    if (i <= 200) first_episode += std::stod(f[3]);
+    ends += f[4] == "1" ? 1 : 0;
+    EXPECT_LE(std::abs(std::stod(f[5])), 1.0);
+  }
+  EXPECT_EQ(ends, 1);
+  EXPECT_EQ(e["episodes"], 1);
+  EXPECT_NEAR(reward / 250, e["avg_reward"].get<double>(), 1e-12 * std::abs(reward / 250));
+  EXPECT_NEAR(q / 250, e["avg_q"].get<double>(), 1e-9 * std::abs(q / 250) + 1e-12);
+  EXPECT_NEAR(first_episode, e["eval_return"].get<double>(), 1e-9 * std::abs(first_episode));
+  // The same evaluation without a trace prints the same figures; with no episode ended,
+  // eval_return is null.
+  r = run_cli("eval --run " + root + "/run --steps 250 --seed 4", root);
+  EXPECT_EQ(nlohmann::json::parse(r.out), e);
+  r = run_cli("eval --run " + root + "/run --steps 20", root);
+  EXPECT_TRUE(nlohmann::json::parse(r.out)["eval_return"].is_null()) << r.out;
+  // An existing trace is kept without --force, replaced with it; a folder is not a trace file.
+  r = run_cli("eval --run " + root + "/run --steps 5 --trace " + trace, root);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("already exists (use --force to overwrite it)"), std::string::npos) << r.err;
+  EXPECT_EQ(lines(read(trace)).size(), 251u);
+  r = run_cli("eval --run " + root + "/run --steps 5 --trace " + trace + " --force", root);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(lines(read(trace)).size(), 6u);
+  r = run_cli("eval --run " + root + "/run --steps 5 --trace " + root + "/trace", root);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.out, "");
 }
 
 }  // namespace
