@@ -192,20 +192,24 @@ struct EvalOptions {
 
 // `cdacn eval --trace`: one row per greedy step, so a reader can see what the policy does
 // (which sign a saturated actor's torque has where, when an episode ends), not only its means.
+// Streamed to the file's temporary (core/atomic_file.hpp): a trace of a billion steps never
+// sits in memory, and the file appears under its name only once complete.
 class TraceCsv {
  public:
-  explicit TraceCsv(std::size_t action_dim) {
-    text_ = "step,episode,q,reward,done";
-    for (std::size_t k = 0; k < action_dim; ++k) text_ += ",a" + std::to_string(k);
-    text_ += "\n";
+  TraceCsv(const std::string& path, std::size_t action_dim) : file_(path) {
+    std::ostream& out = file_.stream();
+    out << "step,episode,q,reward,done";
+    for (std::size_t k = 0; k < action_dim; ++k) out << ",a" << k;
+    out << "\n";
   }
   void add(const train::EvalStep& s) {
-    text_ += std::to_string(s.step) + "," + std::to_string(s.episode) + "," + real(s.q) + "," +
-             real(s.reward) + "," + (s.done ? "1" : "0");
-    for (double a : s.action) text_ += "," + real(a);
-    text_ += "\n";
+    std::ostream& out = file_.stream();
+    out << s.step << ',' << s.episode << ',' << real(s.q) << ',' << real(s.reward) << ','
+        << (s.done ? '1' : '0');
+    for (double a : s.action) out << ',' << real(a);
+    out << '\n';
   }
-  const std::string& text() const { return text_; }
+  void commit() { file_.commit(); }
 
  private:
   static std::string real(double v) {
@@ -213,7 +217,7 @@ class TraceCsv {
     std::snprintf(buf, sizeof buf, "%.17g", v);
     return buf;
   }
-  std::string text_;
+  AtomicFile file_;
 };
 
 void run_eval(const EvalOptions& o) {
@@ -224,14 +228,15 @@ void run_eval(const EvalOptions& o) {
   auto env = env::make_env(loaded.config.run.env, loaded.config.env_settings);
   train::Observer observer(*env, loaded.config.pixels(),
                            static_cast<int>(loaded.config.net.frames));
-  TraceCsv trace(static_cast<std::size_t>(env->spec().action_dim));
+  std::optional<TraceCsv> trace;
   std::function<void(const train::EvalStep&)> on_step;
-  if (!o.trace.empty()) on_step = [&trace](const train::EvalStep& s) { trace.add(s); };
-  const auto e = *train::evaluate(*loaded.learner, observer, steps, seed, {}, on_step);
   if (!o.trace.empty()) {
     prepare_output_file(o.trace, o.force);
-    write_file_atomically(o.trace, trace.text());
+    trace.emplace(o.trace, static_cast<std::size_t>(env->spec().action_dim));
+    on_step = [&trace](const train::EvalStep& s) { trace->add(s); };
   }
+  const auto e = *train::evaluate(*loaded.learner, observer, steps, seed, {}, on_step);
+  if (trace) trace->commit();
   nlohmann::json j = {{"run", o.run},
                       {"variant", loaded.config.variant().to_string()},
                       {"env", loaded.config.run.env},
