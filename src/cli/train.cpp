@@ -204,19 +204,14 @@ class TraceCsv {
   }
   void add(const train::EvalStep& s) {
     std::ostream& out = file_.stream();
-    out << s.step << ',' << s.episode << ',' << real(s.q) << ',' << real(s.reward) << ','
-        << (s.done ? '1' : '0');
-    for (double a : s.action) out << ',' << real(a);
+    out << s.step << ',' << s.episode << ',' << format_real(s.q) << ',' << format_real(s.reward)
+        << ',' << (s.done ? '1' : '0');
+    for (double a : s.action) out << ',' << format_real(a);
     out << '\n';
   }
   void commit() { file_.commit(); }
 
  private:
-  static std::string real(double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
-  }
   AtomicFile file_;
 };
 
