@@ -1,5 +1,6 @@
 #include "report/aggregate_table.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <optional>
@@ -69,16 +70,21 @@ std::string data_label(const std::string& s) {
   return out;
 }
 
-// Each variant's IQM over all groups (normalised), in the summaries' order.
-std::vector<std::pair<std::string, Interval>> all_groups_iqm(const Scores& s, std::uint64_t seed) {
+// Each variant's IQM over all groups (normalised), in the summaries' order. Only groups where
+// two or more thesis variants ran take part: normalised over one variant's own seeds, a group's
+// scores would place its worst seed at 0 and its best at 1 whatever they were, saying nothing
+// between variants. A variant that ran in no such group has no interval.
+std::vector<std::pair<std::string, std::optional<Interval>>> all_groups_iqm(const Scores& s,
+                                                                            std::uint64_t seed) {
   std::map<std::string, std::map<std::string, std::vector<double>>> norm;
-  for (const auto& g : s.groups) norm[g] = normalised(s, g);
-  std::vector<std::pair<std::string, Interval>> out;
+  for (const auto& g : s.groups)
+    if (s.by.at(g).size() >= 2) norm[g] = normalised(s, g);
+  std::vector<std::pair<std::string, std::optional<Interval>>> out;
   for (const auto& name : s.variants) {
     TaskScores all;
-    for (const auto& g : s.groups)
-      if (norm[g].count(name)) all.push_back(norm[g].at(name));
-    out.emplace_back(name, iqm_interval(all, seed));
+    for (const auto& [g, runs] : norm)
+      if (runs.count(name)) all.push_back(runs.at(name));
+    out.emplace_back(name, all.empty() ? std::nullopt : std::optional(iqm_interval(all, seed)));
   }
   return out;
 }
@@ -139,7 +145,7 @@ std::string iqm_rows(const Scores& s, std::uint64_t seed) {
                                   : " " + cell(iqm_interval({it->second}, seed), 4) + " (" +
                                         std::to_string(it->second.size()) + ") |";
     }
-    t += " " + cell(all, 3) + " |\n";
+    t += all ? " " + cell(*all, 3) + " |\n" : std::string(" - |\n");
   }
   return t;
 }
@@ -244,7 +250,10 @@ std::string aggregate_gnuplot_script(bool with_improvement, const Metric& metric
 AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, const Metric& metric,
                                  std::uint64_t seed) {
   const Scores s = scores_of(summaries);
-  if (s.variants.empty()) return {};
+  const auto iqm = all_groups_iqm(s, seed);
+  // Nothing to draw where no group holds two thesis variants (then no rule has both sides).
+  if (std::none_of(iqm.begin(), iqm.end(), [](const auto& r) { return r.second.has_value(); }))
+    return {};
   const auto line = [](const std::pair<std::string, Interval>& r) {
     return data_label(r.first) + " " + fixed(r.second.point, 6) + " " + fixed(r.second.lower, 6) +
            " " + fixed(r.second.upper, 6) + "\n";
@@ -252,7 +261,8 @@ AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, c
   std::string t =
       "# cdacn report: aggregate statistics over all groups (docs/report.md)\n"
       "# block 0: variant iqm lower upper (final scores min-max normalised per group)\n";
-  for (const auto& r : all_groups_iqm(s, seed)) t += line(r);
+  for (const auto& [name, all] : iqm)
+    if (all) t += line({name, *all});
   const auto poi = all_groups_improvement(s, seed);
   if (!poi.empty()) {
     t += "\n\n# block 1: rule P(C-DACN > DACN) lower upper\n";
@@ -308,7 +318,8 @@ std::string aggregate_markdown(const std::vector<VariantSummary>& summaries, con
       "brackets (" +
       std::to_string(kBootstrapReps) + " resamples, seed " + std::to_string(seed) +
       "; Agarwal et al. 2021). \"all groups\": each group's scores min-max normalised over "
-      "every thesis variant's runs there, runs resampled within each group. See "
+      "every thesis variant's runs there (groups holding one variant left out: '-' where a "
+      "variant ran only in those), runs resampled within each group. See "
       "docs/report.md.\n\n" +
       iqm_rows(s, seed);
   const std::string poi = improvement_rows(s, seed);

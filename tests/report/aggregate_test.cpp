@@ -167,6 +167,43 @@ TEST(AggregateMarkdown, IqmAndImprovementOnATinyGrid) {
   EXPECT_EQ(aggregate_markdown(s), md);  // seeded
 }
 
+// A group where one thesis variant ran says nothing between variants once normalised (its worst
+// seed 0, its best 1): it is left out of "all groups", and a variant that ran only in such
+// groups shows '-' there. With no group of two variants there is no aggregate figure.
+TEST(AggregateMarkdown, GroupsOfOneVariantLeftOutOfAllGroups) {
+  const std::vector<VariantSummary> s{
+      summary("g1", "C-DACN-S", {0.1, 0.3}), summary("g1", "DACN-S", {0.0, 0.2}),
+      summary("g2", "C-DACN-S", {1.0}), summary("g3", "C-DACN-H", {5.0, 7.0})};
+  const std::string md = aggregate_markdown(s);
+  // g1 alone, normalised by [0, 0.3]: C-DACN-S {1/3, 1}, mean 2/3, resamples 1/3 (1/4 of them),
+  // 2/3 or 1 (1/4); DACN-S {0, 2/3}: 1/3 in [0, 2/3]. g2 and g3 (one variant each) are not in it.
+  EXPECT_NE(md.find("| variant | g1 | g2 | g3 | all groups (normalised) |\n"
+                    "|---|---:|---:|---:|---:|\n"
+                    "| C-DACN-S | 0.2000 [0.1000, 0.3000] (2) | 1.0000 [1.0000, 1.0000] (1) | - | "
+                    "0.667 [0.333, 1.000] |\n"
+                    "| DACN-S | 0.1000 [0.0000, 0.2000] (2) | - | - | 0.333 [0.000, 0.667] |\n"
+                    "| C-DACN-H | - | - | 6.0000 [5.0000, 7.0000] (2) | - |\n"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("groups holding one variant left out"), std::string::npos) << md;
+  const AggregateFigure f = aggregate_figure(s);
+  EXPECT_NE(f.data.find("\nC-DACN-S 0.666667 0.333333 1.000000\n"), std::string::npos) << f.data;
+  EXPECT_EQ(f.data.find("C-DACN-H"), std::string::npos) << f.data;
+
+  // The summed and the two-Adam update in two groups, one variant each (results/pendulum-quick):
+  // no "all groups" figure at all, and the column is '-'.
+  const std::vector<VariantSummary> apart{summary("summed", "C-DACN-G-summed", {-0.9, -0.8}),
+                                          summary("two-adam", "C-DACN-G", {-2.0, -0.8})};
+  const std::string md2 = aggregate_markdown(apart);
+  EXPECT_NE(md2.find("| C-DACN-G-summed | -0.8500 [-0.9000, -0.8000] (2) | - | - |\n"),
+            std::string::npos)
+      << md2;
+  EXPECT_NE(md2.find("| C-DACN-G | - | -1.4000 [-2.0000, -0.8000] (2) | - |\n"), std::string::npos)
+      << md2;
+  EXPECT_TRUE(aggregate_figure(apart).data.empty());
+  EXPECT_TRUE(aggregate_figure(apart).script.empty());
+}
+
 // The same cells from pixels and from state: "<env>-pixels" minus "<env>-state" per variant in
 // both, with the hand cases above; a group's '|' escaped; no pair of groups, no table.
 TEST(AggregateMarkdown, PixelsMinusStateForTheSameCell) {

@@ -734,8 +734,10 @@ TEST(MakeReport, NamesAreDataNeverScript) {
       << r.notes[1];
   for (const auto& n : r.notes) EXPECT_EQ(n.find_first_of("\n\r"), std::string::npos) << n;
   // The group of gnuplot words is drawn: its title is one quoted string in the script.
-  // words' consolidated; g's consolidated, with ref|x as a reference; the aggregate statistics
-  EXPECT_EQ(r.figures, 3u);
+  // words' consolidated; g's consolidated, with ref|x as a reference. No aggregate figure: each
+  // group holds one thesis variant (AggregateMarkdown.GroupsOfOneVariantLeftOutOfAllGroups).
+  EXPECT_EQ(r.figures, 2u);
+  EXPECT_FALSE(fs::exists(o.out / "aggregate.png"));
   const fs::path png = o.out / (words + "-consolidated.png");
   EXPECT_TRUE(has_png_signature(png)) << png;
   const std::string gp = slurp(o.out / (words + "-consolidated.gp"));
