@@ -82,8 +82,8 @@ std::vector<std::pair<std::string, std::optional<Interval>>> all_groups_iqm(cons
   std::vector<std::pair<std::string, std::optional<Interval>>> out;
   for (const auto& name : s.variants) {
     TaskScores all;
-    for (const auto& [g, runs] : norm)
-      if (runs.count(name)) all.push_back(runs.at(name));
+    for (const auto& g : s.groups)  // in the summaries' order, as the bootstrap draws them
+      if (norm.count(g) && norm.at(g).count(name)) all.push_back(norm.at(g).at(name));
     out.emplace_back(name, all.empty() ? std::nullopt : std::optional(iqm_interval(all, seed)));
   }
   return out;
