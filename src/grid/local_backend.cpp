@@ -10,6 +10,7 @@
 #include <csignal>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 
 #include "core/atomic_file.hpp"
@@ -144,7 +145,14 @@ class Scheduler {
       log_ << "cdacn grid: stopped " << ran.run->dir << " (checkpoint written)\n";
     } else {
       failed_.push_back(ran.run->dir);
-      log_ << "cdacn grid: FAILED " << ran.run->dir << " (see " << ran.run->dir << ".log)\n";
+      std::string how;
+      if (WIFSIGNALED(st)) {  // a crash: the run's log has no error line of its own
+        how = killed_by_signal_line(WTERMSIG(st));
+        std::ofstream(ran.run->dir + ".log", std::ios::app) << how << "\n";
+        how = how.substr(how.find("cdacn train")) + "; ";
+      }
+      log_ << "cdacn grid: FAILED " << ran.run->dir << " (" << how << "see " << ran.run->dir
+           << ".log)\n";
     }
   }
 

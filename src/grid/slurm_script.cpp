@@ -111,18 +111,24 @@ std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::
     << R"(dir=${runs[$SLURM_ARRAY_TASK_ID]}
 [ -f "$dir/model.pt" ] && exit 0
 if [ -f "$dir/config.toml" ]; then args=(train --resume "$dir"); )"
-       R"(else args=(train --config "$dir.toml" --out "$dir"); fi
+       R"SH(else args=(train --config "$dir.toml" --out "$dir"); fi
 "$exe" "${args[@]}" >> "$dir.log" 2>&1 &
 child=$!
 limit=0
-trap 'limit=1; kill -TERM $child 2>/dev/null' USR1
-trap 'kill -TERM $child 2>/dev/null' TERM
+stop=0
+trap 'limit=1; stop=1; kill -TERM $child 2>/dev/null' USR1
+trap 'stop=1; kill -TERM $child 2>/dev/null' TERM
 while :; do
   wait $child
   rc=$?
   kill -0 $child 2>/dev/null || break
 done
 [ -f "$dir/model.pt" ] && exit 0
+if [ $stop = 0 ] && [ $rc -gt 128 ]; then
+  # Killed by a signal nobody here sent (a crash): say so in its log, for grid status.
+  sig=$((rc - 128))
+  echo "cdacn grid: FAILED: cdacn train was killed by signal $sig (SIG$(kill -l $sig))" >> "$dir.log"
+fi
 if [ $limit = 1 ] && [ -d "$dir/checkpoint" ]; then
   # The time limit is near and the checkpoint is written: the same task again, in a new job.
   next=$(sbatch --parsable --array="$SLURM_ARRAY_TASK_ID" "$script") || exit 1
@@ -130,7 +136,7 @@ if [ $limit = 1 ] && [ -d "$dir/checkpoint" ]; then
   exit 0
 fi
 exit $rc
-)";
+)SH";
   return s.str();
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -88,12 +89,16 @@ std::optional<std::int64_t> checkpoint_iteration(const fs::path& dir) {
 }
 
 // The last line of the run's log that reports an error, if any.
+// The last error line of a run's log, unless an evaluation was logged after it (the run was
+// resumed and went on: that error is history).
 std::string last_error(const fs::path& log) {
   std::string found;
   std::ifstream in(log);
   for (std::string line; std::getline(in, line);)
     if (line.find("error") != std::string::npos || line.find("FAILED") != std::string::npos)
       found = line;
+    else if (line.rfind("eval @ ", 0) == 0)
+      found.clear();
   return found;
 }
 
@@ -180,6 +185,12 @@ std::vector<std::string> recorded_runs(const std::string& grid) {
   std::vector<std::string> runs;
   for (const auto& line : nonempty_lines(path)) runs.push_back((fs::path(grid) / line).string());
   return runs;
+}
+
+std::string killed_by_signal_line(int signo) {
+  const char* abbrev = sigabbrev_np(signo);
+  return "cdacn grid: FAILED: cdacn train was killed by signal " + std::to_string(signo) + " (SIG" +
+         (abbrev ? abbrev : "?") + ")";
 }
 
 void print_grid_status(const std::string& grid, std::ostream& out, std::ostream& log) {

@@ -19,6 +19,11 @@ std::vector<std::string> recorded_runs(const std::string& grid);
 // One line per recorded run to `out` (finished, running, queued, failed, stopped, not
 // started, with what every backend knows of it: grid/backend.hpp), then the totals.
 void print_grid_status(const std::string& grid, std::ostream& out, std::ostream& log);
+// The line a backend appends to a run's log when its `cdacn train` was killed by signal `signo`
+// (a crash: the process wrote no error of its own), so that `grid status` says the run failed
+// instead of calling it stopped and resumable. slurm_script.cpp's job script writes the same.
+std::string killed_by_signal_line(int signo);
+
 // Every backend's cancel, then what to do next, on `log`.
 void cancel_grid(const std::string& grid, std::ostream& log);
 

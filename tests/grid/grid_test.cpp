@@ -183,10 +183,28 @@ TEST(GridStatus, ReadsMetricsByNameAndSurvivesBadLines) {
     std::ofstream(extra[0].dir + "/checkpoint/progress.json") << R"({"iteration": 1500})";
     record_grid_runs(grid.path().string(), extra);
   }
+  {
+    // seed4: crashed (a backend appended killed_by_signal_line); seed5: crashed, then resumed
+    // and evaluated again, so the crash is history and the run is stopped.
+    GridSpec more = spec;
+    more.seeds = {4, 5};
+    const auto extra = plan_grid(more, grid.path().string());
+    for (const auto& r : extra) {
+      fs::create_directories(r.dir);
+      std::ofstream(r.dir + "/config.toml") << r.config.to_toml();
+      std::ofstream(r.dir + "/metrics.csv") << "iteration,avg_reward,avg_q\n0,1,1\n";
+    }
+    const std::string crash = killed_by_signal_line(SIGABRT);
+    EXPECT_EQ(crash, "cdacn grid: FAILED: cdacn train was killed by signal 6 (SIGABRT)");
+    std::ofstream(extra[0].dir + ".log") << "eval @ 0: avg reward/step -0.1\n" << crash << "\n";
+    std::ofstream(extra[1].dir + ".log") << "eval @ 0: avg reward/step -0.1\n"
+                                         << crash << "\neval @ 2000: avg reward/step 0\n";
+    record_grid_runs(grid.path().string(), extra);
+  }
   std::ostringstream out, log;
   ASSERT_NO_THROW(print_grid_status(grid.path().string(), out, log));
   const auto lines = cdacn::testing::lines_of(out.str());
-  ASSERT_EQ(lines.size(), 5u) << out.str();
+  ASSERT_EQ(lines.size(), 7u) << out.str();
   EXPECT_EQ(lines[0], runs[0].dir + "  finished, avg reward -0.25");
   EXPECT_EQ(lines[1], runs[1].dir + "  damaged: '" + runs[1].dir +
                           "/metrics.csv' line 2: 2 fields, the header has 3");
@@ -194,7 +212,12 @@ TEST(GridStatus, ReadsMetricsByNameAndSurvivesBadLines) {
   EXPECT_EQ(lines[3], (fs::path(runs[2].dir).parent_path() / "seed3").string() +
                           "  stopped at iteration 1500 (its checkpoint; resumable: run the grid "
                           "again)");
-  EXPECT_EQ(lines[4], "4 runs: 1 finished 2 stopped 1 damaged");
+  const std::string seeds = fs::path(runs[2].dir).parent_path().string();
+  EXPECT_EQ(lines[4], seeds +
+                          "/seed4  failed: cdacn grid: FAILED: cdacn train was killed by "
+                          "signal 6 (SIGABRT)");
+  EXPECT_EQ(lines[5], seeds + "/seed5  stopped at iteration 0 (resumable: run the grid again)");
+  EXPECT_EQ(lines[6], "6 runs: 1 finished 3 stopped 1 failed 1 damaged");
 }
 
 TEST(GridPlan, StatusFromDiskAndRefusingAnotherConfiguration) {
@@ -382,6 +405,64 @@ TEST(GridCli, StoppedAndRestartedGridEqualsOneStraightThrough) {
     }
   EXPECT_EQ(run_cli("grid --out " + root + " --rules X"), 2);
   EXPECT_EQ(run_cli("grid --out " + root + " --seeds 0"), 2);
+}
+
+// A run that crashes (here SIGSEGV, sent while it waits at iteration 700) wrote no error line:
+// the grid says how it died, in its own log and in the run's, exits 1, and `grid status` shows
+// the run as failed, not as stopped; the same grid again resumes it from its last checkpoint and
+// ends where a run that never crashed ends.
+TEST(GridCli, ACrashedRunIsFailedInStatusAndTheGridAgainFinishesIt) {
+  const std::string one_run =
+      "grid --envs pendulum --observation state --rules G --arch consolidated --seeds 1 "
+      "--set run.iterations=1500 --set run.eval_every=250 --set run.eval_steps=50 "
+      "--set agent.warmup=100 --set agent.eps_decay=1000 --set run.checkpoint_every=200 --out ";
+  const cdacn::testing::TempDir tmp("cdacn-grid");
+  const std::string root = tmp.path().string();
+  ASSERT_EQ(run_cli(one_run + root + "/straight"), 0);
+  const std::string marker = root + "/paused", grid_log = root + "/grid.log";
+  const pid_t grid = fork();
+  if (grid == 0) {
+    const std::string cmd = "CDACN_PAUSE_AT=700:" + marker + " exec " + CDACN_BINARY + " " +
+                            one_run + root + "/crashed >" + grid_log + " 2>&1";
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (!fs::exists(marker) && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(fs::exists(marker));
+  const std::string run = root + "/crashed/pendulum-state/C-DACN-G/seed0";
+  const auto child = RunLock::holder(run);
+  ASSERT_TRUE(child.has_value());
+  kill(*child, SIGSEGV);
+  int st = 0;
+  waitpid(grid, &st, 0);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 1);
+  const std::string said = "cdacn grid: FAILED: cdacn train was killed by signal 11 (SIGSEGV)";
+  EXPECT_NE(
+      read(grid_log).find("cdacn grid: FAILED " + run +
+                          " (cdacn train was killed by signal 11 (SIGSEGV); see " + run + ".log)"),
+      std::string::npos)
+      << read(grid_log);
+  EXPECT_EQ(cdacn::testing::lines_of(read(run + ".log")).back(), said);
+  const std::string status_log = root + "/status.log";
+  const auto status = [&] {
+    EXPECT_EQ(std::system((std::string(CDACN_BINARY) + " grid status " + root + "/crashed >" +
+                           status_log + " 2>&1")
+                              .c_str()),
+              0);
+    return read(status_log);
+  };
+  EXPECT_NE(status().find(run + "  failed: " + said + "\n1 runs: 1 failed\n"), std::string::npos)
+      << read(status_log);
+  EXPECT_FALSE(fs::exists(fs::path(run) / "model.pt"));
+
+  ASSERT_EQ(run_cli(one_run + root + "/crashed"), 0);
+  EXPECT_NE(status().find("1 runs: 1 finished"), std::string::npos) << read(status_log);
+  const fs::path rel = "pendulum-state/C-DACN-G/seed0";
+  for (const char* file : {"metrics.csv", "episodes.csv"})
+    EXPECT_EQ(read(fs::path(root) / "straight" / rel / file), read(fs::path(run) / file)) << file;
 }
 
 // A grid killed with SIGKILL cannot forward anything, yet its runs must not go on beside the

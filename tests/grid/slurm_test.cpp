@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.hpp"
+#include "core/run_lock.hpp"
 #include "core/subprocess.hpp"
 #include "grid/slurm_script.hpp"
 #include "test_util.hpp"
@@ -242,13 +243,19 @@ class SlurmCluster : public ::testing::Test {
   static std::string status_of(const std::string& grid) {
     return run_process({CDACN_BINARY, "grid", "status", grid}, fs::path(grid).parent_path()).out;
   }
-  // Waits until `grid status` says `want` (a substring of its totals line), up to `limit`.
+  // Waits until `grid status` says `want` (a substring of its totals line), up to `limit`;
+  // false at once when a run failed or is damaged and `want` is not that (a crashed task is
+  // not waited for until the limit).
   static bool wait_for(const std::string& grid, const std::string& want,
                        std::chrono::seconds limit = std::chrono::seconds(600)) {
     const auto until = std::chrono::steady_clock::now() + limit;
     while (std::chrono::steady_clock::now() < until) {
       const auto lines = testing::lines_of(status_of(grid));
       if (!lines.empty() && lines.back().find(want) != std::string::npos) return true;
+      for (const char* bad : {" failed", " damaged"})
+        if (!lines.empty() && lines.back().find(bad) != std::string::npos &&
+            want.find(bad + 1) == std::string::npos)
+          return false;
       std::this_thread::sleep_for(std::chrono::milliseconds(500));
     }
     return false;
@@ -393,6 +400,28 @@ TEST_F(SlurmCluster, ARunLongerThanTheTimeLimitGoesOnInNewJobsWithTheSameResult)
   EXPECT_GE(jobs.size(), 2u) << "the run should have needed more than one job";
   EXPECT_NE(read_file(g + "/acrobot-state/C-DACN-S/seed0.log").find("checkpoint written"),
             std::string::npos);
+}
+
+// A task whose `cdacn train` crashes (here SIGABRT, sent while it waits at iteration 4000) ends
+// its job with the crash written in the run's log, so `grid status` says failed, not stopped.
+TEST_F(SlurmCluster, ACrashedTaskIsFailedInStatus) {
+  TempDir t;
+  const std::string g = t.file("slurm"), marker = t.file("paused");
+  ASSERT_EQ(run_process(with(grid_args(g, "20000", "S", "1"), {"--backend", "slurm"}), t.path(),
+                        {"CDACN_PAUSE_AT=4000:" + marker})
+                .status,
+            0);
+  for (int i = 0; i < 1200 && !fs::exists(marker); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(fs::exists(marker)) << status_of(g);
+  const std::string run = g + "/acrobot-state/C-DACN-S/seed0";
+  const auto child = RunLock::holder(run);
+  ASSERT_TRUE(child.has_value());
+  ASSERT_EQ(kill(*child, SIGABRT), 0);
+  ASSERT_TRUE(wait_for(g, "1 failed", std::chrono::seconds(120))) << status_of(g);
+  const std::string said = "cdacn grid: FAILED: cdacn train was killed by signal 6 (SIGABRT)";
+  EXPECT_NE(status_of(g).find(run + "  failed: " + said), std::string::npos) << status_of(g);
+  EXPECT_EQ(testing::lines_of(read_file(run + ".log")).back(), said);
 }
 
 TEST_F(SlurmCluster, ARequeuedTaskGivesTheSameResult) {
