@@ -22,6 +22,7 @@
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "core/atomic_file.hpp"
+#include "core/crash_report.hpp"
 #include "core/error.hpp"
 #include "env/registry.hpp"
 #include "train/config_file.hpp"
@@ -121,7 +122,9 @@ train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
   g_stop_signal = 0;
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
+  install_crash_report("cdacn train");  // a crash names itself and its iteration in the log
   hooks.stop_requested = [pause = pause_point()](std::int64_t done) {
+    crash_report_progress(done);
     if (pause && done == pause->iteration) wait_for_signal(pause->marker);
     return g_stop_signal != 0;
   };

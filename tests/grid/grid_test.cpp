@@ -446,6 +446,12 @@ TEST(GridCli, ACrashedRunIsFailedInStatusAndTheGridAgainFinishesIt) {
       std::string::npos)
       << read(grid_log);
   EXPECT_EQ(cdacn::testing::lines_of(read(run + ".log")).back(), said);
+  // What the run wrote itself (core/crash_report.hpp), with the stack after it.
+  EXPECT_NE(read(run + ".log")
+                .find("cdacn train: crashed with SIGSEGV (signal 11) after "
+                      "iteration 700; the stack follows\n"),
+            std::string::npos)
+      << read(run + ".log");
   const std::string status_log = root + "/status.log";
   const auto status = [&] {
     EXPECT_EQ(std::system((std::string(CDACN_BINARY) + " grid status " + root + "/crashed >" +

@@ -422,6 +422,11 @@ TEST_F(SlurmCluster, ACrashedTaskIsFailedInStatus) {
   const std::string said = "cdacn grid: FAILED: cdacn train was killed by signal 6 (SIGABRT)";
   EXPECT_NE(status_of(g).find(run + "  failed: " + said), std::string::npos) << status_of(g);
   EXPECT_EQ(testing::lines_of(read_file(run + ".log")).back(), said);
+  EXPECT_NE(read_file(run + ".log")
+                .find("cdacn train: crashed with SIGABRT (signal 6) after "
+                      "iteration 4000; the stack follows\n"),
+            std::string::npos)
+      << read_file(run + ".log");
 }
 
 TEST_F(SlurmCluster, ARequeuedTaskGivesTheSameResult) {
