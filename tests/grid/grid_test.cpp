@@ -304,6 +304,30 @@ int run_cli(const std::string& args) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
+// Starts `cdacn <args>` in a child process with CDACN_PAUSE_AT=700:<marker>, its output to
+// `log`, and waits up to three minutes for a run of it to reach the pause; the child's pid, or -1
+// when no run got there.
+pid_t start_paused_at_700(const std::string& args, const std::string& marker,
+                          const std::string& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const std::string cmd = "CDACN_PAUSE_AT=700:" + marker + " exec " + CDACN_BINARY + " " + args +
+                            " >" + log + " 2>&1";
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (!fs::exists(marker) && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return fs::exists(marker) ? pid : -1;
+}
+
+// One pendulum run of 1500 iterations with checkpoints every 200 (so at 600 before the pause).
+constexpr const char* kOneRun =
+    "grid --envs pendulum --observation state --rules G --arch consolidated --seeds 1 "
+    "--set run.iterations=1500 --set run.eval_every=250 --set run.eval_steps=50 "
+    "--set agent.warmup=100 --set agent.eps_decay=1000 --set run.checkpoint_every=200 --out ";
+
 // What `grid` prints and exits with: stderr, stdout and the status.
 cdacn::testing::Process run_grid(const std::string& root, std::vector<std::string> args) {
   args.insert(args.begin(), {CDACN_BINARY, "grid"});
@@ -367,18 +391,9 @@ TEST(GridCli, StoppedAndRestartedGridEqualsOneStraightThrough) {
 
   // Every run of the grid waits after iteration 700 (CDACN_PAUSE_AT) until a signal arrives,
   // so the grid is stopped at a known moment and cannot finish first.
-  const std::string marker = root + "/paused";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const std::string cmd = "CDACN_PAUSE_AT=700:" + marker + " exec " + CDACN_BINARY + " " +
-                            kTinyGrid + root + "/stopped >/dev/null 2>&1";
-    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(3);
-  while (!fs::exists(marker) && std::chrono::steady_clock::now() < until)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_TRUE(fs::exists(marker)) << "no run of the grid reached iteration 700";
+  const pid_t pid = start_paused_at_700(std::string(kTinyGrid) + root + "/stopped",
+                                        root + "/paused", "/dev/null");
+  ASSERT_GT(pid, 0) << "no run of the grid reached iteration 700";
   kill(pid, SIGINT);
   int st = 0;
   waitpid(pid, &st, 0);
@@ -412,25 +427,13 @@ TEST(GridCli, StoppedAndRestartedGridEqualsOneStraightThrough) {
 // the run as failed, not as stopped; the same grid again resumes it from its last checkpoint and
 // ends where a run that never crashed ends.
 TEST(GridCli, ACrashedRunIsFailedInStatusAndTheGridAgainFinishesIt) {
-  const std::string one_run =
-      "grid --envs pendulum --observation state --rules G --arch consolidated --seeds 1 "
-      "--set run.iterations=1500 --set run.eval_every=250 --set run.eval_steps=50 "
-      "--set agent.warmup=100 --set agent.eps_decay=1000 --set run.checkpoint_every=200 --out ";
+  const std::string one_run = kOneRun;
   const cdacn::testing::TempDir tmp("cdacn-grid");
   const std::string root = tmp.path().string();
   ASSERT_EQ(run_cli(one_run + root + "/straight"), 0);
-  const std::string marker = root + "/paused", grid_log = root + "/grid.log";
-  const pid_t grid = fork();
-  if (grid == 0) {
-    const std::string cmd = "CDACN_PAUSE_AT=700:" + marker + " exec " + CDACN_BINARY + " " +
-                            one_run + root + "/crashed >" + grid_log + " 2>&1";
-    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(3);
-  while (!fs::exists(marker) && std::chrono::steady_clock::now() < until)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_TRUE(fs::exists(marker));
+  const std::string grid_log = root + "/grid.log";
+  const pid_t grid = start_paused_at_700(one_run + root + "/crashed", root + "/paused", grid_log);
+  ASSERT_GT(grid, 0);
   const std::string run = root + "/crashed/pendulum-state/C-DACN-G/seed0";
   const auto child = RunLock::holder(run);
   ASSERT_TRUE(child.has_value());
@@ -476,25 +479,12 @@ TEST(GridCli, ACrashedRunIsFailedInStatusAndTheGridAgainFinishesIt) {
 // checkpoint and exits; while it still runs, a second grid on the same directory is refused
 // with the run and its pid, before it starts anything.
 TEST(GridCli, AKilledGridTakesItsRunsWithItAndNoSecondGridWritesBesideThem) {
-  const std::string one_run =
-      "grid --envs pendulum --observation state --rules G --arch consolidated --seeds 1 "
-      "--set run.iterations=1500 --set run.eval_every=250 --set run.eval_steps=50 "
-      "--set agent.warmup=100 --set agent.eps_decay=1000 --set run.checkpoint_every=200 --out ";
+  const std::string one_run = kOneRun;
   const cdacn::testing::TempDir tmp("cdacn-grid");
   const std::string root = tmp.path().string();
   ASSERT_EQ(run_cli(one_run + root + "/straight"), 0);
-  const std::string marker = root + "/paused";
-  const pid_t grid = fork();
-  if (grid == 0) {
-    const std::string cmd = "CDACN_PAUSE_AT=700:" + marker + " exec " + CDACN_BINARY + " " +
-                            one_run + root + "/killed >/dev/null 2>&1";
-    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(3);
-  while (!fs::exists(marker) && std::chrono::steady_clock::now() < until)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  ASSERT_TRUE(fs::exists(marker));
+  const pid_t grid = start_paused_at_700(one_run + root + "/killed", root + "/paused", "/dev/null");
+  ASSERT_GT(grid, 0);
   const std::string run = root + "/killed/pendulum-state/C-DACN-G/seed0";
   const auto child = RunLock::holder(run);
   ASSERT_TRUE(child.has_value());

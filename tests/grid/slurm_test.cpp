@@ -260,6 +260,19 @@ class SlurmCluster : public ::testing::Test {
     }
     return false;
   }
+  // Submits the one-run grid `g` of rule `rule` (20000 iterations) whose run waits at iteration
+  // 4000 (CDACN_PAUSE_AT; sbatch passes the environment on) until a signal comes; whether the
+  // run got there within two minutes.
+  static bool submit_paused_at_4000(const TempDir& t, const std::string& g, const char* rule) {
+    const std::string marker = t.file("paused");
+    if (run_process(with(grid_args(g, "20000", rule, "1"), {"--backend", "slurm"}), t.path(),
+                    {"CDACN_PAUSE_AT=4000:" + marker})
+            .status != 0)
+      return false;
+    for (int i = 0; i < 1200 && !fs::exists(marker); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    return fs::exists(marker);
+  }
   static std::string squeue() {
     TempDir t;
     return run_process({"/usr/bin/squeue", "-h", "-r", "-o", "%i|%T"}, t.path()).out;
@@ -406,14 +419,8 @@ TEST_F(SlurmCluster, ARunLongerThanTheTimeLimitGoesOnInNewJobsWithTheSameResult)
 // its job with the crash written in the run's log, so `grid status` says failed, not stopped.
 TEST_F(SlurmCluster, ACrashedTaskIsFailedInStatus) {
   TempDir t;
-  const std::string g = t.file("slurm"), marker = t.file("paused");
-  ASSERT_EQ(run_process(with(grid_args(g, "20000", "S", "1"), {"--backend", "slurm"}), t.path(),
-                        {"CDACN_PAUSE_AT=4000:" + marker})
-                .status,
-            0);
-  for (int i = 0; i < 1200 && !fs::exists(marker); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  ASSERT_TRUE(fs::exists(marker)) << status_of(g);
+  const std::string g = t.file("slurm");
+  ASSERT_TRUE(submit_paused_at_4000(t, g, "S")) << status_of(g);
   const std::string run = g + "/acrobot-state/C-DACN-S/seed0";
   const auto child = RunLock::holder(run);
   ASSERT_TRUE(child.has_value());
@@ -432,16 +439,9 @@ TEST_F(SlurmCluster, ACrashedTaskIsFailedInStatus) {
 TEST_F(SlurmCluster, ARequeuedTaskGivesTheSameResult) {
   TempDir t;
   const std::string g = t.file("slurm"), local = t.file("local");
-  // The run waits at iteration 4000 (CDACN_PAUSE_AT, docs/training.md; sbatch passes the
-  // environment on) until a signal comes: the requeue below.
-  const std::string marker = t.file("paused");
-  ASSERT_EQ(run_process(with(grid_args(g, "20000", "G", "1"), {"--backend", "slurm"}), t.path(),
-                        {"CDACN_PAUSE_AT=4000:" + marker})
-                .status,
-            0);
-  for (int i = 0; i < 1200 && !fs::exists(marker); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  ASSERT_TRUE(fs::exists(marker)) << status_of(g);
+  // The run waits at iteration 4000 (CDACN_PAUSE_AT, docs/training.md) until a signal comes:
+  // the requeue below.
+  ASSERT_TRUE(submit_paused_at_4000(t, g, "G")) << status_of(g);
   EXPECT_NE(status_of(g).find("running (Slurm job"), std::string::npos) << status_of(g);
   const std::string log = g + "/acrobot-state/C-DACN-G/seed0.log";
   const std::string last = testing::lines_of(read_file(g + "/.slurm/jobs")).back();
