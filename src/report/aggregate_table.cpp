@@ -43,7 +43,7 @@ Scores scores_of(const std::vector<VariantSummary>& summaries) {
       s.variants.push_back(v.name);
       s.any[v.name] = &v;
     }
-    s.by[v.group][v.name] = v.finals;
+    s.by[v.group][v.name] = v.finals();
   }
   return s;
 }

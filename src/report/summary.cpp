@@ -35,6 +35,12 @@ std::vector<double> at(const Curve& c, const std::vector<double> Curve::*column,
 
 }  // namespace
 
+std::vector<double> VariantSummary::finals() const {
+  std::vector<double> out;
+  for (const auto& seed : per_seed) out.push_back(seed.final_score);
+  return out;
+}
+
 VariantSummary summarize_variant(const VariantRuns& v, std::vector<std::string>& notes,
                                  const SummaryOptions& options) {
   const std::string label = v.group + "/" + v.name;
@@ -101,7 +107,6 @@ VariantSummary summarize_variant(const VariantRuns& v, std::vector<std::string>&
     s.score.push_back(estimate(r_k));
     s.q.push_back(estimate(q_k));
   }
-  s.finals = finals;
   s.final_score = estimate(finals);
   s.best_score = estimate(bests);
   s.auc = estimate(aucs);

@@ -36,7 +36,6 @@ struct VariantSummary {
   std::vector<std::string> seeds;         // the seed directories used
   std::vector<std::int64_t> iterations;   // evaluations every seed has, increasing
   std::vector<Estimate> score, q;         // per iteration, over seeds
-  std::vector<double> finals;             // each seed's score there, in seed order
   Estimate final_score;                   // the score at the last common evaluation
   Estimate best_score;                    // max of the score over the common evaluations
   Estimate auc;                           // area_under_curve over the common evaluations
@@ -46,6 +45,8 @@ struct VariantSummary {
   // saturated_fraction at the last common evaluation; only when every seed logged it.
   std::optional<Estimate> final_saturated;
   int seeds_used() const { return static_cast<int>(seeds.size()); }
+  // Each seed's score at the last common evaluation (per_seed's final_score), in seed order.
+  std::vector<double> finals() const;
 };
 
 // Uses the evaluations (iterations) that all of the variant's seeds have, so an unfinished

@@ -117,7 +117,10 @@ VariantSummary summary(const std::string& group, const std::string& name,
   v.group = group;
   v.name = name;
   v.variant = agent::Variant::try_parse(name);
-  v.finals = std::move(finals);
+  for (const double f : finals) {
+    v.per_seed.emplace_back();
+    v.per_seed.back().final_score = f;
+  }
   return v;
 }
 
