@@ -38,12 +38,14 @@ struct Line {
 };
 
 extern "C" void on_crash(int signo) {
+  // First back to the default actions: a crash inside this handler (a stack too broken to walk)
+  // then ends the process instead of entering the handler again.
+  for (const int s : kCrashSignals) std::signal(s, SIG_DFL);
   char text[256];
   crash_report_line(signo, text, sizeof text);
   [[maybe_unused]] ssize_t n = write(STDERR_FILENO, text, std::strlen(text));
   void* frames[64];
   backtrace_symbols_fd(frames, backtrace(frames, 64), STDERR_FILENO);
-  std::signal(signo, SIG_DFL);
   std::raise(signo);
 }
 

@@ -88,7 +88,6 @@ std::optional<std::int64_t> checkpoint_iteration(const fs::path& dir) {
   return std::nullopt;
 }
 
-// The last line of the run's log that reports an error, if any.
 // The last error line of a run's log, unless an evaluation was logged after it (the run was
 // resumed and went on: that error is history).
 std::string last_error(const fs::path& log) {

@@ -263,8 +263,9 @@ class SlurmCluster : public ::testing::Test {
   // Submits the one-run grid `g` of rule `rule` (20000 iterations) whose run waits at iteration
   // 4000 (CDACN_PAUSE_AT; sbatch passes the environment on) until a signal comes; whether the
   // run got there within two minutes.
-  static bool submit_paused_at_4000(const TempDir& t, const std::string& g, const char* rule) {
-    const std::string marker = t.file("paused");
+  static bool submit_paused_at_4000(const TempDir& t, const std::string& g, const char* rule,
+                                    const std::string& marker_name = "paused") {
+    const std::string marker = t.file(marker_name);
     if (run_process(with(grid_args(g, "20000", rule, "1"), {"--backend", "slurm"}), t.path(),
                     {"CDACN_PAUSE_AT=4000:" + marker})
             .status != 0)
@@ -416,8 +417,9 @@ TEST_F(SlurmCluster, ARunLongerThanTheTimeLimitGoesOnInNewJobsWithTheSameResult)
 }
 
 // A task whose `cdacn train` crashes (here SIGABRT, sent while it waits at iteration 4000) ends
-// its job with the crash written in the run's log, so `grid status` says failed, not stopped.
-TEST_F(SlurmCluster, ACrashedTaskIsFailedInStatus) {
+// its job with the crash written in the run's log, so `grid status` says failed, not stopped;
+// one stopped by a SIGTERM of its own stays stopped.
+TEST_F(SlurmCluster, ACrashedTaskIsFailedInStatusAndAStoppedOneIsNot) {
   TempDir t;
   const std::string g = t.file("slurm");
   ASSERT_TRUE(submit_paused_at_4000(t, g, "S")) << status_of(g);
@@ -434,6 +436,20 @@ TEST_F(SlurmCluster, ACrashedTaskIsFailedInStatus) {
                       "iteration 4000; the stack follows\n"),
             std::string::npos)
       << read_file(run + ".log");
+
+  // A SIGTERM sent to `cdacn train` itself, not through Slurm, is a stop (its exit 143 after
+  // the checkpoint), not a crash: stopped and resumable.
+  const std::string g2 = t.file("slurm-term");
+  ASSERT_TRUE(submit_paused_at_4000(t, g2, "S", "paused-term")) << status_of(g2);
+  const std::string run2 = g2 + "/acrobot-state/C-DACN-S/seed0";
+  const auto child2 = RunLock::holder(run2);
+  ASSERT_TRUE(child2.has_value());
+  ASSERT_EQ(kill(*child2, SIGTERM), 0);
+  ASSERT_TRUE(wait_for(g2, "1 stopped", std::chrono::seconds(120))) << status_of(g2);
+  EXPECT_NE(status_of(g2).find(run2 + "  stopped at iteration 4000 (its checkpoint"),
+            std::string::npos)
+      << status_of(g2);
+  EXPECT_EQ(read_file(run2 + ".log").find("FAILED"), std::string::npos) << read_file(run2 + ".log");
 }
 
 TEST_F(SlurmCluster, ARequeuedTaskGivesTheSameResult) {
