@@ -188,8 +188,7 @@ std::vector<std::string> recorded_runs(const std::string& grid) {
 
 std::string killed_by_signal_line(int signo) {
   const char* abbrev = sigabbrev_np(signo);
-  return "cdacn grid: FAILED: cdacn train was killed by signal " + std::to_string(signo) + " (SIG" +
-         (abbrev ? abbrev : "?") + ")";
+  return kKilledBySignal + std::to_string(signo) + " (SIG" + (abbrev ? abbrev : "?") + ")";
 }
 
 void print_grid_status(const std::string& grid, std::ostream& out, std::ostream& log) {

@@ -21,7 +21,10 @@ std::vector<std::string> recorded_runs(const std::string& grid);
 void print_grid_status(const std::string& grid, std::ostream& out, std::ostream& log);
 // The line a backend appends to a run's log when its `cdacn train` was killed by signal `signo`
 // (a crash: the process wrote no error of its own), so that `grid status` says the run failed
-// instead of calling it stopped and resumable. slurm_script.cpp's job script writes the same.
+// instead of calling it stopped and resumable: kKilledBySignal, the number, " (SIGX)".
+// slurm_script.cpp's job script writes the same line from the same prefix.
+inline constexpr const char* kKilledBySignal =
+    "cdacn grid: FAILED: cdacn train was killed by signal ";
 std::string killed_by_signal_line(int signo);
 
 // Every backend's cancel, then what to do next, on `log`.
