@@ -129,8 +129,8 @@ if [ $stop = 0 ] && [ $rc -gt 128 ] && [ $rc != 130 ] && [ $rc != 143 ]; then
   # Killed by a signal nobody here sent (a crash; 130 and 143 are cdacn's own exits after a
   # SIGINT or SIGTERM stop): say so in its log, for grid status.
   sig=$((rc - 128))
-  echo ")SH"
-    << kKilledBySignal << R"SH($sig (SIG$(kill -l $sig 2>/dev/null))" >> "$dir.log"
+)SH"
+    << "  echo \"" << kKilledBySignal << R"SH($sig (SIG$(kill -l $sig 2>/dev/null))" >> "$dir.log"
 fi
 if [ $limit = 1 ] && [ -d "$dir/checkpoint" ]; then
   # The time limit is near and the checkpoint is written: the same task again, in a new job.
