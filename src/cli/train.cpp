@@ -47,9 +47,32 @@ struct TrainOptions {
   bool print_keys = false;
 };
 
-// SIGINT / SIGTERM ask the loop to write a checkpoint and stop (docs/training.md).
+// SIGINT / SIGTERM ask the loop to write a checkpoint and stop (docs/training.md). They are
+// blocked while the run goes and taken only where the loop asks (take_stop_signal): one
+// delivered in the middle of a oneDNN matmul corrupted the heap (about 1 in 18 SIGTERMs at a
+// random moment; docs/training.md, "When a run crashes"). The handler stays for any thread that
+// was started before the block and so could still be handed the signal.
 volatile std::sig_atomic_t g_stop_signal = 0;
 extern "C" void on_stop_signal(int signo) { g_stop_signal = signo; }
+
+sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  return set;
+}
+
+// True once SIGINT or SIGTERM has come; takes a pending one without waiting.
+bool take_stop_signal() {
+  if (g_stop_signal == 0) {
+    const sigset_t set = stop_signals();
+    const timespec now{0, 0};
+    const int signo = sigtimedwait(&set, nullptr, &now);
+    if (signo > 0) g_stop_signal = signo;
+  }
+  return g_stop_signal != 0;
+}
 
 std::string timestamp() {
   const std::time_t now = std::time(nullptr);
@@ -92,7 +115,7 @@ void wait_for_signal(const std::string& marker) {
   else if (errno != EEXIST || !std::filesystem::is_regular_file(marker))
     throw Error("CDACN_PAUSE_AT: cannot create " + marker + " as a new regular file");
   const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(2);
-  while (g_stop_signal == 0 && std::chrono::steady_clock::now() < until)
+  while (!take_stop_signal() && std::chrono::steady_clock::now() < until)
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
 }
 
@@ -122,13 +145,16 @@ train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
   g_stop_signal = 0;
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
+  const sigset_t stops = stop_signals();
+  // Blocked from here on (take_stop_signal); the threads started from here inherit it.
+  pthread_sigmask(SIG_BLOCK, &stops, nullptr);
   install_crash_report("cdacn train");  // a crash names itself and its iteration in the log
   hooks.stop_requested = [pause = pause_point()](std::int64_t done) {
     crash_report_progress(done);
     if (pause && done == pause->iteration) wait_for_signal(pause->marker);
-    return g_stop_signal != 0;
+    return take_stop_signal();
   };
-  hooks.interrupt_requested = [] { return g_stop_signal != 0; };  // within an evaluation too
+  hooks.interrupt_requested = [] { return take_stop_signal(); };  // within an evaluation too
   return hooks;
 }
 
