@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 
 import numpy as np
 import pytest
@@ -272,6 +273,40 @@ def test_ctrl_c_writes_a_checkpoint(tiny_run, tmp_path):
     assert cdacn.train(resume=out).finished
     for name in LOGS:
         assert (out / name).read_bytes() == (tiny_run[0] / name).read_bytes(), name
+
+
+def _blocked_signals(tid):
+    for line in pathlib.Path(f"/proc/self/task/{tid}/status").read_text().splitlines():
+        if line.startswith("SigBlk:"):
+            return int(line.split()[1], 16)
+    raise AssertionError(f"no SigBlk line for thread {tid}")
+
+
+def test_training_holds_the_stop_signals_and_gives_them_back(tmp_path):
+    # While an update runs, SIGINT and SIGTERM are blocked in the training thread (a stop signal
+    # delivered inside a oneDNN matmul corrupted the heap: docs/training.md, "When a run
+    # crashes"); after train() returns they are as they were. Seen from a second thread.
+    stops = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))
+    main = threading.get_native_id()
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    seen, done = [], threading.Event()
+
+    def sample():
+        while not done.is_set():
+            seen.append(_blocked_signals(main) & stops)
+            done.wait(0.002)
+
+    sampler = threading.Thread(target=sample)
+    sampler.start()
+    try:
+        assert cdacn.train("quick", {**TINY, "run.iterations": 1500}, out=tmp_path / "run").finished
+        after = _blocked_signals(main) & stops
+    finally:
+        done.set()
+        sampler.join()
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+    assert seen.count(stops) > 10, f"{seen.count(stops)} of {len(seen)} samples had both blocked"
+    assert after == 0
 
 
 def test_read_metrics_errors(tmp_path):

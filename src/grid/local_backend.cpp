@@ -28,6 +28,14 @@ namespace fs = std::filesystem;
 volatile std::sig_atomic_t g_grid_stop = 0;
 extern "C" void on_grid_signal(int signo) { g_grid_stop = signo; }
 
+// How `cdacn train` ends when a SIGINT or SIGTERM stops it: exit 130 or 143 once its checkpoint
+// is written, or killed by the signal itself if it came before train took the signals over.
+// Any other death (SIGABRT, SIGSEGV, ...) is a crash, during a grid's stop as at any time.
+bool is_a_stop(int st) {
+  if (WIFEXITED(st)) return WEXITSTATUS(st) == 128 + SIGINT || WEXITSTATUS(st) == 128 + SIGTERM;
+  return WIFSIGNALED(st) && (WTERMSIG(st) == SIGINT || WTERMSIG(st) == SIGTERM);
+}
+
 // Starts `cdacn train` for one run, output to its log file. The child gets SIGTERM when the
 // grid dies, however it dies (PR_SET_PDEATHSIG): it writes its checkpoint and exits instead
 // of running on beside the next grid.
@@ -141,9 +149,12 @@ class Scheduler {
       ++done_;
       log_ << "cdacn grid: [" << done_ << "/" << runs_.size() << "] finished " << ran.run->dir
            << " in " << static_cast<long>(secs) << " s\n";
-    } else if (g_grid_stop) {
-      log_ << "cdacn grid: stopped " << ran.run->dir << " (checkpoint written)\n";
-    } else {
+    } else if (is_a_stop(st)) {  // the grid's stop passed on, or one sent to the run itself
+      stopped_.push_back(ran.run->dir);
+      log_ << "cdacn grid: stopped " << ran.run->dir
+           << (WIFEXITED(st) ? " (checkpoint written)\n"
+                             : " (before it could write a checkpoint; it resumes from its last)\n");
+    } else {  // a crash or an error, also while the grid stops
       failed_.push_back(ran.run->dir);
       std::string how;
       if (WIFSIGNALED(st)) {  // a crash: the run's log has no error line of its own
@@ -156,15 +167,16 @@ class Scheduler {
     }
   }
 
+  // A failed run outranks a stop in the exit status: resuming does not mend it.
   int outcome() {
-    if (g_grid_stop) {
+    if (!failed_.empty()) log_ << "cdacn grid: " << failed_.size() << " run(s) failed\n";
+    if (!g_grid_stop && !stopped_.empty())
+      log_ << "cdacn grid: " << stopped_.size() << " run(s) stopped by a signal sent to them\n";
+    if (g_grid_stop || !stopped_.empty())
       log_ << "cdacn grid: stopped; run the same command again to continue\n";
-      return 128 + static_cast<int>(g_grid_stop);
-    }
-    if (!failed_.empty()) {
-      log_ << "cdacn grid: " << failed_.size() << " run(s) failed\n";
-      return 1;
-    }
+    if (!failed_.empty()) return 1;
+    if (g_grid_stop) return 128 + static_cast<int>(g_grid_stop);
+    if (!stopped_.empty()) return 1;
     log_ << "cdacn grid: all " << runs_.size() << " runs finished\n";
     return 0;
   }
@@ -174,7 +186,7 @@ class Scheduler {
   std::ostream& log_;
   const std::string exe_;
   std::map<pid_t, Running> running_;
-  std::vector<std::string> failed_;
+  std::vector<std::string> failed_, stopped_;
   std::size_t next_ = 0, done_ = 0;
   int used_ = 0;
   bool forwarded_ = false;

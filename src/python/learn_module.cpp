@@ -1,8 +1,12 @@
 // cdacn._learn: training and trained policies for Python (docs/python.md). cdacn.train() runs
 // the trainer `cdacn train` runs (train::train / train::resume) with the GIL released; the
-// Python callback gets each metrics row, and Ctrl-C (SIGINT, seen through PyErr_CheckSignals)
-// makes the run write its checkpoint before KeyboardInterrupt reaches the caller, as the CLI
-// does. NativePolicy is a finished run's actor, pi(s), loaded with its checksum checked.
+// Python callback gets each metrics row, and Ctrl-C (SIGINT, held while the run computes and
+// seen through PyErr_CheckSignals between iterations) makes the run write its checkpoint before
+// KeyboardInterrupt reaches the caller, as the CLI does. NativePolicy is a finished run's actor,
+// pi(s), loaded with its checksum checked.
+#include <pthread.h>
+#include <signal.h>
+
 #include <cmath>
 #include <cstring>
 #include <optional>
@@ -32,24 +36,59 @@ py::dict row_dict(const train::MetricsRow& r) {
   return d;
 }
 
+// SIGINT and SIGTERM held (blocked in the training thread, and so in the worker threads it
+// starts) while the run goes, and let through only where no update runs: at the loop's checks
+// and around the Python callback. A stop signal delivered inside a oneDNN matmul corrupted the
+// heap (docs/training.md, "When a run crashes"); Python's handler then sees it when let through.
+class StopSignalsHeld {
+ public:
+  StopSignalsHeld() {
+    sigemptyset(&stops_);
+    sigaddset(&stops_, SIGINT);
+    sigaddset(&stops_, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &stops_, &before_);
+  }
+  ~StopSignalsHeld() { let_through(); }
+  StopSignalsHeld(const StopSignalsHeld&) = delete;
+  StopSignalsHeld& operator=(const StopSignalsHeld&) = delete;
+  void let_through() const { pthread_sigmask(SIG_SETMASK, &before_, nullptr); }
+  void hold() const { pthread_sigmask(SIG_BLOCK, &stops_, nullptr); }
+  // A pending stop signal is delivered now, to Python's handler (or its default action).
+  void deliver_pending() const {
+    sigset_t pending;
+    sigpending(&pending);
+    if (sigismember(&pending, SIGINT) || sigismember(&pending, SIGTERM)) {
+      let_through();
+      hold();
+    }
+  }
+
+ private:
+  sigset_t stops_{}, before_{};
+};
+
 py::dict run_training(const std::string& preset, const std::string& config,
                       const Overrides& overrides, const std::string& out, const std::string& resume,
                       py::object callback) {
   // A Python exception raised inside the run (the callback's, or KeyboardInterrupt): the run
   // stops at the next iteration with a checkpoint, then the exception goes on to the caller.
   std::optional<py::error_already_set> raised;
+  const StopSignalsHeld held;
   train::TrainHooks hooks;
   hooks.on_eval = [&](const train::MetricsRow& r) {
     if (callback.is_none() || raised) return;
     py::gil_scoped_acquire gil;
+    held.let_through();  // Ctrl-C interrupts a callback as it would any Python code
     try {
       callback(row_dict(r));
     } catch (py::error_already_set& e) {
       raised.emplace(std::move(e));
     }
+    held.hold();
   };
   hooks.interrupt_requested = [&] {
     if (raised) return true;
+    held.deliver_pending();
     py::gil_scoped_acquire gil;
     if (PyErr_CheckSignals() == 0) return false;
     raised.emplace();  // fetches the exception the signal handler raised

@@ -474,6 +474,79 @@ TEST(GridCli, ACrashedRunIsFailedInStatusAndTheGridAgainFinishesIt) {
     EXPECT_EQ(read(fs::path(root) / "straight" / rel / file), read(fs::path(run) / file)) << file;
 }
 
+// A run that crashes while the grid stops (as the campaign's bounce DACN-TD did: SIGABRT inside
+// a matmul as the grid's SIGTERM reached it) is a failure too, not a stop: the FAILED lines in
+// both logs, exit 1 rather than 143, and `grid status` says failed.
+TEST(GridCli, ARunCrashingWhileTheGridStopsIsFailedNotStopped) {
+  const std::string one_run = kOneRun;
+  const cdacn::testing::TempDir tmp("cdacn-grid");
+  const std::string root = tmp.path().string();
+  const std::string grid_log = root + "/grid.log";
+  const pid_t grid = start_paused_at_700(one_run + root + "/crashed", root + "/paused", grid_log);
+  ASSERT_GT(grid, 0);
+  const std::string run = root + "/crashed/pendulum-state/C-DACN-G/seed0";
+  const auto child = RunLock::holder(run);
+  ASSERT_TRUE(child.has_value());
+  // The grid's signal is pending before the run dies, so the grid sees the death mid-stop.
+  kill(grid, SIGTERM);
+  kill(*child, SIGABRT);
+  int st = 0;
+  waitpid(grid, &st, 0);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 1) << read(grid_log);
+  const std::string said = "cdacn grid: FAILED: cdacn train was killed by signal 6 (SIGABRT)";
+  const std::string log = read(grid_log);
+  EXPECT_NE(log.find("cdacn grid: FAILED " + run +
+                     " (cdacn train was killed by signal 6 (SIGABRT); see " + run + ".log)\n"),
+            std::string::npos)
+      << log;
+  EXPECT_EQ(log.find("cdacn grid: stopped " + run), std::string::npos) << log;
+  EXPECT_NE(log.find("cdacn grid: 1 run(s) failed\ncdacn grid: stopped; run the same command "
+                     "again to continue\n"),
+            std::string::npos)
+      << log;
+  EXPECT_EQ(cdacn::testing::lines_of(read(run + ".log")).back(), said);
+  const auto status = run_grid(root, {"status", root + "/crashed"});
+  EXPECT_EQ(status.status, 0) << status.err;
+  EXPECT_NE(status.out.find(run + "  failed: " + said + "\n1 runs: 1 failed\n"), std::string::npos)
+      << status.out;
+}
+
+// A SIGTERM sent to one run (not to the grid) is that run's stop: it writes its checkpoint, the
+// grid says so and goes on, and exits 1 (not every run finished) without calling it failed;
+// the same grid again finishes it.
+TEST(GridCli, ARunStoppedOnItsOwnIsStoppedNotFailed) {
+  const std::string one_run = kOneRun;
+  const cdacn::testing::TempDir tmp("cdacn-grid");
+  const std::string root = tmp.path().string();
+  const std::string grid_log = root + "/grid.log";
+  const pid_t grid = start_paused_at_700(one_run + root + "/one", root + "/paused", grid_log);
+  ASSERT_GT(grid, 0);
+  const std::string run = root + "/one/pendulum-state/C-DACN-G/seed0";
+  const auto child = RunLock::holder(run);
+  ASSERT_TRUE(child.has_value());
+  kill(*child, SIGTERM);
+  int st = 0;
+  waitpid(grid, &st, 0);
+  ASSERT_TRUE(WIFEXITED(st));
+  EXPECT_EQ(WEXITSTATUS(st), 1) << read(grid_log);
+  const std::string log = read(grid_log);
+  EXPECT_NE(log.find("cdacn grid: stopped " + run +
+                     " (checkpoint written)\n"
+                     "cdacn grid: 1 run(s) stopped by a signal sent to them\n"
+                     "cdacn grid: stopped; run the same command again to continue\n"),
+            std::string::npos)
+      << log;
+  EXPECT_EQ(log.find("FAILED"), std::string::npos) << log;
+  EXPECT_EQ(
+      nlohmann::json::parse(read(fs::path(run) / "checkpoint" / "progress.json"))["iteration"],
+      700);
+  const auto status = run_grid(root, {"status", root + "/one"});
+  EXPECT_NE(status.out.find(run + "  stopped at iteration 700"), std::string::npos) << status.out;
+  ASSERT_EQ(run_cli(one_run + root + "/one"), 0);
+  EXPECT_TRUE(fs::exists(fs::path(run) / "model.pt"));
+}
+
 // A grid killed with SIGKILL cannot forward anything, yet its runs must not go on beside the
 // next grid: each child gets SIGTERM when the grid dies (PR_SET_PDEATHSIG), writes its
 // checkpoint and exits; while it still runs, a second grid on the same directory is refused

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -536,6 +537,39 @@ TEST(ResumeCli, KilledOrTerminatedRunsResumeToTheSameResult) {
 
   EXPECT_EQ(run_cli("train --resume " + root + "/nowhere"), 2);
   EXPECT_EQ(run_cli("train --resume " + root + "/term --preset td3"), 2);  // exclusive
+}
+
+// SIGINT and SIGTERM are blocked in every thread of a running `cdacn train`, workers included,
+// and taken only where the loop asks (docs/training.md, "When a run crashes"): a stop signal
+// delivered inside a oneDNN matmul corrupted the heap. Read from /proc at a pause, at 2 threads.
+std::uint64_t blocked_signals(const fs::path& task_status) {
+  std::istringstream in(read(task_status));
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("SigBlk:", 0) == 0) return std::stoull(line.substr(7), nullptr, 16);
+  ADD_FAILURE() << "no SigBlk line in " << task_status;
+  return 0;
+}
+
+TEST(ResumeCli, EveryThreadOfARunBlocksTheStopSignals) {
+  const cdacn::testing::TempDir tmp("cdacn-ckpt");
+  const std::string root = tmp.path().string();
+  const std::string marker = root + "/paused";
+  const pid_t pid = spawn(quick_args(root + "/run") + " --set run.threads=2", root + "/log",
+                          "CDACN_PAUSE_AT=600:" + marker + " ");
+  wait_for(marker);
+  const std::uint64_t stops = (1ull << (SIGINT - 1)) | (1ull << (SIGTERM - 1));
+  int threads = 0;
+  for (const auto& task : fs::directory_iterator("/proc/" + std::to_string(pid) + "/task")) {
+    ++threads;
+    EXPECT_EQ(blocked_signals(task.path() / "status") & stops, stops)
+        << "thread " << task.path().filename() << " can take a stop signal mid-update";
+  }
+  EXPECT_GE(threads, 2) << "the run at 2 threads has no worker thread to check";
+  kill(pid, SIGTERM);
+  int st = 0;
+  waitpid(pid, &st, 0);
+  ASSERT_TRUE(WIFEXITED(st)) << read(root + "/log");
+  EXPECT_EQ(WEXITSTATUS(st), 128 + SIGTERM);
 }
 
 // ---- A full disk (docs/training.md, "What a checkpoint guarantees") ----
