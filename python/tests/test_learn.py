@@ -309,6 +309,34 @@ def test_training_holds_the_stop_signals_and_gives_them_back(tmp_path):
     assert after == 0
 
 
+def test_a_policy_holds_the_stop_signals_during_its_forward_pass(tiny_run):
+    # The GIL is released only inside the forward pass, so a second thread samples the calling
+    # thread's mask there: blocked, and unblocked again once the call returns.
+    stops = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))
+    main = threading.get_native_id()
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    policy = cdacn.Policy.load(tiny_run[0])
+    batch = np.zeros((4096, 3), dtype=np.float32)
+    seen, done = [], threading.Event()
+
+    def sample():
+        while not done.is_set():
+            seen.append(_blocked_signals(main) & stops)
+
+    sampler = threading.Thread(target=sample)
+    sampler.start()
+    try:
+        for _ in range(200):
+            policy(batch)
+        after = _blocked_signals(main) & stops
+    finally:
+        done.set()
+        sampler.join()
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+    assert seen.count(stops) > 0, f"none of {len(seen)} samples had both blocked"
+    assert after == 0
+
+
 def test_read_metrics_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="does not exist"):
         cdacn.read_metrics(tmp_path / "none")

@@ -36,10 +36,11 @@ py::dict row_dict(const train::MetricsRow& r) {
   return d;
 }
 
-// SIGINT and SIGTERM held (blocked in the training thread, and so in the worker threads it
-// starts) while the run goes, and let through only where no update runs: at the loop's checks
-// and around the Python callback. A stop signal delivered inside a oneDNN matmul corrupted the
-// heap (docs/training.md, "When a run crashes"); Python's handler then sees it when let through.
+// SIGINT and SIGTERM held (blocked in this thread, and so in the worker threads it starts)
+// while the networks compute, and let through only where none does: at the training loop's
+// checks, around the Python callback, after a policy's forward pass. A signal delivered inside
+// oneDNN's JIT gemm corrupts the heap (its kernels point rsp into the heap: oneDNN issue 4845;
+// docs/training.md, "When a run crashes"); Python's handler sees it once let through.
 class StopSignalsHeld {
  public:
   StopSignalsHeld() {
@@ -163,6 +164,7 @@ class NativePolicy {
     }
     agent::Learner::Evaluation e;
     {
+      const StopSignalsHeld held;  // a Ctrl-C during the forward pass arrives after it
       py::gil_scoped_release released;
       e = run_.learner->act_and_value(input);
     }
