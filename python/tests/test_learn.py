@@ -1,6 +1,7 @@
 """cdacn.train, cdacn.Policy and cdacn.read_metrics: the same trainer as the CLI (byte-equal
 metrics.csv), Ctrl-C and callback errors checkpointing like the CLI, policies that act as
 `cdacn eval` does, and bad inputs as Python exceptions."""
+import contextlib
 import json
 import os
 import pathlib
@@ -275,66 +276,62 @@ def test_ctrl_c_writes_a_checkpoint(tiny_run, tmp_path):
         assert (out / name).read_bytes() == (tiny_run[0] / name).read_bytes(), name
 
 
-def _blocked_signals(tid):
+STOPS = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))
+
+
+def _blocked_stops(tid):
     for line in pathlib.Path(f"/proc/self/task/{tid}/status").read_text().splitlines():
         if line.startswith("SigBlk:"):
-            return int(line.split()[1], 16)
+            return int(line.split()[1], 16) & STOPS
     raise AssertionError(f"no SigBlk line for thread {tid}")
+
+
+@contextlib.contextmanager
+def _stop_masks_seen(pause=0.0):
+    """Samples, from a second thread, which of SIGINT and SIGTERM this thread blocks while the
+    body runs (with both unblocked before it); yields the list of samples, and after the body
+    appends this thread's mask at its end as the last item."""
+    main = threading.get_native_id()
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    seen, done = [], threading.Event()
+
+    def sample():
+        while not done.is_set():
+            seen.append(_blocked_stops(main))
+            done.wait(pause)
+
+    sampler = threading.Thread(target=sample)
+    sampler.start()
+    try:
+        yield seen
+        end = _blocked_stops(main)
+    finally:
+        done.set()
+        sampler.join()
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+    seen.append(end)
 
 
 def test_training_holds_the_stop_signals_and_gives_them_back(tmp_path):
     # While an update runs, SIGINT and SIGTERM are blocked in the training thread (a stop signal
-    # delivered inside a oneDNN matmul corrupted the heap: docs/training.md, "When a run
-    # crashes"); after train() returns they are as they were. Seen from a second thread.
-    stops = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))
-    main = threading.get_native_id()
-    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
-    seen, done = [], threading.Event()
-
-    def sample():
-        while not done.is_set():
-            seen.append(_blocked_signals(main) & stops)
-            done.wait(0.002)
-
-    sampler = threading.Thread(target=sample)
-    sampler.start()
-    try:
+    # delivered inside oneDNN's gemm corrupts the heap: docs/training.md, "When a run
+    # crashes"); after train() returns they are as they were.
+    with _stop_masks_seen(pause=0.002) as seen:
         assert cdacn.train("quick", {**TINY, "run.iterations": 1500}, out=tmp_path / "run").finished
-        after = _blocked_signals(main) & stops
-    finally:
-        done.set()
-        sampler.join()
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-    assert seen.count(stops) > 10, f"{seen.count(stops)} of {len(seen)} samples had both blocked"
-    assert after == 0
+    assert seen.count(STOPS) > 10, f"{seen.count(STOPS)} of {len(seen)} samples had both blocked"
+    assert seen[-1] == 0
 
 
 def test_a_policy_holds_the_stop_signals_during_its_forward_pass(tiny_run):
-    # The GIL is released only inside the forward pass, so a second thread samples the calling
-    # thread's mask there: blocked, and unblocked again once the call returns.
-    stops = (1 << (signal.SIGINT - 1)) | (1 << (signal.SIGTERM - 1))
-    main = threading.get_native_id()
-    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    # The GIL is released only inside the forward pass, so the sampler runs there: blocked, and
+    # unblocked again once the call returns.
     policy = cdacn.Policy.load(tiny_run[0])
     batch = np.zeros((4096, 3), dtype=np.float32)
-    seen, done = [], threading.Event()
-
-    def sample():
-        while not done.is_set():
-            seen.append(_blocked_signals(main) & stops)
-
-    sampler = threading.Thread(target=sample)
-    sampler.start()
-    try:
+    with _stop_masks_seen() as seen:
         for _ in range(200):
             policy(batch)
-        after = _blocked_signals(main) & stops
-    finally:
-        done.set()
-        sampler.join()
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-    assert seen.count(stops) > 0, f"none of {len(seen)} samples had both blocked"
-    assert after == 0
+    assert seen.count(STOPS) > 0, f"none of {len(seen)} samples had both blocked"
+    assert seen[-1] == 0
 
 
 def test_read_metrics_errors(tmp_path):

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -474,41 +475,51 @@ TEST(GridCli, ACrashedRunIsFailedInStatusAndTheGridAgainFinishesIt) {
     EXPECT_EQ(read(fs::path(root) / "straight" / rel / file), read(fs::path(run) / file)) << file;
 }
 
+// A kOneRun grid in <tmp>/<name> whose run waits at iteration 700: the grid's pid, the run's
+// directory and the pid of its `cdacn train`.
+struct PausedGrid {
+  explicit PausedGrid(const std::string& name)
+      : dir(root + "/" + name), run(dir + "/pendulum-state/C-DACN-G/seed0") {
+    grid = start_paused_at_700(std::string(kOneRun) + dir, root + "/paused", log);
+    if (const auto holder = grid > 0 ? RunLock::holder(run) : std::nullopt) child = *holder;
+  }
+  // The grid's exit status (-1 if it did not exit).
+  int exit_status() const {
+    int st = 0;
+    waitpid(grid, &st, 0);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  }
+  const cdacn::testing::TempDir tmp{"cdacn-grid"};
+  const std::string root = tmp.path().string(), log = root + "/grid.log", dir, run;
+  pid_t grid = -1, child = -1;
+};
+
 // A run that crashes while the grid stops (as the campaign's bounce DACN-TD did: SIGABRT inside
-// a matmul as the grid's SIGTERM reached it) is a failure too, not a stop: the FAILED lines in
-// both logs, exit 1 rather than 143, and `grid status` says failed.
+// oneDNN's gemm as the grid's SIGTERM reached it) is a failure too, not a stop: the FAILED lines
+// in both logs, exit 1 rather than 143, and `grid status` says failed.
 TEST(GridCli, ARunCrashingWhileTheGridStopsIsFailedNotStopped) {
-  const std::string one_run = kOneRun;
-  const cdacn::testing::TempDir tmp("cdacn-grid");
-  const std::string root = tmp.path().string();
-  const std::string grid_log = root + "/grid.log";
-  const pid_t grid = start_paused_at_700(one_run + root + "/crashed", root + "/paused", grid_log);
-  ASSERT_GT(grid, 0);
-  const std::string run = root + "/crashed/pendulum-state/C-DACN-G/seed0";
-  const auto child = RunLock::holder(run);
-  ASSERT_TRUE(child.has_value());
+  const PausedGrid g("crashed");
+  ASSERT_GT(g.child, 0) << "the run did not reach its pause";
   // The grid's signal is pending before the run dies, so the grid sees the death mid-stop.
-  kill(grid, SIGTERM);
-  kill(*child, SIGABRT);
-  int st = 0;
-  waitpid(grid, &st, 0);
-  ASSERT_TRUE(WIFEXITED(st));
-  EXPECT_EQ(WEXITSTATUS(st), 1) << read(grid_log);
+  kill(g.grid, SIGTERM);
+  kill(g.child, SIGABRT);
+  EXPECT_EQ(g.exit_status(), 1) << read(g.log);
   const std::string said = "cdacn grid: FAILED: cdacn train was killed by signal 6 (SIGABRT)";
-  const std::string log = read(grid_log);
-  EXPECT_NE(log.find("cdacn grid: FAILED " + run +
-                     " (cdacn train was killed by signal 6 (SIGABRT); see " + run + ".log)\n"),
+  const std::string log = read(g.log);
+  EXPECT_NE(log.find("cdacn grid: FAILED " + g.run +
+                     " (cdacn train was killed by signal 6 (SIGABRT); see " + g.run + ".log)\n"),
             std::string::npos)
       << log;
-  EXPECT_EQ(log.find("cdacn grid: stopped " + run), std::string::npos) << log;
+  EXPECT_EQ(log.find("cdacn grid: stopped " + g.run), std::string::npos) << log;
   EXPECT_NE(log.find("cdacn grid: 1 run(s) failed\ncdacn grid: stopped; run the same command "
                      "again to continue\n"),
             std::string::npos)
       << log;
-  EXPECT_EQ(cdacn::testing::lines_of(read(run + ".log")).back(), said);
-  const auto status = run_grid(root, {"status", root + "/crashed"});
+  EXPECT_EQ(cdacn::testing::lines_of(read(g.run + ".log")).back(), said);
+  const auto status = run_grid(g.root, {"status", g.dir});
   EXPECT_EQ(status.status, 0) << status.err;
-  EXPECT_NE(status.out.find(run + "  failed: " + said + "\n1 runs: 1 failed\n"), std::string::npos)
+  EXPECT_NE(status.out.find(g.run + "  failed: " + said + "\n1 runs: 1 failed\n"),
+            std::string::npos)
       << status.out;
 }
 
@@ -516,22 +527,12 @@ TEST(GridCli, ARunCrashingWhileTheGridStopsIsFailedNotStopped) {
 // grid says so and goes on, and exits 1 (not every run finished) without calling it failed;
 // the same grid again finishes it.
 TEST(GridCli, ARunStoppedOnItsOwnIsStoppedNotFailed) {
-  const std::string one_run = kOneRun;
-  const cdacn::testing::TempDir tmp("cdacn-grid");
-  const std::string root = tmp.path().string();
-  const std::string grid_log = root + "/grid.log";
-  const pid_t grid = start_paused_at_700(one_run + root + "/one", root + "/paused", grid_log);
-  ASSERT_GT(grid, 0);
-  const std::string run = root + "/one/pendulum-state/C-DACN-G/seed0";
-  const auto child = RunLock::holder(run);
-  ASSERT_TRUE(child.has_value());
-  kill(*child, SIGTERM);
-  int st = 0;
-  waitpid(grid, &st, 0);
-  ASSERT_TRUE(WIFEXITED(st));
-  EXPECT_EQ(WEXITSTATUS(st), 1) << read(grid_log);
-  const std::string log = read(grid_log);
-  EXPECT_NE(log.find("cdacn grid: stopped " + run +
+  const PausedGrid g("one");
+  ASSERT_GT(g.child, 0) << "the run did not reach its pause";
+  kill(g.child, SIGTERM);
+  EXPECT_EQ(g.exit_status(), 1) << read(g.log);
+  const std::string log = read(g.log);
+  EXPECT_NE(log.find("cdacn grid: stopped " + g.run +
                      " (checkpoint written)\n"
                      "cdacn grid: 1 run(s) stopped by a signal sent to them\n"
                      "cdacn grid: stopped; run the same command again to continue\n"),
@@ -539,12 +540,12 @@ TEST(GridCli, ARunStoppedOnItsOwnIsStoppedNotFailed) {
       << log;
   EXPECT_EQ(log.find("FAILED"), std::string::npos) << log;
   EXPECT_EQ(
-      nlohmann::json::parse(read(fs::path(run) / "checkpoint" / "progress.json"))["iteration"],
+      nlohmann::json::parse(read(fs::path(g.run) / "checkpoint" / "progress.json"))["iteration"],
       700);
-  const auto status = run_grid(root, {"status", root + "/one"});
-  EXPECT_NE(status.out.find(run + "  stopped at iteration 700"), std::string::npos) << status.out;
-  ASSERT_EQ(run_cli(one_run + root + "/one"), 0);
-  EXPECT_TRUE(fs::exists(fs::path(run) / "model.pt"));
+  const auto status = run_grid(g.root, {"status", g.dir});
+  EXPECT_NE(status.out.find(g.run + "  stopped at iteration 700"), std::string::npos) << status.out;
+  ASSERT_EQ(run_cli(std::string(kOneRun) + g.dir), 0);
+  EXPECT_TRUE(fs::exists(fs::path(g.run) / "model.pt"));
 }
 
 // A grid killed with SIGKILL cannot forward anything, yet its runs must not go on beside the
