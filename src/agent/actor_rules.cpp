@@ -1,5 +1,7 @@
 #include "agent/actor_rules.hpp"
 
+#include <limits>
+
 #include "core/error.hpp"
 
 namespace cdacn::agent {
@@ -29,6 +31,13 @@ torch::Tensor delta_hybrid(const torch::Tensor& q_a, const torch::Tensor& q_pi,
                            const torch::Tensor& dq_da, const torch::Tensor& a,
                            const torch::Tensor& pi, double min_step) {
   return torch::where(q_a > q_pi, delta_sample(q_a, q_pi, a, pi, min_step), dq_da);
+}
+
+double better_sample_share(const torch::Tensor& q_a, const torch::Tensor& q_pi) {
+  if (!q_pi.defined()) return std::numeric_limits<double>::quiet_NaN();
+  if (q_a.sizes() != q_pi.sizes())
+    throw Error("better_sample_share: Q(s, a) and Q(s, pi) differ in shape");
+  return (q_a > q_pi).to(torch::kFloat64).mean().item<double>();
 }
 
 bool needs_q_at_pi(ActorRule rule) {

@@ -34,6 +34,13 @@ torch::Tensor delta_hybrid(const torch::Tensor& q_a, const torch::Tensor& q_pi,
                            const torch::Tensor& dq_da, const torch::Tensor& a,
                            const torch::Tensor& pi, double min_step);
 
+// The share of samples whose replayed action the critic rates above the policy's own,
+// mean 1[q_a > q_pi] over [B, 1]: the samples eq. (2) (S) can move, and the samples eq. (5)
+// (H) gives S's direction rather than G's. For G it is what the critic says of the replayed
+// actions while the gradient ignores them. NaN when q_pi is undefined (TD does not evaluate
+// Q(s, pi)); Error when the two shapes differ.
+double better_sample_share(const torch::Tensor& q_a, const torch::Tensor& q_pi);
+
 struct RuleInputs {
   torch::Tensor q_a, q_pi, dq_da, delta_c, a, pi;  // dq_da may be undefined for S and TD
 };

@@ -159,9 +159,9 @@ UpdateStats FusedLearner::update(const TrainBatch& b, bool with_actor) {
   stats.actor_updated = with_actor;
   critic_backward();  // d L_C, as far as the torso
   if (with_actor) {
-    const torch::Tensor delta_a = actor_direction();  // eq. (2)-(5)
-    actor_loss_gradient(data(delta_a), stats);        // step 6's loss
-    actor_backward();                                 // d L_A, as far as the torso
+    const torch::Tensor delta_a = actor_direction(stats);  // eq. (2)-(5)
+    actor_loss_gradient(data(delta_a), stats);             // step 6's loss
+    actor_backward();                                      // d L_A, as far as the torso
   }
   torso_gradients(with_actor);
   adam_steps(with_actor);  // steps 6 and 7
@@ -229,8 +229,9 @@ void FusedLearner::critic_backward() {
 // pi(s), the rule's inputs and its direction deltaA (LibTorchLearner::actor_terms): Q(s, pi)
 // with the critic's features where the rule reads it (S, H compare it with Q(s, a); G and H
 // need the pass for dQ/da), dQ/da at pi where it needs that, then the same
-// agent::actor_direction (eq. 2-5) as LibTorch's path.
-torch::Tensor FusedLearner::actor_direction() {
+// agent::actor_direction (eq. 2-5) as LibTorch's path; the share of samples better than pi
+// into `stats`.
+torch::Tensor FusedLearner::actor_direction(UpdateStats& stats) {
   const Layers& l = online_layers_;
   const std::int64_t rows = rows_;
   const float* pi = fused::actor_forward(k_, l, f_actor_, rows, slope_, actor_head_);
@@ -250,6 +251,7 @@ torch::Tensor FusedLearner::actor_direction() {
     action_gradient();
     in.dq_da = wrap(dq_da_.data(), actions_);
   }
+  stats.better_sample_fraction = agent::better_sample_share(in.q_a, in.q_pi);
   return agent::actor_direction(rule_, in, guards_).contiguous();
 }
 

@@ -77,7 +77,7 @@ class FusedLearner final : public UpdateBackend {
   void critic_target();
   UpdateStats critic_forward();
   void critic_backward();
-  torch::Tensor actor_direction();
+  torch::Tensor actor_direction(UpdateStats& stats);
   void action_gradient();
   void actor_loss_gradient(const float* delta_a, UpdateStats& stats);
   void actor_backward();

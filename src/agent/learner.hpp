@@ -9,6 +9,7 @@
 //                                  target-policy smoothing noise + delayed policy updates.
 // With every switch off this is exactly the thesis's learner.
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -77,6 +78,9 @@ struct UpdateStats {
   double actor_loss = 0;       // mean of 1/2 ||deltaA||^2 (the target-shift loss's value)
   double mean_q = 0;           // mean Q(s, a) of the replayed pairs
   double active_fraction = 0;  // share of samples whose deltaA is not zero
+  // Share of samples with Q(s, a) > Q(s, pi(s)) (agent::better_sample_share): what H's sample
+  // term takes. NaN where Q(s, pi) is not evaluated: TD, and the delayed steps.
+  double better_sample_fraction = std::numeric_limits<double>::quiet_NaN();
   bool actor_updated = false;  // false on the delayed steps (actor_loss, active_fraction 0)
 };
 

@@ -147,6 +147,7 @@ UpdateStats LibTorchLearner::step(const UpdateTerms& t) {
   if (with_actor) {
     s.actor_loss = t.actor_loss.item<double>();
     s.active_fraction = (t.delta_a != 0).any(1).to(torch::kFloat32).mean().item<double>();
+    s.better_sample_fraction = better_sample_share(t.q_a.detach(), t.q_pi);
   }
   return s;
 }

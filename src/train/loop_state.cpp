@@ -24,6 +24,7 @@ std::string progress_to_json(const Progress& p) {
       {"episode_length", s.episode_length},
       {"accumulator",
        {a.critic, a.actor, a.active, a.returns, a.updates, a.actor_updates, a.episodes}},
+      {"accumulator_better", {a.better, a.better_updates}},
       {"agent_rng", p.agent_rng},
       {"episode_rng", s.episode_rng},
       {"episode_actions", s.episode_actions},
@@ -65,6 +66,13 @@ Progress progress_from_json(const std::string& text, const std::string& name) {
                                       a.at(2).get<double>(),       a.at(3).get<double>(),
                                       a.at(4).get<std::int64_t>(), a.at(5).get<std::int64_t>(),
                                       a.at(6).get<std::int64_t>()};
+    // Checkpoints from before better_sample_fraction have none: the run they belong to writes
+    // a layout without that column (RunLog), so the sums start at 0.
+    if (j.contains("accumulator_better")) {
+      const auto& b = j.at("accumulator_better");
+      s.since_last_row.better = b.at(0).get<double>();
+      s.since_last_row.better_updates = b.at(1).get<std::int64_t>();
+    }
     s.episode_rng = j.at("episode_rng").get<Rng::State>();
     s.episode_actions = j.at("episode_actions").get<std::vector<std::vector<double>>>();
     p.agent_rng = j.at("agent_rng").get<Rng::State>();
@@ -128,6 +136,9 @@ void check_progress(const Progress& p, const ProgressBounds& b, const std::strin
   within("accumulator actor updates", a.actor_updates, 0, a.updates);
   within("accumulator episodes", a.episodes, 0, s.episodes);
   for (double v : {a.critic, a.actor, a.active, a.returns}) finite("accumulator", v);
+  within("accumulator better updates", a.better_updates, 0, a.actor_updates);
+  if (!(a.better >= 0 && a.better <= static_cast<double>(a.better_updates)))
+    bad("accumulator_better's sum is outside [0, its update count]");
   within("learner_updates", p.learner_updates, 0, s.iteration);
   if (!p.ou_state.empty() && static_cast<std::int64_t>(p.ou_state.size()) != b.action_dim)
     bad("ou_state has " + std::to_string(p.ou_state.size()) + " values, not " +

@@ -10,7 +10,8 @@ namespace {
 // Declarative table: file order is row order; the last value is the layout that added it.
 constexpr MetricsLayout k11 = MetricsLayout::WithoutActions;
 constexpr MetricsLayout kActions = MetricsLayout::WithActions;
-constexpr std::array<MetricsColumn, 13> kColumns{{
+constexpr MetricsLayout kBetter = MetricsLayout::WithBetterSamples;
+constexpr std::array<MetricsColumn, 14> kColumns{{
     {metrics_column::iteration, "the iteration of the evaluation (0 is the untrained policy)",
      [](const MetricsRow& r) -> LogValue { return r.iteration; }, k11},
     {metrics_column::avg_reward, "reward per step over the evaluation's greedy steps",
@@ -37,6 +38,9 @@ constexpr std::array<MetricsColumn, 13> kColumns{{
      [](const MetricsRow& r) -> LogValue { return r.eval.mean_abs_action; }, kActions},
     {metrics_column::saturated_fraction, "share of greedy action components with |a| >= 0.99",
      [](const MetricsRow& r) -> LogValue { return r.eval.saturated_fraction; }, kActions},
+    {"better_sample_fraction",
+     "mean share of samples with Q(s, a) > Q(s, pi(s)) since the previous row (nan for TD)",
+     [](const MetricsRow& r) -> LogValue { return r.better_sample_fraction; }, kBetter},
 }};
 
 bool in_layout(const MetricsColumn& c, MetricsLayout layout) {

@@ -1,7 +1,7 @@
 #pragma once
 // metrics.csv's columns, declared once (docs/training.md, "Output directory"; docs/design.md,
 // "How to add a logged quantity"). The table drives the CSV header and the row writer (RunLog),
-// the 11-column layout older runs keep when resumed, the dict the Python module hands to a
+// the layouts older runs keep when resumed, the dict the Python module hands to a
 // training callback, and the names `cdacn report` and `cdacn grid status` read. A new logged
 // quantity is one row here plus its computation (a MetricsRow field the trainer fills).
 #include <cstdint>
@@ -22,9 +22,10 @@ using LogValue = std::variant<std::int64_t, double>;
 // run goes on writing the layout its file has, so its file stays one table. A new column gets
 // a new value here (Current moves to it) and that value as its `since`.
 enum class MetricsLayout : int {
-  WithoutActions = 0,  // the 11 columns runs wrote before mean_abs_action, saturated_fraction
-  WithActions = 1,     // + mean_abs_action, saturated_fraction
-  Current = WithActions,
+  WithoutActions = 0,     // the 11 columns runs wrote before mean_abs_action, saturated_fraction
+  WithActions = 1,        // + mean_abs_action, saturated_fraction
+  WithBetterSamples = 2,  // + better_sample_fraction
+  Current = WithBetterSamples,
 };
 
 struct MetricsColumn {

@@ -27,6 +27,7 @@ struct MetricsRow {
   std::int64_t episodes = 0;  // training episodes finished so far
   double train_return = 0;    // mean return of the training episodes since the last row
   double critic_loss = 0, actor_loss = 0, active_fraction = 0;  // means since the last row
+  double better_sample_fraction = 0;  // mean since the last row (NaN when nothing measured it)
   std::int64_t updates = 0;
   double wall_seconds = 0;  // timing.csv's column, not metrics.csv's (metrics stay reproducible)
 };

@@ -1,6 +1,7 @@
 #include "train/run_log.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -31,6 +32,9 @@ void RowAccumulator::add(const agent::UpdateStats& s) {
   actor += s.actor_loss;
   active += s.active_fraction;
   ++actor_updates;
+  if (std::isnan(s.better_sample_fraction)) return;
+  better += s.better_sample_fraction;
+  ++better_updates;
 }
 
 void RowAccumulator::add_episode(double episode_return) {
@@ -45,6 +49,8 @@ void RowAccumulator::fill(MetricsRow& row) const {
   row.critic_loss = mean(critic, updates);
   row.actor_loss = mean(actor, actor_updates);
   row.active_fraction = mean(active, actor_updates);
+  row.better_sample_fraction = better_updates > 0 ? better / static_cast<double>(better_updates)
+                                                  : std::numeric_limits<double>::quiet_NaN();
   row.train_return = episodes > 0 ? returns / static_cast<double>(episodes)
                                   : std::numeric_limits<double>::quiet_NaN();
 }

@@ -19,14 +19,18 @@ namespace cdacn::train {
 
 // What a metrics row averages: the learner's statistics and the training episodes' returns
 // since the previous row. Actor statistics are means over the updates that updated the actor
-// (all of them unless the policy is delayed).
+// (all of them unless the policy is delayed); the share of better samples over those that
+// measured it (`better_updates`: none for TD).
 struct RowAccumulator {
   double critic = 0, actor = 0, active = 0, returns = 0;
   std::int64_t updates = 0, actor_updates = 0, episodes = 0;
+  double better = 0;
+  std::int64_t better_updates = 0;
 
   void add(const agent::UpdateStats& s);
   void add_episode(double episode_return);
-  // The means into `row`; train_return is NaN when no episode ended (0 would be a return).
+  // The means into `row`; train_return is NaN when no episode ended (0 would be a return),
+  // better_sample_fraction when no update measured it.
   void fill(MetricsRow& row) const;
 };
 

@@ -75,6 +75,22 @@ TEST(ActorRules, HybridChoosesSampleOrGradientPerSample) {
                 1e-4f);
 }
 
+// The share of samples the critic rates above the policy: rows 0 and 2 of 3 (row 1 ties, and
+// the comparison is strict, as in S's and H's indicator).
+TEST(ActorRules, BetterSampleShareCountsStrictlyBetterRows) {
+  Batch b;
+  EXPECT_DOUBLE_EQ(better_sample_share(b.q_a, b.q_pi), 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(better_sample_share(b.q_pi, b.q_pi), 0.0);
+  EXPECT_DOUBLE_EQ(better_sample_share(b.q_a + 5, b.q_pi), 1.0);
+  // It is H's split: the rows that took S's direction are the better ones.
+  const auto h = delta_hybrid(b.q_a, b.q_pi, b.dq_da, b.a, b.pi, 1e-2);
+  const auto took_gradient = (h == b.dq_da).all(1).to(torch::kFloat64).mean().item<double>();
+  EXPECT_DOUBLE_EQ(better_sample_share(b.q_a, b.q_pi), 1.0 - took_gradient);
+  // TD never evaluates Q(s, pi): nothing to count.
+  EXPECT_TRUE(std::isnan(better_sample_share(b.q_a, torch::Tensor())));
+  EXPECT_THROW(better_sample_share(b.q_a, T({1, 1}, 2, 1)), Error);
+}
+
 TEST(ActorRules, DispatchAndNames) {
   Batch b;
   RuleInputs in{b.q_a, b.q_pi, b.dq_da, b.delta_c, b.a, b.pi};

@@ -241,6 +241,15 @@ TEST_P(FusedAgainstLibTorch, SameLossesParametersAndAdamStatesAfterKUpdates) {
     expect_close(f.actor_loss, r.actor_loss, "actor loss");
     expect_close(f.mean_q, r.mean_q, "mean Q");
     EXPECT_DOUBLE_EQ(f.active_fraction, r.active_fraction);
+    // The share of better samples: NaN on both for TD and on delayed steps, else the same
+    // share (one sample's comparison may flip by rounding in a chaotic case).
+    if (std::isnan(r.better_sample_fraction)) {
+      EXPECT_TRUE(std::isnan(f.better_sample_fraction)) << f.better_sample_fraction;
+      EXPECT_TRUE(c.rule == ActorRule::TemporalDifference || !r.actor_updated);
+    } else {
+      EXPECT_NEAR(f.better_sample_fraction, r.better_sample_fraction,
+                  c.chaotic ? 1.0 / static_cast<double>(b.obs.size(0)) : 0.0);
+    }
   }
   EXPECT_GT(actor_steps, 0);
   EXPECT_EQ(fused.updates(), reference.updates());

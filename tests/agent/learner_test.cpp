@@ -223,6 +223,36 @@ TEST(Learner, OneActorStepMovesPiAlongDeltaAForEachRule) {
   }
 }
 
+// The share of better samples an update reports: the share of rows with Q(s, a) > Q(s, pi(s)),
+// counted here from the terms the update applies; none for TD, which never evaluates Q(s, pi).
+TEST(Learner, ReportsTheShareOfSamplesBetterThanThePolicy) {
+  for (auto rule :
+       {ActorRule::Sample, ActorRule::TemporalDifference, ActorRule::Gradient, ActorRule::Hybrid}) {
+    torch::manual_seed(2);
+    LearnerConfig lc = libtorch_config();
+    lc.rule = rule;
+    Learner learner(state_net(true), lc);
+    const std::int64_t rows = 64;
+    const auto terms = learner.compute_terms(random_batch(rows, 5, 2));
+    const UpdateStats s = learner.apply(terms);
+    ASSERT_TRUE(s.actor_updated);
+    if (rule == ActorRule::TemporalDifference) {
+      EXPECT_FALSE(terms.q_pi.defined());
+      EXPECT_TRUE(std::isnan(s.better_sample_fraction)) << s.better_sample_fraction;
+      continue;
+    }
+    const auto q_a = terms.q_a.detach().contiguous(), q_pi = terms.q_pi.contiguous();
+    std::int64_t better = 0;
+    for (std::int64_t i = 0; i < rows; ++i)
+      better += q_a[i][0].item<float>() > q_pi[i][0].item<float>();
+    EXPECT_GT(better, 0) << to_string(rule);  // a batch with both kinds of rows
+    EXPECT_LT(better, rows) << to_string(rule);
+    EXPECT_DOUBLE_EQ(s.better_sample_fraction,
+                     static_cast<double>(better) / static_cast<double>(rows))
+        << to_string(rule);
+  }
+}
+
 TEST(Learner, CriticStepsReduceTheTdErrorOnAFixedBatch) {
   for (bool consolidated : {true, false}) {
     torch::manual_seed(3);

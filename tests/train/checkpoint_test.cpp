@@ -252,6 +252,15 @@ TEST_F(BadCheckpoint, ProgressFieldsOutsideTheRunAreRejected) {
   expect_refused("all zeros");
   edit([](nlohmann::json& j) { j["files"]["metrics.csv"] = 3; });
   expect_refused("metrics.csv does not hold");
+  // The share of better samples: counted over at most the actor's updates, its sum a share.
+  edit([](nlohmann::json& j) {
+    j["accumulator_better"][1] = j["accumulator"][5].get<std::int64_t>() + 1;
+  });
+  expect_refused("inconsistent: accumulator better updates");
+  edit([](nlohmann::json& j) { j["accumulator_better"] = {-0.5, 0}; });
+  expect_refused("inconsistent: accumulator_better's sum is outside [0, its update count]");
+  edit([](nlohmann::json& j) { j["accumulator_better"] = {nullptr, 0}; });
+  expect_refused("malformed");
   // An owed evaluation (a stop during it) is counted only once it ran, and only exists at an
   // evaluation's iteration.
   edit([](nlohmann::json& j) { j["evaluation_pending"] = true; });

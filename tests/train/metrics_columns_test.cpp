@@ -1,5 +1,5 @@
-// metrics.csv's column table (train/metrics_columns.hpp): the header and row text of both
-// layouts, written out here by hand so a reordered, renamed or dropped column fails; the layout
+// metrics.csv's column table (train/metrics_columns.hpp): the header and row text of every
+// layout, written out here by hand so a reordered, renamed or dropped column fails; the layout
 // a header names; and the table held to what reads it (docs/training.md's column list).
 #include <gtest/gtest.h>
 
@@ -16,6 +16,10 @@ namespace cdacn::train {
 namespace {
 
 constexpr const char* kCurrent =
+    "iteration,avg_reward,avg_q,eval_return,epsilon,episodes,train_return,critic_loss,"
+    "actor_loss,active_fraction,updates,mean_abs_action,saturated_fraction,"
+    "better_sample_fraction";
+constexpr const char* kWithActions =
     "iteration,avg_reward,avg_q,eval_return,epsilon,episodes,train_return,critic_loss,"
     "actor_loss,active_fraction,updates,mean_abs_action,saturated_fraction";
 constexpr const char* kWithoutActions =
@@ -37,26 +41,33 @@ MetricsRow distinct_row() {
   r.critic_loss = 2e-7;
   r.actor_loss = 3;
   r.active_fraction = 0.125;
+  r.better_sample_fraction = 0.75;
   r.updates = 42;
   r.wall_seconds = 5;  // timing.csv's, not metrics.csv's
   return r;
 }
 
-TEST(MetricsColumns, HeadersOfBothLayouts) {
+TEST(MetricsColumns, HeadersOfEveryLayout) {
   EXPECT_EQ(metrics_header(MetricsLayout::Current), kCurrent);
+  EXPECT_EQ(metrics_header(MetricsLayout::WithBetterSamples), kCurrent);
+  EXPECT_EQ(metrics_header(MetricsLayout::WithActions), kWithActions);
   EXPECT_EQ(metrics_header(MetricsLayout::WithoutActions), kWithoutActions);
 }
 
 TEST(MetricsColumns, RowTextFollowsTheHeader) {
   EXPECT_EQ(metrics_row_text(distinct_row(), MetricsLayout::Current),
+            "123456789012,-0.5,0.3333333333,nan,0.1,7,-12.75,2e-07,3,0.125,42,0.25,1,0.75\n");
+  EXPECT_EQ(metrics_row_text(distinct_row(), MetricsLayout::WithActions),
             "123456789012,-0.5,0.3333333333,nan,0.1,7,-12.75,2e-07,3,0.125,42,0.25,1\n");
   EXPECT_EQ(metrics_row_text(distinct_row(), MetricsLayout::WithoutActions),
             "123456789012,-0.5,0.3333333333,nan,0.1,7,-12.75,2e-07,3,0.125,42\n");
-  EXPECT_EQ(metrics_row_text(MetricsRow{}, MetricsLayout::Current), "0,0,0,0,0,0,0,0,0,0,0,0,0\n");
+  EXPECT_EQ(metrics_row_text(MetricsRow{}, MetricsLayout::Current),
+            "0,0,0,0,0,0,0,0,0,0,0,0,0,0\n");
 }
 
 TEST(MetricsColumns, LayoutOfAHeader) {
   EXPECT_EQ(metrics_layout_of(kCurrent), MetricsLayout::Current);
+  EXPECT_EQ(metrics_layout_of(kWithActions), MetricsLayout::WithActions);
   EXPECT_EQ(metrics_layout_of(kWithoutActions), MetricsLayout::WithoutActions);
   EXPECT_EQ(metrics_layout_of(""), std::nullopt);
   EXPECT_EQ(metrics_layout_of("iteration,reward"), std::nullopt);

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <sstream>
 
@@ -212,11 +213,16 @@ TEST(Train, WritesConfigMetricsEpisodesAndModel) {
   EXPECT_EQ(metrics[4].substr(0, 4), "600,");
   // Updates start once replay holds the warm-up: iterations 64..600 -> 537 updates.
   const auto cols = csv_fields(metrics[4]);
-  ASSERT_EQ(cols.size(), 13u);
+  ASSERT_EQ(cols.size(), 14u);
   EXPECT_EQ(cols[10], "537");
   const double mean_abs = std::stod(cols[11]), saturated = std::stod(cols[12]);
   EXPECT_TRUE(mean_abs > 0 && mean_abs <= 1) << cols[11];
   EXPECT_TRUE(saturated >= 0 && saturated <= 1) << cols[12];
+  // G's critic rates some replayed actions above pi(s) and some below.
+  const double better = std::stod(cols[13]);
+  EXPECT_TRUE(better > 0 && better < 1) << cols[13];
+  // Iteration 0: no update measured it.
+  EXPECT_EQ(csv_fields(metrics[1])[13], "nan");
   EXPECT_EQ(cols[5], "3");    // three 200-step pendulum episodes
   EXPECT_EQ(cols[3], "nan");  // 50 evaluation steps finish no 200-step pendulum episode
   // Wall-clock time lives in timing.csv, so metrics.csv is a pure function of the config.
@@ -329,7 +335,24 @@ TEST(Train, AllEightVariantsRun) {
       c.run.eval_steps = 10;
       const std::string out = root + "/" + c.variant().to_string();
       ASSERT_NO_THROW(train(c, out)) << c.variant().to_string();
-      EXPECT_EQ(lines(read(out + "/metrics.csv")).size(), 3u) << c.variant().to_string();
+      const auto rows = lines(read(out + "/metrics.csv"));
+      ASSERT_EQ(rows.size(), 3u) << c.variant().to_string();
+      // The share of better samples: none measured for TD, a share for the others; S moves
+      // only better samples, so its active share is at most that.
+      const auto last = csv_fields(rows[2]);
+      ASSERT_EQ(last.size(), 14u);
+      if (std::string(rule) == "TD") {
+        EXPECT_EQ(last[13], "nan") << c.variant().to_string();
+        continue;
+      }
+      const double better = std::stod(last[13]), active = std::stod(last[9]);
+      EXPECT_TRUE(better > 0 && better < 1) << c.variant().to_string() << ": " << last[13];
+      if (std::string(rule) == "S") {
+        EXPECT_LE(active, better) << c.variant().to_string();
+      }
+      if (std::string(rule) == "H") {
+        EXPECT_EQ(active, 1.0) << c.variant().to_string();  // every sample moves, by S or G
+      }
     }
 }
 
@@ -632,6 +655,7 @@ TEST(RunLog, ARunFromBeforeTheActionColumnsGoesOnInItsOwnLayout) {
   row.iteration = 4;
   row.eval.mean_abs_action = 0.25;
   row.eval.saturated_fraction = 0.5;
+  row.better_sample_fraction = 0.75;
   {
     RunLog log(dir, false);
     log.evaluation(row);
@@ -639,19 +663,23 @@ TEST(RunLog, ARunFromBeforeTheActionColumnsGoesOnInItsOwnLayout) {
   auto rows = lines(read(fs::path(dir) / "metrics.csv"));
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[0], metrics_header(MetricsLayout::Current));
-  EXPECT_EQ(rows[1], "4,0,0,0,0,0,0,0,0,0,0,0.25,0.5");
+  EXPECT_EQ(rows[1], "4,0,0,0,0,0,0,0,0,0,0,0.25,0.5,0.75");
   // An older run's file: resumed, its new rows have the old columns only, and check_rows
   // accepts its header.
-  write(fs::path(dir) / "metrics.csv", metrics_header(MetricsLayout::WithoutActions) + "\n");
-  {
-    RunLog log(dir, true);
-    log.evaluation(row);
+  for (const auto& [layout, text] :
+       {std::pair{MetricsLayout::WithoutActions, "4,0,0,0,0,0,0,0,0,0,0"},
+        std::pair{MetricsLayout::WithActions, "4,0,0,0,0,0,0,0,0,0,0,0.25,0.5"}}) {
+    write(fs::path(dir) / "metrics.csv", metrics_header(layout) + "\n");
+    {
+      RunLog log(dir, true);
+      log.evaluation(row);
+    }
+    rows = lines(read(fs::path(dir) / "metrics.csv"));
+    ASSERT_EQ(rows.size(), 2u);
+    EXPECT_EQ(rows[1], text);
+    const auto size = fs::file_size(fs::path(dir) / "metrics.csv");
+    EXPECT_NO_THROW(RunLog::check_rows(dir, {{"metrics.csv", size}}, 0, 0));
   }
-  rows = lines(read(fs::path(dir) / "metrics.csv"));
-  ASSERT_EQ(rows.size(), 2u);
-  EXPECT_EQ(rows[1], "4,0,0,0,0,0,0,0,0,0,0");
-  const auto size = fs::file_size(fs::path(dir) / "metrics.csv");
-  EXPECT_NO_THROW(RunLog::check_rows(dir, {{"metrics.csv", size}}, 0, 0));
   // Any other first line is not a metrics file to append to.
   write(fs::path(dir) / "metrics.csv", "iteration,reward\n");
   EXPECT_THROW(RunLog(dir, true), Error);
@@ -689,7 +717,7 @@ TEST(LoopState, ProgressJsonRoundTripsEveryField) {
   p.loop.evaluations = 6;
   p.loop.episode_return = -12.5;
   p.loop.episode_length = 77;
-  p.loop.since_last_row = RowAccumulator{1.5, 2.5, 0.25, -3.0, 10, 5, 2};
+  p.loop.since_last_row = RowAccumulator{1.5, 2.5, 0.25, -3.0, 10, 5, 2, 1.75, 4};
   p.loop.episode_rng = {1, 2, 3, 4};
   p.loop.episode_actions = {{0.5}, {-1.0}};
   p.agent_rng = {5, 6, 7, 8};
@@ -702,6 +730,8 @@ TEST(LoopState, ProgressJsonRoundTripsEveryField) {
   const Progress q = progress_from_json(progress_to_json(p), "x");
   EXPECT_EQ(progress_to_json(q), progress_to_json(p));
   EXPECT_EQ(q.loop.since_last_row.actor_updates, 5);
+  EXPECT_EQ(q.loop.since_last_row.better, 1.75);
+  EXPECT_EQ(q.loop.since_last_row.better_updates, 4);
   EXPECT_EQ(q.loop.episode_actions.at(1).at(0), -1.0);
   EXPECT_EQ(q.demonstrations_fingerprint, 0xcbf29ce484222325ULL);
   EXPECT_EQ(q.log_sizes.at(1).second, 300u);
@@ -713,6 +743,46 @@ TEST(LoopState, ProgressJsonRoundTripsEveryField) {
   j = nlohmann::json::parse(progress_to_json(p));
   j["iteration"] = "many";
   EXPECT_THROW(progress_from_json(j.dump(), "x"), Error);
+  j = nlohmann::json::parse(progress_to_json(p));
+  j["accumulator_better"] = {1.75};
+  EXPECT_THROW(progress_from_json(j.dump(), "x"), Error);
+  // A checkpoint from before better_sample_fraction: its sums start at zero.
+  j = nlohmann::json::parse(progress_to_json(p));
+  j.erase("accumulator_better");
+  const Progress old = progress_from_json(j.dump(), "x");
+  EXPECT_EQ(old.loop.since_last_row.better, 0.0);
+  EXPECT_EQ(old.loop.since_last_row.better_updates, 0);
+  EXPECT_EQ(old.loop.since_last_row.actor_updates, 5);
+}
+
+// A row's share of better samples is the mean over the updates that measured it: TD's and the
+// delayed steps' (NaN, or no actor update) do not count, and with none it is NaN, not 0.
+TEST(RowAccumulator, BetterSampleShareIsTheMeanOverTheUpdatesThatMeasuredIt) {
+  const auto stats = [](bool actor, double better) {
+    agent::UpdateStats s;
+    s.actor_updated = actor;
+    s.active_fraction = 1;
+    s.better_sample_fraction = better;
+    return s;
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  RowAccumulator a;
+  MetricsRow row;
+  a.fill(row);
+  EXPECT_TRUE(std::isnan(row.better_sample_fraction));
+  a.add(stats(true, 0.25));
+  a.add(stats(true, nan));
+  a.add(stats(false, 1.0));  // a delayed step: the learner sends NaN, but no actor stat counts
+  a.add(stats(true, 0.5));
+  a.fill(row);
+  EXPECT_EQ(a.better_updates, 2);
+  EXPECT_EQ(a.actor_updates, 3);
+  EXPECT_DOUBLE_EQ(row.better_sample_fraction, 0.375);
+  EXPECT_DOUBLE_EQ(row.active_fraction, 1.0);
+  RowAccumulator td;
+  td.add(stats(true, nan));
+  td.fill(row);
+  EXPECT_TRUE(std::isnan(row.better_sample_fraction));
 }
 
 }  // namespace
