@@ -147,7 +147,7 @@ TEST(EventRows, EveryColumnButTheStepAsFloat32PlusTheSpeed) {
   const std::string before = "1000,10", now = "3000,14";
   const auto e = tb::row_event(header,
                                "3000,-0.5,0.3333333333,nan,0.1,7,-12.75,2e-07,3,0.125,42,"
-                               "0.25,1",
+                               "0.25,1,0.75",
                                &before, &now);
   EXPECT_EQ(e.step, 3000);
   ASSERT_EQ(e.values.size(), header.size() - 1 + 2);
@@ -158,22 +158,25 @@ TEST(EventRows, EveryColumnButTheStepAsFloat32PlusTheSpeed) {
   EXPECT_TRUE(std::isnan(e.values[2].value));
   EXPECT_EQ(e.values[6].value, static_cast<float>(2e-07));
   EXPECT_EQ(e.values[9].value, 42.0f);
-  EXPECT_EQ(e.values[12].tag, kWallSecondsTag);
-  EXPECT_EQ(e.values[12].value, 14.0f);
-  EXPECT_EQ(e.values[13].tag, kSpeedTag);
-  EXPECT_EQ(e.values[13].value, 500.0f);  // 2000 iterations in 4 s
+  EXPECT_EQ(e.values[12].tag, "train/better_sample_fraction");
+  EXPECT_EQ(e.values[12].value, 0.75f);
+  EXPECT_EQ(e.values[13].tag, kWallSecondsTag);
+  EXPECT_EQ(e.values[13].value, 14.0f);
+  EXPECT_EQ(e.values[14].tag, kSpeedTag);
+  EXPECT_EQ(e.values[14].value, 500.0f);  // 2000 iterations in 4 s
   // The first row has no speed; a timing row of another iteration is not this row's.
   const std::string zero = "0,0.5", other = "2000,9";
-  EXPECT_EQ(tb::row_event(header, "0,0,0,0,1,0,nan,0,0,0,0,0,0", nullptr, &zero).values.size(),
+  EXPECT_EQ(tb::row_event(header, "0,0,0,0,1,0,nan,0,0,0,0,0,0,nan", nullptr, &zero).values.size(),
             header.size());
-  EXPECT_EQ(tb::row_event(header, "3000,0,0,0,1,0,nan,0,0,0,0,0,0", &before, &other).values.size(),
-            header.size() - 1);
+  EXPECT_EQ(
+      tb::row_event(header, "3000,0,0,0,1,0,nan,0,0,0,0,0,0,0", &before, &other).values.size(),
+      header.size() - 1);
   EXPECT_NE(error_of([&] {
               tb::row_event(header, "3000,0,0", nullptr, nullptr);
-            }).find("has 3 cells, its header 13"),
+            }).find("has 3 cells, its header 14"),
             std::string::npos);
   EXPECT_NE(error_of([&] {
-              tb::row_event(header, "3000,x,0,0,1,0,nan,0,0,0,0,0,0", nullptr, nullptr);
+              tb::row_event(header, "3000,x,0,0,1,0,nan,0,0,0,0,0,0,0", nullptr, nullptr);
             }).find("not a number in avg_reward"),
             std::string::npos);
 }
