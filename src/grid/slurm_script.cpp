@@ -113,12 +113,15 @@ std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::
 [ -f "$dir/model.pt" ] && exit 0
 if [ -f "$dir/config.toml" ]; then args=(train --resume "$dir"); )"
        R"SH(else args=(train --config "$dir.toml" --out "$dir"); fi
-"$exe" "${args[@]}" >> "$dir.log" 2>&1 &
-child=$!
+child=
 limit=0
 stop=0
-trap 'limit=1; stop=1; kill -TERM $child 2>/dev/null' USR1
-trap 'stop=1; kill -TERM $child 2>/dev/null' TERM
+# Before the run starts: a signal in the task's first moments is not lost.
+trap 'limit=1; stop=1; [ -z "$child" ] || kill -TERM $child 2>/dev/null' USR1
+trap 'stop=1; [ -z "$child" ] || kill -TERM $child 2>/dev/null' TERM
+"$exe" "${args[@]}" >> "$dir.log" 2>&1 &
+child=$!
+[ $stop = 0 ] || kill -TERM $child 2>/dev/null  # it came before $child was set
 while :; do
   wait $child
   rc=$?
@@ -132,11 +135,37 @@ if [ $stop = 0 ] && [ $rc -gt 128 ] && [ $rc != 130 ] && [ $rc != 143 ]; then
 )SH"
     << "  echo \"" << kKilledBySignal << R"SH($sig (SIG$(kill -l $sig 2>/dev/null))" >> "$dir.log"
 fi
-if [ $limit = 1 ] && [ -d "$dir/checkpoint" ]; then
-  # The time limit is near and the checkpoint is written: the same task again, in a new job.
+again() {  # the same task in a new job, recorded as the run's job
   next=$(sbatch --parsable --array="$SLURM_ARRAY_TASK_ID" "$script") || exit 1
-  printf '%s_%s\t%s\n' "${next%%;*}" "$SLURM_ARRAY_TASK_ID" "$dir" >> "$record"
+  next=${next%%;*}_$SLURM_ARRAY_TASK_ID
+  printf '%s\t%s\n' "$next" "$dir" >> "$record"
+}
+if [ $limit = 1 ] && [ -d "$dir/checkpoint" ]; then
+  # The time limit is near and the checkpoint is written: the new job resumes from it.
+  again
   exit 0
+fi
+if [ $limit = 1 ] && [ $rc = 143 ]; then
+  # Slurm may send the signal up to a minute early (sbatch(1), --signal): it stopped the run
+  # before its first checkpoint (as it started, or in the untrained evaluation, which keeps
+  # nothing). The new job starts the run again; not forever, when the limit is too short.
+  # Counted since the run last failed: a grid submitted again counts afresh.
+  early=$(awk -v line=")SH"
+    << kEarlySignal << R"SH(" \
+    'index($0, "cdacn grid: FAILED") == 1 { n = 0 } index($0, line) == 1 { n++ } END { print n + 0 }' \
+    "$dir.log")
+  if [ "$early" -lt )SH"
+    << kEarlySignalRestarts << R"SH( ]; then
+    again
+    echo ")SH"
+    << kEarlySignal << R"SH( (restart $((early + 1)) of )SH" << kEarlySignalRestarts
+    << R"SH(); it starts again in job $next" >> "$dir.log"
+    exit 0
+  fi
+  echo "cdacn grid: FAILED: the time limit's signal came )SH"
+    << kEarlySignalRestarts + 1
+    << R"SH( times before the run's first checkpoint; give its jobs a longer --time" >> "$dir.log"
+  exit 1
 fi
 exit $rc
 )SH";

@@ -40,6 +40,14 @@ std::int64_t signal_lead_seconds(std::int64_t limit_seconds);
 // 1 GB for LibTorch, the networks and Adam.
 std::int64_t run_memory_mb(const train::TrainConfig& config);
 
+// Slurm may send the time limit's signal up to a minute early (sbatch(1), --signal), before
+// the run's first checkpoint: the task then writes this line (with "(restart K of N); it starts
+// again in job J") in the run's log and starts the run again in a new job, at most
+// kEarlySignalRestarts times; the next such signal fails the run (docs/cluster.md).
+inline constexpr const char* kEarlySignal =
+    "cdacn grid: the time limit's signal came before the run's first checkpoint";
+inline constexpr int kEarlySignalRestarts = 2;
+
 // The batch script of one job array over `dirs` (task i trains dirs[i]), `script` being the
 // path it is written to (the task submits it again at a time limit). Error for an empty list.
 std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::string& exe,

@@ -407,13 +407,98 @@ TEST_F(SlurmCluster, ARunLongerThanTheTimeLimitGoesOnInNewJobsWithTheSameResult)
                 .status,
             0);
   auto reference = local_grid(grid_args(local, "20000", "S", "1"), t.path());
-  ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(900))) << status_of(g);
+  // Shorter than ctest's 900 s (the cluster's start is in it too), so that a run that never
+  // finishes fails here with its status and log, not as a timeout that prints nothing.
+  ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(480)))
+      << status_of(g) << read_file(g + "/acrobot-state/C-DACN-S/seed0.log");
   ASSERT_EQ(reference.get(), 0);
   expect_same_runs(local, g, 1);
   const auto jobs = testing::lines_of(read_file(g + "/.slurm/jobs"));
   EXPECT_GE(jobs.size(), 2u) << "the run should have needed more than one job";
   EXPECT_NE(read_file(g + "/acrobot-state/C-DACN-S/seed0.log").find("checkpoint written"),
             std::string::npos);
+}
+
+// Slurm may send the time limit's signal up to a minute earlier than asked (sbatch(1),
+// --signal), so it can reach a run before its first checkpoint: as the task or `cdacn train`
+// starts, or in the untrained policy's evaluation, where a stop keeps nothing. The task then
+// starts the run again in a new job, instead of leaving it stopped and the grid unfinished
+// (which made the test above hang about once in 25 runs: its signal came in the job's first
+// second). Here the signal is sent by hand, as --signal=B:USR1 sends it (to the batch shell), to
+// `n` jobs in turn, each once its `cdacn train` holds the run (it has its stop handler then)
+// and so is in the untrained evaluation (about 3 s long: 40,000 greedy steps).
+bool send_the_limit_signal_before_the_first_checkpoint(const std::string& g, int n) {
+  const std::string run = g + "/acrobot-state/C-DACN-S/seed0";
+  const auto restarts = [&] {
+    const std::string text = fs::exists(run + ".log") ? read_file(run + ".log") : "";
+    int found = 0;
+    for (auto at = text.find(grid::kEarlySignal); at != std::string::npos;
+         at = text.find(grid::kEarlySignal, at + 1))
+      ++found;
+    return found;
+  };
+  for (int sent = 0; sent < n; ++sent) {
+    // The job before has ended (its task wrote the restart line after its run exited).
+    bool ready = false;
+    for (int i = 0; i < 2400 && !ready; ++i) {
+      ready = restarts() == sent && fs::exists(run) && RunLock::holder(run).has_value();
+      if (!ready) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (!ready) return false;
+    const std::string last = testing::lines_of(read_file(g + "/.slurm/jobs")).back();
+    TempDir t;
+    if (run_process(
+            {"/usr/bin/scancel", "--batch", "--signal=USR1", last.substr(0, last.find('\t'))},
+            t.path())
+            .status != 0)
+      return false;
+  }
+  return true;
+}
+
+TEST_F(SlurmCluster, ATimeLimitSignalBeforeTheFirstCheckpointStartsTheRunAgainInANewJob) {
+  TempDir t;
+  const std::string g = t.file("slurm"), local = t.file("local");
+  // 40,000 greedy steps: an untrained evaluation of about 3 s, in which the signal comes.
+  const auto args = with(grid_args(g, "2000", "S", "1"), {"--set", "run.eval_steps=40000"});
+  ASSERT_EQ(run_process(with(args, {"--backend", "slurm", "--time", "30"}), t.path()).status, 0);
+  ASSERT_TRUE(send_the_limit_signal_before_the_first_checkpoint(g, 1)) << status_of(g);
+  auto reference = local_grid(
+      with(grid_args(local, "2000", "S", "1"), {"--set", "run.eval_steps=40000"}), t.path());
+  ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(300))) << status_of(g);
+  ASSERT_EQ(reference.get(), 0);
+  expect_same_runs(local, g, 1);
+  const auto jobs = testing::lines_of(read_file(g + "/.slurm/jobs"));
+  ASSERT_EQ(jobs.size(), 2u);
+  const std::string log = read_file(g + "/acrobot-state/C-DACN-S/seed0.log");
+  EXPECT_NE(log.find("stopped during the untrained policy's evaluation"), std::string::npos) << log;
+  const std::string second = jobs[1].substr(0, jobs[1].find('\t'));
+  EXPECT_NE(log.find("cdacn grid: the time limit's signal came before the run's first "
+                     "checkpoint (restart 1 of 2); it starts again in job " +
+                     second + "\n"),
+            std::string::npos)
+      << log;
+}
+
+// The third time the signal comes before a checkpoint, the limit is too short for the run to
+// start: the run fails, saying so, instead of being submitted again and again.
+TEST_F(SlurmCluster, ARunTheLimitSignalReachesBeforeACheckpointThreeTimesFails) {
+  TempDir t;
+  const std::string g = t.file("slurm");
+  const auto args = with(grid_args(g, "2000", "S", "1"), {"--set", "run.eval_steps=40000"});
+  ASSERT_EQ(run_process(with(args, {"--backend", "slurm", "--time", "30"}), t.path()).status, 0);
+  ASSERT_TRUE(send_the_limit_signal_before_the_first_checkpoint(g, 3)) << status_of(g);
+  ASSERT_TRUE(wait_for(g, "1 failed", std::chrono::seconds(120))) << status_of(g);
+  const std::string said =
+      "cdacn grid: FAILED: the time limit's signal came 3 times before the run's first "
+      "checkpoint; give its jobs a longer --time";
+  const std::string run = g + "/acrobot-state/C-DACN-S/seed0";
+  EXPECT_NE(status_of(g).find(run + "  failed: " + said), std::string::npos) << status_of(g);
+  EXPECT_EQ(testing::lines_of(read_file(run + ".log")).back(), said);
+  EXPECT_EQ(testing::lines_of(read_file(g + "/.slurm/jobs")).size(), 3u);
+  for (int i = 0; i < 100 && !squeue().empty(); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(squeue(), "");
 }
 
 // A task whose `cdacn train` crashes (here SIGABRT, sent while it waits at iteration 4000) ends
