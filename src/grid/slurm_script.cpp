@@ -81,35 +81,12 @@ void require_slurm_path(const std::string& grid) {
   }
 }
 
-std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::string& exe,
-                               const std::string& script, const std::string& output_dir,
-                               int threads, std::int64_t memory_mb, const SlurmOptions& o) {
-  if (dirs.empty()) throw Error("slurm: no run to submit");
-  std::ostringstream s;
-  s << "#!/bin/bash\n"
-    << "# Written by cdacn grid --backend slurm (docs/cluster.md): task i trains runs[i].\n"
-    << "#SBATCH --job-name=cdacn-grid\n"
-    << "#SBATCH --array=0-" << dirs.size() - 1 << "\n"
-    << "#SBATCH --cpus-per-task=" << threads << "\n"
-    << "#SBATCH --mem=" << memory_mb << "M\n"
-    << "#SBATCH --requeue\n"
-    << "#SBATCH --open-mode=append\n"
-    << "#SBATCH --signal=B:USR1@" << o.signal_seconds << "\n"
-    << "#SBATCH --output=" << output_dir << "/%A_%a.out\n"
-    << "#SBATCH --comment=" << script << "\n";
-  if (!o.partition.empty()) s << "#SBATCH --partition=" << o.partition << "\n";
-  if (!o.time.empty()) s << "#SBATCH --time=" << o.time << "\n";
-  if (!o.account.empty()) s << "#SBATCH --account=" << o.account << "\n";
-  if (!o.qos.empty()) s << "#SBATCH --qos=" << o.qos << "\n";
-  for (const auto& a : o.sbatch_args) s << "#SBATCH " << a << "\n";
-  s << "set -u\n"
-    << "exe=" << shell_quote(exe) << "\n"
-    << "script=" << shell_quote(script) << "\n"
-    << "record=" << shell_quote(output_dir + "/jobs") << "\n"
-    << "runs=(\n";
-  for (const auto& d : dirs) s << "  " << shell_quote(d) << "\n";
-  s << ")\n"
-    << R"(dir=${runs[$SLURM_ARRAY_TASK_ID]}
+namespace {
+// What task $SLURM_ARRAY_TASK_ID does with runs[i] (the array's lines before it set exe, script,
+// record and runs): trains or resumes it, passes the time limit's SIGUSR1 and a SIGTERM on as
+// SIGTERM, and at the limit submits itself again (docs/cluster.md).
+void write_task(std::ostream& s) {
+  s << R"(dir=${runs[$SLURM_ARRAY_TASK_ID]}
 [ -f "$dir/model.pt" ] && exit 0
 if [ -f "$dir/config.toml" ]; then args=(train --resume "$dir"); )"
        R"SH(else args=(train --config "$dir.toml" --out "$dir"); fi
@@ -169,6 +146,38 @@ if [ $limit = 1 ] && [ $rc = 143 ]; then
 fi
 exit $rc
 )SH";
+}
+}  // namespace
+
+std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::string& exe,
+                               const std::string& script, const std::string& output_dir,
+                               int threads, std::int64_t memory_mb, const SlurmOptions& o) {
+  if (dirs.empty()) throw Error("slurm: no run to submit");
+  std::ostringstream s;
+  s << "#!/bin/bash\n"
+    << "# Written by cdacn grid --backend slurm (docs/cluster.md): task i trains runs[i].\n"
+    << "#SBATCH --job-name=cdacn-grid\n"
+    << "#SBATCH --array=0-" << dirs.size() - 1 << "\n"
+    << "#SBATCH --cpus-per-task=" << threads << "\n"
+    << "#SBATCH --mem=" << memory_mb << "M\n"
+    << "#SBATCH --requeue\n"
+    << "#SBATCH --open-mode=append\n"
+    << "#SBATCH --signal=B:USR1@" << o.signal_seconds << "\n"
+    << "#SBATCH --output=" << output_dir << "/%A_%a.out\n"
+    << "#SBATCH --comment=" << script << "\n";
+  if (!o.partition.empty()) s << "#SBATCH --partition=" << o.partition << "\n";
+  if (!o.time.empty()) s << "#SBATCH --time=" << o.time << "\n";
+  if (!o.account.empty()) s << "#SBATCH --account=" << o.account << "\n";
+  if (!o.qos.empty()) s << "#SBATCH --qos=" << o.qos << "\n";
+  for (const auto& a : o.sbatch_args) s << "#SBATCH " << a << "\n";
+  s << "set -u\n"
+    << "exe=" << shell_quote(exe) << "\n"
+    << "script=" << shell_quote(script) << "\n"
+    << "record=" << shell_quote(output_dir + "/jobs") << "\n"
+    << "runs=(\n";
+  for (const auto& d : dirs) s << "  " << shell_quote(d) << "\n";
+  s << ")\n";
+  write_task(s);
   return s.str();
 }
 
