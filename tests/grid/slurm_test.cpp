@@ -499,6 +499,24 @@ TEST_F(SlurmCluster, ARunTheLimitSignalReachesBeforeACheckpointThreeTimesFails) 
   for (int i = 0; i < 100 && !squeue().empty(); ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_EQ(squeue(), "");
+  // Submitted again (a longer --time, say), the run counts afresh: one more early signal starts
+  // it again instead of failing it at once.
+  ASSERT_EQ(run_process(with(args, {"--backend", "slurm", "--time", "30"}), t.path()).status, 0);
+  ASSERT_TRUE(wait_for(g, "1 running", std::chrono::seconds(60))) << status_of(g);
+  for (int i = 0; i < 2400 && !RunLock::holder(run); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const std::string last = testing::lines_of(read_file(g + "/.slurm/jobs")).back();
+  ASSERT_EQ(
+      run_process({"/usr/bin/scancel", "--batch", "--signal=USR1", last.substr(0, last.find('\t'))},
+                  t.path())
+          .status,
+      0);
+  ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(300))) << status_of(g);
+  EXPECT_NE(read_file(run + ".log")
+                .find(std::string(grid::kEarlySignal) + " (restart 1 of 2)",
+                      read_file(run + ".log").find(said)),
+            std::string::npos)
+      << read_file(run + ".log");
 }
 
 // A task whose `cdacn train` crashes (here SIGABRT, sent while it waits at iteration 4000) ends
