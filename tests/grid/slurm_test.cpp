@@ -425,8 +425,8 @@ TEST_F(SlurmCluster, ARunLongerThanTheTimeLimitGoesOnInNewJobsWithTheSameResult)
 // starts the run again in a new job, instead of leaving it stopped and the grid unfinished
 // (which made the test above hang about once in 25 runs: its signal came in the job's first
 // second). Here the signal is sent by hand, as --signal=B:USR1 sends it (to the batch shell), to
-// `n` jobs in turn, each once its `cdacn train` holds the run (it has its stop handler then)
-// and so is in the untrained evaluation (about 3 s long: 40,000 greedy steps).
+// `n` jobs in turn (from the run's current job), each once its `cdacn train` holds the run (it
+// has its stop handler then) and so is in the untrained evaluation (about 3 s: 40,000 steps).
 bool send_the_limit_signal_before_the_first_checkpoint(const std::string& g, int n) {
   const std::string run = g + "/acrobot-state/C-DACN-S/seed0";
   const auto restarts = [&] {
@@ -437,11 +437,12 @@ bool send_the_limit_signal_before_the_first_checkpoint(const std::string& g, int
       ++found;
     return found;
   };
+  const int before = restarts();
   for (int sent = 0; sent < n; ++sent) {
     // The job before has ended (its task wrote the restart line after its run exited).
     bool ready = false;
     for (int i = 0; i < 2400 && !ready; ++i) {
-      ready = restarts() == sent && fs::exists(run) && RunLock::holder(run).has_value();
+      ready = restarts() == before + sent && fs::exists(run) && RunLock::holder(run).has_value();
       if (!ready) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
     if (!ready) return false;
@@ -502,15 +503,7 @@ TEST_F(SlurmCluster, ARunTheLimitSignalReachesBeforeACheckpointThreeTimesFails) 
   // Submitted again (a longer --time, say), the run counts afresh: one more early signal starts
   // it again instead of failing it at once.
   ASSERT_EQ(run_process(with(args, {"--backend", "slurm", "--time", "30"}), t.path()).status, 0);
-  ASSERT_TRUE(wait_for(g, "1 running", std::chrono::seconds(60))) << status_of(g);
-  for (int i = 0; i < 2400 && !RunLock::holder(run); ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  const std::string last = testing::lines_of(read_file(g + "/.slurm/jobs")).back();
-  ASSERT_EQ(
-      run_process({"/usr/bin/scancel", "--batch", "--signal=USR1", last.substr(0, last.find('\t'))},
-                  t.path())
-          .status,
-      0);
+  ASSERT_TRUE(send_the_limit_signal_before_the_first_checkpoint(g, 1)) << status_of(g);
   ASSERT_TRUE(wait_for(g, "1 finished", std::chrono::seconds(300))) << status_of(g);
   EXPECT_NE(read_file(run + ".log")
                 .find(std::string(grid::kEarlySignal) + " (restart 1 of 2)",
