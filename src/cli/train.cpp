@@ -175,6 +175,21 @@ int report(const train::TrainOutcome& outcome, const std::string& out) {
   return 128 + static_cast<int>(g_stop_signal);
 }
 
+// The run's first line in its log: what it trains and where, and for a resume where it picks
+// up (a grid's or a Slurm job's log then shows where each of its jobs began).
+void say_start(const train::TrainConfig& cfg, const std::string& out, std::int64_t from,
+               bool resumed) {
+  std::cerr << "cdacn train: " << (resumed ? "resuming " : "") << cfg.variant().to_string()
+            << " on " << cfg.run.env << " (" << train::to_string(cfg.run.observation) << "), ";
+  if (!resumed)
+    std::cerr << cfg.run.iterations << " iterations";
+  else if (from == 0)
+    std::cerr << "no checkpoint: from the start, " << cfg.run.iterations << " iterations";
+  else
+    std::cerr << "from its checkpoint at iteration " << from << " of " << cfg.run.iterations;
+  std::cerr << ", output " << out << "\n";
+}
+
 int run_train(const TrainOptions& o) {
   if (o.print_keys) {
     std::cout << train::key_table_markdown();
@@ -184,7 +199,8 @@ int run_train(const TrainOptions& o) {
     train::TrainConfig cfg;
     const std::string cfg_path = o.resume + "/config.toml";
     if (std::filesystem::exists(cfg_path)) cfg = train::load_recorded_config(cfg_path);
-    const auto hooks = console_hooks(cfg);
+    train::TrainHooks hooks = console_hooks(cfg);
+    hooks.on_start = [&](std::int64_t from) { say_start(cfg, o.resume, from, true); };
     const auto outcome = train::resume(o.resume, hooks);
     if (outcome.already_finished) {
       std::cerr << "cdacn train: " << o.resume << " already finished (model.pt exists)\n";
@@ -203,11 +219,7 @@ int run_train(const TrainOptions& o) {
                                     std::to_string(cfg.run.seed) + "-" + timestamp();
   train::TrainHooks hooks = console_hooks(cfg);
   // After the output directory is claimed: an error comes before anything is printed.
-  hooks.on_start = [&] {
-    std::cerr << "cdacn train: " << cfg.variant().to_string() << " on " << cfg.run.env << " ("
-              << train::to_string(cfg.run.observation) << "), " << cfg.run.iterations
-              << " iterations, output " << out << "\n";
-  };
+  hooks.on_start = [&](std::int64_t from) { say_start(cfg, out, from, false); };
   return report(train::train(cfg, out, hooks), out);
 }
 

@@ -377,7 +377,7 @@ TrainOutcome train(const TrainConfig& config, const std::string& out_dir, const 
   config.validate();
   auto demos = demonstrations_of(config);
   const RunLock lock = claim_output_dir(out_dir);
-  if (hooks.on_start) hooks.on_start();
+  if (hooks.on_start) hooks.on_start(0);
   configure_compute(config);
   torch::manual_seed(static_cast<std::uint64_t>(config.run.seed));
   write_file_atomically(fs::path(out_dir) / "config.toml", config.to_toml());
@@ -386,13 +386,16 @@ TrainOutcome train(const TrainConfig& config, const std::string& out_dir, const 
 }
 
 namespace {
+Progress read_progress(const fs::path& checkpoint) {
+  const fs::path file = checkpoint / "progress.json";
+  return progress_from_json(read_file(file), file.string());
+}
+
 // The backend a run.learner = auto run trained with, from its checkpoint (nullopt for an
 // explicit run.learner, or a checkpoint from before it was recorded: auto as before).
-std::optional<agent::Implementation> recorded_learner(const fs::path& checkpoint,
+std::optional<agent::Implementation> recorded_learner(const Progress& p,
                                                       const TrainConfig& config) {
   if (config.learner_config().implementation != agent::Implementation::Auto) return std::nullopt;
-  const fs::path file = checkpoint / "progress.json";
-  const Progress p = progress_from_json(read_file(file), file.string());
   if (p.learner.empty()) return std::nullopt;
   return agent::implementation_names().parse(p.learner);
 }
@@ -409,9 +412,10 @@ TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks) {
   if (fs::exists(fs::path(run_dir) / "model.pt")) return {true, config.run.iterations, true};
   // A corrupt checkpoint is an error before anything is touched.
   const auto checkpoint = find_checkpoint(run_dir);
-  const auto learner = checkpoint ? recorded_learner(*checkpoint, config) : std::nullopt;
+  const auto progress = checkpoint ? std::optional(read_progress(*checkpoint)) : std::nullopt;
+  const auto learner = progress ? recorded_learner(*progress, config) : std::nullopt;
   auto demos = demonstrations_of(config);
-  if (hooks.on_start) hooks.on_start();
+  if (hooks.on_start) hooks.on_start(progress ? progress->loop.iteration : 0);
   configure_compute(config);
   torch::manual_seed(static_cast<std::uint64_t>(config.run.seed));
   Run run(config, run_dir, hooks, std::move(demos), learner);

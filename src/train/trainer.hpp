@@ -21,8 +21,10 @@
 namespace cdacn::train {
 
 struct TrainHooks {
-  // Called once the run directory is claimed and every input checked, before any training.
-  std::function<void()> on_start;
+  // Called once the run directory is claimed and every input checked, before any training,
+  // with the iteration it starts from: 0 for a new run (or a resumed one with no checkpoint),
+  // the checkpoint's for a resume (its stopped evaluation, if any, runs first).
+  std::function<void(std::int64_t from_iteration)> on_start;
   std::function<void(const MetricsRow&)> on_eval;
   // Called every few hundred iterations with (iteration, seconds since start).
   std::function<void(std::int64_t, double, double epsilon, const MetricsRow* last)> on_progress;

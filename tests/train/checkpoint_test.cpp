@@ -507,10 +507,13 @@ void wait_for(const fs::path& p) {
   ASSERT_TRUE(fs::exists(p)) << p;
 }
 
-int run_cli(const std::string& args) {
-  const int rc = std::system((std::string(CDACN_BINARY) + " " + args + " >/dev/null 2>&1").c_str());
+int run_cli(const std::string& args, const std::string& log = "/dev/null") {
+  const int rc =
+      std::system((std::string(CDACN_BINARY) + " " + args + " >" + log + " 2>&1").c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
+
+std::string first_line(const std::string& text) { return text.substr(0, text.find('\n')); }
 
 TEST(ResumeCli, KilledOrTerminatedRunsResumeToTheSameResult) {
   const cdacn::testing::TempDir tmp("cdacn-ckpt");
@@ -523,8 +526,17 @@ TEST(ResumeCli, KilledOrTerminatedRunsResumeToTheSameResult) {
   int st = 0;
   waitpid(killed, &st, 0);
   ASSERT_TRUE(WIFSIGNALED(st)) << "the run finished before it could be killed";
-  EXPECT_EQ(run_cli("train --resume " + root + "/killed"), 0);
+  const auto killed_at =
+      nlohmann::json::parse(read(root + "/killed/checkpoint/progress.json"))["iteration"]
+          .get<std::int64_t>();
+  EXPECT_EQ(run_cli("train --resume " + root + "/killed", root + "/resumed.log"), 0);
   expect_same_results(root + "/straight", root + "/killed");
+  // Its log's first line says where it picked up.
+  EXPECT_EQ(
+      first_line(read(root + "/resumed.log")),
+      "cdacn train: resuming C-DACN-G on pendulum (state), from its checkpoint at iteration " +
+          std::to_string(killed_at) + " of 2500, output " + root + "/killed")
+      << read(root + "/resumed.log");
 
   // SIGTERM at a known moment: the run waits after iteration 1,234 (CDACN_PAUSE_AT) until the
   // signal arrives, so it cannot finish first.
@@ -703,7 +715,10 @@ TEST_P(StopInEvaluation, ResumesToTheStraightRunsLogs) {
   h.on_iteration = [&](std::int64_t done, agent::Learner&, const agent::TrainBatch*) {
     if (done == at) signalled = true;  // the signal lands just before this evaluation
   };
-  h.on_start = [&] { signalled = at == 0; };
+  h.on_start = [&](std::int64_t from) {
+    EXPECT_EQ(from, 0);
+    signalled = at == 0;
+  };
   h.interrupt_requested = [&] {
     ++asked;
     return signalled;
@@ -722,7 +737,12 @@ TEST_P(StopInEvaluation, ResumesToTheStraightRunsLogs) {
     EXPECT_NE(progress.find("\"iteration\":" + std::to_string(at)), std::string::npos);
   }
   EXPECT_GT(asked, 0);
-  ASSERT_TRUE(resume(run).finished);
+  // The resume says where it starts: the stopped evaluation's iteration (0: from the start).
+  std::optional<std::int64_t> from;
+  TrainHooks resumed;
+  resumed.on_start = [&](std::int64_t i) { from = i; };
+  ASSERT_TRUE(resume(run, resumed).finished);
+  EXPECT_EQ(from, at);
   expect_same_results(tmp.path() / "straight", run);
   EXPECT_TRUE(fs::exists(fs::path(run) / "model.pt"));
 }
@@ -751,6 +771,20 @@ TEST(ResumeCli, SigtermDuringAnEndlessEvaluationIsAnsweredAtOnce) {
   EXPECT_NE(read(tmp.path() / "log").find("stopped during the untrained policy's evaluation"),
             std::string::npos)
       << read(tmp.path() / "log");
+
+  // Resumed, it has no checkpoint and says it starts from the beginning (and is stopped again).
+  const fs::path again = tmp.path() / "again.log";
+  const pid_t q = spawn("--resume " + run, again.string());
+  const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (read(again).find('\n') == std::string::npos && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  kill(q, SIGTERM);
+  waitpid(q, &st, 0);
+  EXPECT_EQ(first_line(read(again)),
+            "cdacn train: resuming C-DACN-G on pendulum (state), no checkpoint: from the start, "
+            "15000 iterations, output " +
+                run);
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 128 + SIGTERM) << read(again);
 }
 
 // ---- One writer per run (core/run_lock.hpp) ----
