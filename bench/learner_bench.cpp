@@ -1,13 +1,14 @@
 // Learner micro-benchmarks (docs/benchmarks.md), on the same synthetic iteration as
 // `cdacn bench` (src/bench/bench.cpp): act at batch 1, sample 32 from a filled replay memory,
 // one critic + actor update, the target copy every C.
-//   LearnerIteration/<observation>/<variant>/threads:<n>
+//   LearnerIteration/<observation>/<variant>/threads:<n>; Act/...; BetterSampleShare/batch:<n>
 // items_per_second is learner iterations per second of wall time (UseRealTime: with two
 // intra-op threads CPU time would count both cores).
 #include <benchmark/benchmark.h>
 
 #include <torch/torch.h>
 
+#include "agent/actor_rules.hpp"
 #include "bench/bench.hpp"
 #include "env/registry.hpp"
 #include "train/trainer.hpp"
@@ -47,6 +48,23 @@ void BM_Act(benchmark::State& state, const std::string& observation, const std::
   for (int i = 0; i < 10; ++i) act();
   for (auto _ : state) benchmark::DoNotOptimize(act());
 }
+
+// metrics.csv's better_sample_fraction: what one actor update pays for it (the share of the
+// minibatch where Q(s, a) > Q(s, pi(s)), from tensors the update has already computed), to
+// set against a whole iteration (LearnerIteration above).
+//   BetterSampleShare/batch:<n>
+void BM_BetterSampleShare(benchmark::State& state) {
+  torch::manual_seed(0);
+  const auto q_a = torch::randn({state.range(0), 1});
+  const auto q_pi = torch::randn({state.range(0), 1});
+  for (auto _ : state) benchmark::DoNotOptimize(cdacn::agent::better_sample_share(q_a, q_pi));
+}
+BENCHMARK(BM_BetterSampleShare)
+    ->Name("BetterSampleShare")
+    ->ArgName("batch")
+    ->Arg(32)
+    ->Arg(64)
+    ->Unit(benchmark::kMicrosecond);
 
 const bool registered = [] {
   for (const char* obs : {"pixels", "state"})

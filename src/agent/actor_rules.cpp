@@ -37,6 +37,18 @@ double better_sample_share(const torch::Tensor& q_a, const torch::Tensor& q_pi) 
   if (!q_pi.defined()) return std::numeric_limits<double>::quiet_NaN();
   if (q_a.sizes() != q_pi.sizes())
     throw Error("better_sample_share: Q(s, a) and Q(s, pi) differ in shape");
+  // The learners' case (float32 on the CPU) as one loop: four tensor ops on 32 values cost
+  // ~6 us, ~2% of a fused state iteration (docs/benchmarks.md). k / n either way, bit for bit.
+  if (q_a.is_cpu() && q_pi.is_cpu() && q_a.scalar_type() == torch::kFloat32 &&
+      q_pi.scalar_type() == torch::kFloat32 && q_a.is_contiguous() && q_pi.is_contiguous() &&
+      q_a.numel() > 0) {
+    const float* a = q_a.data_ptr<float>();
+    const float* p = q_pi.data_ptr<float>();
+    const std::int64_t n = q_a.numel();
+    std::int64_t better = 0;
+    for (std::int64_t i = 0; i < n; ++i) better += a[i] > p[i] ? 1 : 0;
+    return static_cast<double>(better) / static_cast<double>(n);
+  }
   return (q_a > q_pi).to(torch::kFloat64).mean().item<double>();
 }
 

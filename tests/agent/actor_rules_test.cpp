@@ -91,6 +91,26 @@ TEST(ActorRules, BetterSampleShareCountsStrictlyBetterRows) {
   EXPECT_THROW(better_sample_share(b.q_a, T({1, 1}, 2, 1)), Error);
 }
 
+// The float32 loop and the tensor path (other dtypes, strided views) give the same share,
+// to the bit, on a batch with ties and NaNs (a NaN is never better, nor beaten).
+TEST(ActorRules, BetterSampleShareIsTheSameOnEveryPath) {
+  torch::manual_seed(3);
+  auto q_a = torch::randint(0, 4, {64, 1}).to(torch::kFloat32);
+  auto q_pi = torch::randint(0, 4, {64, 1}).to(torch::kFloat32);
+  q_a[5][0] = NAN;
+  q_pi[9][0] = NAN;
+  const double want = (q_a > q_pi).to(torch::kFloat64).mean().item<double>();
+  EXPECT_GT(want, 0.0);
+  EXPECT_LT(want, 1.0);
+  EXPECT_EQ(better_sample_share(q_a, q_pi), want);
+  EXPECT_EQ(better_sample_share(q_a.to(torch::kFloat64), q_pi.to(torch::kFloat64)), want);
+  const auto wide_a = torch::stack({q_a, q_a}, 1).select(1, 0);  // a strided [64, 1] view
+  ASSERT_FALSE(wide_a.is_contiguous());
+  EXPECT_EQ(better_sample_share(wide_a, q_pi), want);
+  // Three of four rows by hand: 2 > 1, 1 = 1 (not better), 5 > 0, 0 > -1.
+  EXPECT_EQ(better_sample_share(T({2, 1, 5, 0}, 4, 1), T({1, 1, 0, -1}, 4, 1)), 0.75);
+}
+
 TEST(ActorRules, DispatchAndNames) {
   Batch b;
   RuleInputs in{b.q_a, b.q_pi, b.dq_da, b.delta_c, b.a, b.pi};
