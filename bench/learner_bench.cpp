@@ -1,7 +1,7 @@
 // Learner micro-benchmarks (docs/benchmarks.md), on the same synthetic iteration as
 // `cdacn bench` (src/bench/bench.cpp): act at batch 1, sample 32 from a filled replay memory,
 // one critic + actor update, the target copy every C.
-//   LearnerIteration/<observation>/<variant>/threads:<n>; Act/...; BetterSampleShare/batch:<n>
+//   LearnerIteration/<observation>/<variant>/threads:<n>; Act/...; BetterSampleShare/...
 // items_per_second is learner iterations per second of wall time (UseRealTime: with two
 // intra-op threads CPU time would count both cores).
 #include <benchmark/benchmark.h>
@@ -52,21 +52,26 @@ void BM_Act(benchmark::State& state, const std::string& observation, const std::
 // metrics.csv's better_sample_fraction: what one actor update pays for it (the share of the
 // minibatch where Q(s, a) > Q(s, pi(s)), from tensors the update has already computed), to
 // set against a whole iteration (LearnerIteration above).
-//   BetterSampleShare/batch:<n>
-void BM_BetterSampleShare(benchmark::State& state) {
+//   BetterSampleShare/<loop|tensor-ops>/batch:<n>: the function (a loop over float32) against
+//   the four tensor ops it replaced, (q_a > q_pi).to(float64).mean().item()
+void BM_BetterSampleShare(benchmark::State& state, bool tensor_ops) {
   torch::manual_seed(0);
   const auto q_a = torch::randn({state.range(0), 1});
   const auto q_pi = torch::randn({state.range(0), 1});
-  for (auto _ : state) benchmark::DoNotOptimize(cdacn::agent::better_sample_share(q_a, q_pi));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(tensor_ops ? (q_a > q_pi).to(torch::kFloat64).mean().item<double>()
+                                        : cdacn::agent::better_sample_share(q_a, q_pi));
 }
-BENCHMARK(BM_BetterSampleShare)
-    ->Name("BetterSampleShare")
-    ->ArgName("batch")
-    ->Arg(32)
-    ->Arg(64)
-    ->Unit(benchmark::kMicrosecond);
 
 const bool registered = [] {
+  for (bool tensor_ops : {false, true})
+    benchmark::RegisterBenchmark(
+        (std::string("BetterSampleShare/") + (tensor_ops ? "tensor-ops" : "loop")).c_str(),
+        BM_BetterSampleShare, tensor_ops)
+        ->ArgName("batch")
+        ->Arg(32)
+        ->Arg(64)
+        ->Unit(benchmark::kMicrosecond);
   for (const char* obs : {"pixels", "state"})
     for (const char* variant : {"C-DACN-G", "DACN-G"})
       for (bool all : {false, true})
