@@ -66,10 +66,12 @@ target_include_directories(cdacn_engine PRIVATE ${DNNL_INCLUDE_DIR})
 # without these flags) decides at run time whether they may run (src/nn/dense.hpp).
 set_source_files_properties(src/nn/dense_avx512.cpp PROPERTIES
   COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-mavx512bw;-mfma;-Wno-maybe-uninitialized")
-# The loops beside oneDNN's primitives: vectorised (sqrt needs no errno) and split by OpenMP
-# (only these files: elsewhere -fopenmp would change what LibTorch's headers compile).
+# The loops beside oneDNN's primitives: vectorised (sqrt needs no errno; with trapping maths
+# GCC keeps leaky ReLU's z * slope behind a branch, since doing it for every lane could raise a
+# flag the branch would not; no flag is read, and no value changes) and split by OpenMP (only
+# these files: elsewhere -fopenmp would change what LibTorch's headers compile).
 set_source_files_properties(src/nn/dense_onednn.cpp src/nn/conv_stack.cpp PROPERTIES
-  COMPILE_OPTIONS "-O3;-fno-math-errno;-fopenmp")
+  COMPILE_OPTIONS "-O3;-fno-math-errno;-fno-trapping-math;-fopenmp")
 
 file(GLOB CDACN_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(cdacn ${CDACN_CLI_SOURCES})

@@ -82,24 +82,28 @@ void backward_input_columns(const float* dy, std::int64_t rows, std::int64_t out
   multiply({rows, out, count, {out, 1}, {in, 1}, false}, dy, w + first, nullptr, dx);
 }
 
-constexpr std::int64_t kParallelFrom = 1 << 15;  // shorter loops stay on one thread
+// Shorter loops stay on one thread. The `parallel :` modifier matters: a bare if clause on a
+// combined `parallel for simd` applies to its simd part too (OpenMP 5.0), and a false one runs
+// the scalar loop, so every loop below 32k elements (all of a state network's) went scalar,
+// with a branch per element (docs/benchmarks.md, "The elementwise loops, vectorised").
+constexpr std::int64_t kParallelFrom = 1 << 15;
 
 // Multiplying by 1 is exact, so d * (z > 0 ? 1 : slope) is the select, without a branch.
 void leaky_relu(const float* __restrict z, std::int64_t n, float slope, float* __restrict h) {
-#pragma omp parallel for simd if (n >= kParallelFrom)
+#pragma omp parallel for simd if (parallel : n >= kParallelFrom)
   for (std::int64_t i = 0; i < n; ++i) h[i] = z[i] * (z[i] > 0 ? 1.0f : slope);
 }
 
 void leaky_relu_backward(const float* __restrict z, std::int64_t n, float slope,
                          float* __restrict d) {
-#pragma omp parallel for simd if (n >= kParallelFrom)
+#pragma omp parallel for simd if (parallel : n >= kParallelFrom)
   for (std::int64_t i = 0; i < n; ++i) d[i] *= z[i] > 0 ? 1.0f : slope;
 }
 
 template <bool kDecay>
 void adam_loop(float* __restrict p, const float* __restrict g, float* __restrict m,
                float* __restrict v, std::int64_t n, const AdamStep s) {
-#pragma omp parallel for simd if (n >= kParallelFrom)
+#pragma omp parallel for simd if (parallel : n >= kParallelFrom)
   for (std::int64_t i = 0; i < n; ++i) {
     const float grad = kDecay ? g[i] + s.weight_decay * p[i] : g[i];
     m[i] = s.beta1 * m[i] + s.one_minus_beta1 * grad;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <thread>
 #include <vector>
@@ -101,6 +102,51 @@ TEST_P(Dense, LongArraysSplitAcrossThreadsGiveTheSameValues) {
   for (std::int64_t i = 0; i < n; i += 997) {
     k.leaky_relu(z.data() + i, 1, 0.01f, one.data());
     ASSERT_EQ(h[i], one[0]) << i;
+  }
+}
+
+// The loops run in vector lanes with a scalar remainder: at every length up to 3 vectors of
+// 16, each value is the one the formula gives (leaky ReLU: z * (z > 0 ? 1 : slope) is exact,
+// so to the bit, sign of zero and NaN included) and the one a call for that element alone gives
+// (Adam's lanes against its remainder loop).
+TEST_P(Dense, EveryLaneAndTheRemainderGiveTheSameValues) {
+  const auto& k = this->k();
+  const float slope = 0.01f;
+  const auto same_bits = [](float a, float b) {
+    return std::memcmp(&a, &b, sizeof a) == 0 || (std::isnan(a) && std::isnan(b));
+  };
+  for (std::int64_t n = 1; n <= 48; ++n) {
+    std::vector<float> z(n);
+    for (std::int64_t i = 0; i < n; ++i) z[i] = std::sin(1.7f * static_cast<float>(i + n));
+    z[n / 2] = -0.0f;
+    if (n > 3) z[1] = std::nanf("");
+    if (n > 5) z[n - 2] = -INFINITY;
+    std::vector<float> h(n), d(n, 3.0f);
+    k.leaky_relu(z.data(), n, slope, h.data());
+    k.leaky_relu_backward(z.data(), n, slope, d.data());
+    for (std::int64_t i = 0; i < n; ++i) {
+      ASSERT_TRUE(same_bits(h[i], z[i] * (z[i] > 0 ? 1.0f : slope))) << n << " " << i;
+      ASSERT_TRUE(same_bits(d[i], 3.0f * (z[i] > 0 ? 1.0f : slope))) << n << " " << i;
+    }
+    ASSERT_TRUE(std::signbit(h[n / 2])) << n;  // -0 * slope
+    std::vector<float> p(n), g(n), m(n), v(n);
+    for (std::int64_t i = 0; i < n; ++i) {
+      p[i] = std::cos(0.3f * static_cast<float>(i));
+      g[i] = z[i] == z[i] && std::isfinite(z[i]) ? z[i] : 0.5f;
+      m[i] = 0.01f * static_cast<float>(i);
+      v[i] = 0.001f * static_cast<float>(i);
+    }
+    for (float decay : {0.0f, 0.5f}) {
+      nn::dense::AdamStep s{0.9f, 0.999f, 0.1f, 0.001f, 1e-8f, decay, 0.03f, std::sqrt(0.002f)};
+      std::vector<float> pa = p, ma = m, va = v;
+      k.adam(pa.data(), g.data(), ma.data(), va.data(), n, s);
+      for (std::int64_t i = 0; i < n; ++i) {
+        float p1 = p[i], m1 = m[i], v1 = v[i];
+        k.adam(&p1, &g[i], &m1, &v1, 1, s);
+        ASSERT_TRUE(same_bits(pa[i], p1) && same_bits(ma[i], m1) && same_bits(va[i], v1))
+            << "n " << n << " i " << i << " decay " << decay;
+      }
+    }
   }
 }
 
