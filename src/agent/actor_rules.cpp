@@ -38,7 +38,8 @@ double better_sample_share(const torch::Tensor& q_a, const torch::Tensor& q_pi) 
   if (q_a.sizes() != q_pi.sizes())
     throw Error("better_sample_share: Q(s, a) and Q(s, pi) differ in shape");
   // The learners' case (float32 on the CPU) as one loop: four tensor ops on 32 values cost
-  // ~6 us, ~2% of a fused state iteration (docs/benchmarks.md). k / n either way, bit for bit.
+  // ~7 us, ~1% of a fused state iteration on AVX2 (docs/benchmarks.md). k / n either way, bit
+  // for bit.
   if (q_a.is_cpu() && q_pi.is_cpu() && q_a.scalar_type() == torch::kFloat32 &&
       q_pi.scalar_type() == torch::kFloat32 && q_a.is_contiguous() && q_pi.is_contiguous() &&
       q_a.numel() > 0) {
