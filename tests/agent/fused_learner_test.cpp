@@ -132,7 +132,7 @@ TEST_P(Dense, EveryLaneAndTheRemainderGiveTheSameValues) {
     std::vector<float> p(n), g(n), m(n), v(n);
     for (std::int64_t i = 0; i < n; ++i) {
       p[i] = std::cos(0.3f * static_cast<float>(i));
-      g[i] = z[i] == z[i] && std::isfinite(z[i]) ? z[i] : 0.5f;
+      g[i] = std::isfinite(z[i]) ? z[i] : 0.5f;
       m[i] = 0.01f * static_cast<float>(i);
       v[i] = 0.001f * static_cast<float>(i);
     }
