@@ -60,6 +60,12 @@ std::string read_file(const fs::path& path) {
   return text.str();
 }
 
+// A resumed run's checkpoint, found and its progress.json parsed once, by resume().
+struct FoundCheckpoint {
+  fs::path dir;
+  Progress progress;
+};
+
 // One run of Algorithm 2 (thesis section VII) with the evaluation protocol around it. The loop
 // itself is algorithm2(); everything it carries from one iteration to the next is in s_ and
 // the members, so a checkpoint holds it and a resumed run continues exactly where it stopped.
@@ -101,9 +107,10 @@ class Run {
                           agent::to_string(learner_->implementation()) + "\n");
   }
 
-  TrainOutcome run(bool resume) {
+  // `from`: the checkpoint to continue from; none for a new run (or a resume before the first).
+  TrainOutcome run(const std::optional<FoundCheckpoint>& from) {
     const TrainOutcome outcome =
-        cfg_.pixels() ? algorithm2<std::uint8_t>(resume) : algorithm2<float>(resume);
+        cfg_.pixels() ? algorithm2<std::uint8_t>(from) : algorithm2<float>(from);
     if (!outcome.finished) return outcome;
     // The checksum first: a model.pt present always has its sidecar (core/hash.hpp).
     std::ostringstream model;
@@ -119,9 +126,8 @@ class Run {
  private:
   // Algorithm 2, one iteration per environment step, with the thesis's step numbers.
   template <class T>
-  TrainOutcome algorithm2(bool resume) {
+  TrainOutcome algorithm2(const std::optional<FoundCheckpoint>& checkpoint) {
     Experience<T> memory(cfg_, obs_, action_dim_, demos_ ? &*demos_ : nullptr);
-    const auto checkpoint = resume ? find_checkpoint(out_) : std::nullopt;
     if (checkpoint)
       restore(memory, *checkpoint);
     else
@@ -284,9 +290,10 @@ class Run {
   // Restores everything save_checkpoint() wrote; Error (and nothing changed on disk) if the
   // checkpoint does not belong to this run's configuration or cannot be read.
   template <class T>
-  void restore(Experience<T>& memory, const fs::path& dir) {
+  void restore(Experience<T>& memory, const FoundCheckpoint& checkpoint) {
+    const fs::path& dir = checkpoint.dir;
     const fs::path progress_file = dir / "progress.json";
-    const Progress p = progress_from_json(read_file(progress_file), progress_file.string());
+    const Progress& p = checkpoint.progress;
     check_progress(
         p, {cfg_.run.iterations, cfg_.run.eval_every, action_dim_, env_->spec().max_episode_steps},
         progress_file.string());
@@ -382,13 +389,16 @@ TrainOutcome train(const TrainConfig& config, const std::string& out_dir, const 
   torch::manual_seed(static_cast<std::uint64_t>(config.run.seed));
   write_file_atomically(fs::path(out_dir) / "config.toml", config.to_toml());
   Run run(config, out_dir, hooks, std::move(demos));
-  return run.run(false);
+  return run.run(std::nullopt);
 }
 
 namespace {
-Progress read_progress(const fs::path& checkpoint) {
-  const fs::path file = checkpoint / "progress.json";
-  return progress_from_json(read_file(file), file.string());
+// RUN's checkpoint with its progress.json parsed (Error if it cannot be), or none.
+std::optional<FoundCheckpoint> read_checkpoint(const fs::path& run_dir) {
+  const auto dir = find_checkpoint(run_dir);
+  if (!dir) return std::nullopt;
+  const fs::path file = *dir / "progress.json";
+  return FoundCheckpoint{*dir, progress_from_json(read_file(file), file.string())};
 }
 
 // The backend a run.learner = auto run trained with, from its checkpoint (nullopt for an
@@ -411,15 +421,14 @@ TrainOutcome resume(const std::string& run_dir, const TrainHooks& hooks) {
   config.validate();
   if (fs::exists(fs::path(run_dir) / "model.pt")) return {true, config.run.iterations, true};
   // A corrupt checkpoint is an error before anything is touched.
-  const auto checkpoint = find_checkpoint(run_dir);
-  const auto progress = checkpoint ? std::optional(read_progress(*checkpoint)) : std::nullopt;
-  const auto learner = progress ? recorded_learner(*progress, config) : std::nullopt;
+  const auto checkpoint = read_checkpoint(run_dir);
+  const auto learner = checkpoint ? recorded_learner(checkpoint->progress, config) : std::nullopt;
   auto demos = demonstrations_of(config);
-  if (hooks.on_start) hooks.on_start(progress ? progress->loop.iteration : 0);
+  if (hooks.on_start) hooks.on_start(checkpoint ? checkpoint->progress.loop.iteration : 0);
   configure_compute(config);
   torch::manual_seed(static_cast<std::uint64_t>(config.run.seed));
   Run run(config, run_dir, hooks, std::move(demos), learner);
-  return run.run(true);
+  return run.run(checkpoint);
 }
 
 }  // namespace cdacn::train
