@@ -1,7 +1,8 @@
 // Learner micro-benchmarks (docs/benchmarks.md), on the same synthetic iteration as
 // `cdacn bench` (src/bench/bench.cpp): act at batch 1, sample 32 from a filled replay memory,
 // one critic + actor update, the target copy every C.
-//   LearnerIteration/<observation>/<variant>/threads:<n>; Act/...; BetterSampleShare/...
+//   LearnerIteration/<observation>/<variant>/threads:<n>; Act/...; BetterSampleShare/...;
+//   ActorDirection/...
 // items_per_second is learner iterations per second of wall time (UseRealTime: with two
 // intra-op threads CPU time would count both cores).
 #include <benchmark/benchmark.h>
@@ -63,7 +64,50 @@ void BM_BetterSampleShare(benchmark::State& state, bool tensor_ops) {
                                         : cdacn::agent::better_sample_share(q_a, q_pi));
 }
 
+//   ActorDirection/<rule>/<loops|tensor-ops>/batch:<n>: agent::actor_direction (eq. 2-5) on one
+//   action dimension, the learners' call once per actor update, against the equation's tensor
+//   ops (delta_sample, delta_td, delta_hybrid) it ran before; q_pi and dq_da are filled for
+//   every rule (a rule ignores what it does not read).
+void BM_ActorDirection(benchmark::State& state, cdacn::agent::ActorRule rule, bool tensor_ops) {
+  using cdacn::agent::ActorRule;
+  torch::manual_seed(0);
+  const std::int64_t rows = state.range(0);
+  cdacn::agent::RuleInputs in;
+  in.q_a = torch::randn({rows, 1});
+  in.q_pi = torch::randn({rows, 1});
+  in.delta_c = torch::randn({rows, 1});
+  in.a = torch::rand({rows, 1}) * 2 - 1;
+  in.pi = torch::rand({rows, 1}) * 2 - 1;
+  in.dq_da = torch::randn({rows, 1});
+  const cdacn::agent::RuleGuards g;
+  const auto by_ops = [&] {
+    switch (rule) {
+      case ActorRule::Sample:
+        return cdacn::agent::delta_sample(in.q_a, in.q_pi, in.a, in.pi, g.secant_min_step);
+      case ActorRule::TemporalDifference:
+        return cdacn::agent::delta_td(in.delta_c, in.a, in.pi, g.td_min_norm);
+      case ActorRule::Gradient: return cdacn::agent::delta_gradient(in.dq_da);
+      case ActorRule::Hybrid:
+        return cdacn::agent::delta_hybrid(in.q_a, in.q_pi, in.dq_da, in.a, in.pi,
+                                          g.secant_min_step);
+    }
+    return torch::Tensor();
+  };
+  for (auto _ : state)
+    benchmark::DoNotOptimize(tensor_ops ? by_ops() : cdacn::agent::actor_direction(rule, in, g));
+}
+
 const bool registered = [] {
+  using cdacn::agent::ActorRule;
+  for (const auto rule : {ActorRule::Sample, ActorRule::TemporalDifference, ActorRule::Hybrid})
+    for (bool tensor_ops : {false, true})
+      benchmark::RegisterBenchmark((std::string("ActorDirection/") + cdacn::agent::to_string(rule) +
+                                    (tensor_ops ? "/tensor-ops" : "/loops"))
+                                       .c_str(),
+                                   BM_ActorDirection, rule, tensor_ops)
+          ->ArgName("batch")
+          ->Arg(32)
+          ->Unit(benchmark::kMicrosecond);
   for (bool tensor_ops : {false, true})
     benchmark::RegisterBenchmark(
         (std::string("BetterSampleShare/") + (tensor_ops ? "tensor-ops" : "loop")).c_str(),

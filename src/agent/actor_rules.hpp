@@ -48,7 +48,12 @@ struct RuleGuards {
   double secant_min_step = 1e-2;
   double td_min_norm = 1e-6;
 };
+// The rule's deltaA, [B, N]: the function above for `rule`. For the learners' inputs (float32
+// CPU, contiguous, detached; TD with one action dimension) the same values by loops, bit for
+// bit, without the tensor ops' per-op cost.
 torch::Tensor actor_direction(ActorRule rule, const RuleInputs& in, const RuleGuards& guards);
+// Whether actor_direction takes the loops for these inputs (G never needs to: dq_da itself).
+bool direction_runs_as_loops(ActorRule rule, const RuleInputs& in);
 
 // What a rule reads besides Q(s, a), deltaC, a and pi. Both update backends fill RuleInputs by
 // these two functions alone, and the bench's FLOP count counts the critic's passes by them

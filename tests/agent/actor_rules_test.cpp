@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 #include "agent/actor_rules.hpp"
 #include "core/error.hpp"
@@ -109,6 +110,115 @@ TEST(ActorRules, BetterSampleShareIsTheSameOnEveryPath) {
   EXPECT_EQ(better_sample_share(wide_a, q_pi), want);
   // Three of four rows by hand: 2 > 1, 1 = 1 (not better), 5 > 0, 0 > -1.
   EXPECT_EQ(better_sample_share(T({2, 1, 5, 0}, 4, 1), T({1, 1, 0, -1}, 4, 1)), 0.75);
+}
+
+// Bit patterns equal, or both NaN (torch::equal fails on NaN, and -0 == +0 would pass).
+void expect_same_bits(const torch::Tensor& got, const torch::Tensor& want) {
+  ASSERT_EQ(got.sizes(), want.sizes());
+  const auto g = got.contiguous(), w = want.contiguous();
+  const float* x = g.data_ptr<float>();
+  const float* y = w.data_ptr<float>();
+  int differ = 0;
+  for (std::int64_t i = 0; i < g.numel(); ++i) {
+    if (std::isnan(x[i]) && std::isnan(y[i])) continue;
+    if (std::memcmp(&x[i], &y[i], sizeof(float)) != 0 && ++differ <= 5)
+      ADD_FAILURE() << "element " << i << ": " << x[i] << " (loops) vs " << y[i] << " (tensor ops)";
+  }
+  EXPECT_EQ(differ, 0);
+}
+
+// Rows drawn from ordinary values and the ones each rule's guards are about: d = a - pi of 0,
+// -0, around the secant's min_step and TD's min_norm, tiny and huge; equal, infinite and NaN
+// Q values; deltaC of both signs and zero.
+RuleInputs hard_inputs(std::int64_t rows, std::int64_t cols) {
+  const float step = 1e-2f, norm = 1e-6f;
+  const std::vector<float> d_values = {0.0f,
+                                       -0.0f,
+                                       step,
+                                       -step,
+                                       std::nextafter(step, 0.0f),
+                                       std::nextafter(step, 1.0f),
+                                       norm,
+                                       -norm,
+                                       std::nextafter(norm, 0.0f),
+                                       std::nextafter(norm, 1.0f),
+                                       1e-30f,
+                                       -1e-30f,
+                                       3e19f,
+                                       0.25f,
+                                       -1.5f,
+                                       NAN,
+                                       INFINITY};
+  const std::vector<float> q_values = {-INFINITY, -1.0f, -0.0f, 0.0f, 0.5f, 1.0f, INFINITY, NAN};
+  torch::manual_seed(11);
+  RuleInputs in;
+  in.q_a = torch::randn({rows, 1});
+  in.q_pi = torch::randn({rows, 1});
+  in.delta_c = torch::randn({rows, 1});
+  in.pi = torch::rand({rows, cols}) * 2 - 1;
+  in.a = torch::rand({rows, cols}) * 2 - 1;
+  in.dq_da = torch::randn({rows, cols});
+  const auto pick = [](const std::vector<float>& from, std::int64_t i) {
+    return from[static_cast<std::size_t>(i) % from.size()];
+  };
+  float* q_a = in.q_a.data_ptr<float>();
+  float* q_pi = in.q_pi.data_ptr<float>();
+  float* dc = in.delta_c.data_ptr<float>();
+  float* a = in.a.data_ptr<float>();
+  float* pi = in.pi.data_ptr<float>();
+  for (std::int64_t i = 0; i < rows; ++i) {
+    if (i % 3 == 0) q_a[i] = pick(q_values, i / 3);
+    if (i % 5 == 0) q_pi[i] = pick(q_values, i / 5 + 2);
+    if (i % 4 == 0) q_pi[i] = q_a[i];  // ties
+    if (i % 7 == 0) dc[i] = pick({0.0f, -0.0f, -1.0f, 1e-30f, INFINITY, NAN}, i / 7);
+    for (std::int64_t j = 0; j < cols; ++j)
+      if ((i + j) % 2 == 0) {  // d exactly one of the listed values (pi = 0 or -0)
+        pi[i * cols + j] = (i / 2) % 2 ? 0.0f : -0.0f;
+        a[i * cols + j] = pick(d_values, i / 2 + j);
+      }
+  }
+  return in;
+}
+
+// actor_direction's loops against the equations' tensor ops: the same bits on the learners'
+// inputs, and where they do not apply (a strided view, float64, TD with more than one action
+// dimension) the tensor ops themselves.
+TEST(ActorRules, DirectionLoopsGiveTheTensorOpsBitForBit) {
+  const RuleGuards g;
+  for (const std::int64_t cols : {1, 3}) {
+    SCOPED_TRACE("action dimensions " + std::to_string(cols));
+    const RuleInputs in = hard_inputs(2000, cols);
+    const auto sample = delta_sample(in.q_a, in.q_pi, in.a, in.pi, g.secant_min_step);
+    const auto hybrid = delta_hybrid(in.q_a, in.q_pi, in.dq_da, in.a, in.pi, g.secant_min_step);
+    const auto td = delta_td(in.delta_c, in.a, in.pi, g.td_min_norm);
+    EXPECT_TRUE(direction_runs_as_loops(ActorRule::Sample, in));
+    EXPECT_TRUE(direction_runs_as_loops(ActorRule::Hybrid, in));
+    EXPECT_EQ(direction_runs_as_loops(ActorRule::TemporalDifference, in), cols == 1);
+    EXPECT_FALSE(direction_runs_as_loops(ActorRule::Gradient, in));
+    // The inputs reach every branch: NaN, 0 and finite non-zero directions all occur.
+    EXPECT_TRUE(torch::isnan(sample).any().item<bool>());
+    EXPECT_TRUE((sample == 0).any().item<bool>());
+    EXPECT_TRUE((torch::isfinite(td) & (td != 0)).any().item<bool>());
+    expect_same_bits(actor_direction(ActorRule::Sample, in, g), sample);
+    expect_same_bits(actor_direction(ActorRule::Hybrid, in, g), hybrid);
+    expect_same_bits(actor_direction(ActorRule::TemporalDifference, in, g), td);
+    // Guards other than the defaults reach the loops too.
+    const RuleGuards wide{0.3, 0.1};
+    expect_same_bits(actor_direction(ActorRule::Sample, in, wide),
+                     delta_sample(in.q_a, in.q_pi, in.a, in.pi, 0.3));
+    if (cols == 1)
+      expect_same_bits(actor_direction(ActorRule::TemporalDifference, in, wide),
+                       delta_td(in.delta_c, in.a, in.pi, 0.1));
+    // Off the loops: the same values by the tensor ops.
+    RuleInputs strided = in;
+    strided.a = torch::stack({in.a, in.a}, 2).select(2, 0);
+    ASSERT_FALSE(strided.a.is_contiguous());
+    EXPECT_FALSE(direction_runs_as_loops(ActorRule::Sample, strided));
+    expect_same_bits(actor_direction(ActorRule::Sample, strided, g), sample);
+    RuleInputs wide_type = in;
+    wide_type.q_a = in.q_a.to(torch::kFloat64);
+    EXPECT_FALSE(direction_runs_as_loops(ActorRule::Hybrid, wide_type));
+  }
 }
 
 TEST(ActorRules, DispatchAndNames) {
