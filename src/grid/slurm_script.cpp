@@ -82,20 +82,15 @@ void require_slurm_path(const std::string& grid) {
 }
 
 namespace {
-// What task $SLURM_ARRAY_TASK_ID does with runs[i] (the array's lines before it set exe, script,
-// record and runs): trains or resumes it, passes the time limit's SIGUSR1 and a SIGTERM on as
-// SIGTERM, and at the limit submits itself again (docs/cluster.md).
+// What task $SLURM_ARRAY_TASK_ID does with runs[i] (the array's lines before it set the traps'
+// flags child, limit and stop, the traps, exe, script, record and runs): trains or resumes it,
+// passes the time limit's SIGUSR1 and a SIGTERM on as SIGTERM, and at the limit submits itself
+// again (docs/cluster.md).
 void write_task(std::ostream& s) {
   s << R"(dir=${runs[$SLURM_ARRAY_TASK_ID]}
 [ -f "$dir/model.pt" ] && exit 0
 if [ -f "$dir/config.toml" ]; then args=(train --resume "$dir"); )"
        R"SH(else args=(train --config "$dir.toml" --out "$dir"); fi
-child=
-limit=0
-stop=0
-# Before the run starts: a signal in the task's first moments is not lost.
-trap 'limit=1; stop=1; [ -z "$child" ] || kill -TERM $child 2>/dev/null' USR1
-trap 'stop=1; [ -z "$child" ] || kill -TERM $child 2>/dev/null' TERM
 "$exe" "${args[@]}" >> "$dir.log" 2>&1 &
 child=$!
 [ $stop = 0 ] || kill -TERM $child 2>/dev/null  # it came before $child was set
@@ -170,7 +165,15 @@ std::string slurm_batch_script(const std::vector<std::string>& dirs, const std::
   if (!o.account.empty()) s << "#SBATCH --account=" << o.account << "\n";
   if (!o.qos.empty()) s << "#SBATCH --qos=" << o.qos << "\n";
   for (const auto& a : o.sbatch_args) s << "#SBATCH " << a << "\n";
+  // The traps first, before any other command: a signal in the task's first moments (Slurm
+  // may send the limit's USR1 early, sbatch(1)) is recorded, not bash's default end. What is
+  // left unguarded is bash's own start-up, before it reads line one.
   s << "set -u\n"
+    << "child=\n"
+    << "limit=0\n"
+    << "stop=0\n"
+    << "trap 'limit=1; stop=1; [ -z \"$child\" ] || kill -TERM $child 2>/dev/null' USR1\n"
+    << "trap 'stop=1; [ -z \"$child\" ] || kill -TERM $child 2>/dev/null' TERM\n"
     << "exe=" << shell_quote(exe) << "\n"
     << "script=" << shell_quote(script) << "\n"
     << "record=" << shell_quote(output_dir + "/jobs") << "\n"

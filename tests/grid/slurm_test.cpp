@@ -9,6 +9,7 @@
 #include <chrono>
 #include <filesystem>
 #include <future>
+#include <sstream>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -115,6 +116,31 @@ TEST(SlurmScript, OneTaskPerRunWithTheRunsResourcesAndOptions) {
     EXPECT_NE(s.find(line), std::string::npos) << line;
   EXPECT_EQ(s.find("--partition", s.find("--qos")), std::string::npos);  // each once
   EXPECT_THROW(grid::slurm_batch_script({}, "/bin/cdacn", "/s", "/o", 1, 1, o), Error);
+}
+
+// The traps are the script's first commands (after `set -u` and the flags they set): a USR1 or
+// TERM before the run starts is recorded, never bash's default end of the job. Their
+// behaviour is tested on the real cluster below (ATimeLimitSignalBeforeTheFirstCheckpoint...,
+// the stop and cancel tests).
+TEST(SlurmScript, TheTrapsComeBeforeAnyOtherCommand) {
+  const std::string s = grid::slurm_batch_script({"/g/a/seed0"}, "/bin/cdacn", "/g/.slurm/a.sh",
+                                                 "/g/.slurm", 1, 100, grid::SlurmOptions{});
+  std::istringstream in(s);
+  std::vector<std::string> commands;
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty() && line[0] != '#') commands.push_back(line);
+  ASSERT_GE(commands.size(), 6u);
+  EXPECT_EQ(commands[0], "set -u");
+  EXPECT_EQ(commands[1], "child=");
+  EXPECT_EQ(commands[2], "limit=0");
+  EXPECT_EQ(commands[3], "stop=0");
+  EXPECT_EQ(commands[4].rfind("trap 'limit=1; stop=1;", 0), 0u) << commands[4];
+  EXPECT_EQ(commands[4].substr(commands[4].size() - 5), " USR1");
+  EXPECT_EQ(commands[5].rfind("trap 'stop=1;", 0), 0u) << commands[5];
+  EXPECT_EQ(commands[5].substr(commands[5].size() - 5), " TERM");
+  // Each once: the task's part does not set them again (which would forget an early signal).
+  EXPECT_EQ(s.find("stop=0", s.find("stop=0") + 1), std::string::npos);
+  EXPECT_EQ(s.find("trap '", s.find(" TERM\n") + 1), std::string::npos);
 }
 
 TEST(SlurmScript, AGridPathTheDirectivesCannotCarryIsRefused) {
