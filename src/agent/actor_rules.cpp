@@ -86,7 +86,7 @@ bool is_plain(const torch::Tensor& t, std::int64_t rows, std::int64_t cols) {
 // The learners' case as loops: float32 CPU tensors, contiguous, none needing gradients, q_a
 // (and q_pi, delta_c, as the rule reads them) [B, 1], a, pi and dq_da [B, N]; for TD only N = 1,
 // where ||a - pi|| is sqrt(d * d) as LibTorch's reduction computes it (for N > 1 its summation
-// order is its own). The tensor ops above cost ~16-18 us for S, TD and H on 32 values, ~3% of
+// order is its own). The tensor ops above cost 20-47 us for S, TD and H on 32 values, ~3% of
 // a fused state iteration on AVX2 (docs/benchmarks.md); the loops give the same values bit for
 // bit, each step the tensor op's float operation (tests/agent/actor_rules_test.cpp).
 bool direction_runs_as_loops(ActorRule rule, const RuleInputs& in) {
