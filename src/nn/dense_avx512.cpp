@@ -5,6 +5,10 @@
 #include "nn/dense.hpp"
 
 #define EIGEN_DONT_PARALLELIZE
+// Eigen's fast maths takes an AVX-512 packet's sqrt from rsqrt14 and one Newton step (1-2 bits
+// off): Adam's vector lanes then disagreed with its scalar remainder and with LibTorch's exact
+// sqrt. Off: every sqrt is the correctly rounded one.
+#define EIGEN_FAST_MATH 0
 #include <Eigen/Core>
 
 namespace cdacn::nn::dense {

@@ -152,6 +152,43 @@ TEST_P(Dense, EveryLaneAndTheRemainderGiveTheSameValues) {
 
 INSTANTIATE_TEST_SUITE_P(Kernels, Dense, ::testing::Values("avx512", "onednn"));
 
+// The elementwise kernels are one formula in both sets (only the products sum in different
+// orders): Adam as LibTorch computes it, each operation rounded (a correctly rounded sqrt, no
+// fused multiply-add), and leaky ReLU, bit for bit, at every length in and past the vector lanes.
+TEST(DenseKernels, ElementwiseKernelsGiveTheSameBitsInBothSets) {
+  if (!nn::dense::avx512_available()) GTEST_SKIP() << "this CPU has no AVX-512";
+  const auto& a = nn::dense::avx512();
+  const auto& b = nn::dense::onednn();
+  for (std::int64_t n : {1, 15, 16, 17, 33, 48, 1000, 100'000}) {
+    std::vector<float> p(n), g(n), m(n), v(n);
+    for (std::int64_t i = 0; i < n; ++i) {
+      const auto x = static_cast<float>(i);
+      p[i] = std::cos(0.3f * x);
+      g[i] = std::sin(1.7f * x + 0.2f) * std::exp(-0.001f * x);
+      m[i] = 0.01f * std::sin(x);
+      v[i] = 1e-6f * (1 + i % 97);
+    }
+    for (float decay : {0.0f, 0.01f}) {
+      nn::dense::AdamStep s{0.9f, 0.999f, 0.1f, 0.001f, 1e-8f, decay, 3e-4f, std::sqrt(0.002f)};
+      std::vector<float> pa = p, ma = m, va = v, pb = p, mb = m, vb = v;
+      a.adam(pa.data(), g.data(), ma.data(), va.data(), n, s);
+      b.adam(pb.data(), g.data(), mb.data(), vb.data(), n, s);
+      for (std::int64_t i = 0; i < n; ++i) {
+        ASSERT_EQ(std::memcmp(&pa[i], &pb[i], sizeof(float)), 0) << "p n " << n << " i " << i;
+        ASSERT_EQ(std::memcmp(&ma[i], &mb[i], sizeof(float)), 0) << "m n " << n << " i " << i;
+        ASSERT_EQ(std::memcmp(&va[i], &vb[i], sizeof(float)), 0) << "v n " << n << " i " << i;
+      }
+    }
+    std::vector<float> ha(n), hb(n), da(g), db(g);
+    a.leaky_relu(p.data(), n, 0.01f, ha.data());
+    b.leaky_relu(p.data(), n, 0.01f, hb.data());
+    a.leaky_relu_backward(p.data(), n, 0.01f, da.data());
+    b.leaky_relu_backward(p.data(), n, 0.01f, db.data());
+    ASSERT_EQ(std::memcmp(ha.data(), hb.data(), n * sizeof(float)), 0) << n;
+    ASSERT_EQ(std::memcmp(da.data(), db.data(), n * sizeof(float)), 0) << n;
+  }
+}
+
 // ---- against LibTorch's path ----
 
 struct Case {
