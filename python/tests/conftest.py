@@ -6,6 +6,27 @@ import sys
 
 sys.dont_write_bytecode = True  # nothing written into the source tree
 
+
+def _cpu_flags():
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next((set(line.split(":", 1)[1].split()) for line in f
+                         if line.startswith("flags")), set())
+    except OSError:
+        return set()
+
+
+# Gymnasium's reference physics calls numpy's float64 sin and cos. On a CPU with AVX-512 numpy
+# (1.22 on) takes them from its AVX512_SKX loops (SVML's, within 4 ulp; on this project's
+# AVX-512 machine 63% of values differ from libm's), so there Gymnasium's own trajectories
+# differ in their last bits from the same Gymnasium on other CPUs. cdacn's envs use libm's, as
+# numpy does everywhere else; the tests compare against numpy's libm path on every machine
+# (docs/env/pendulum.md). Read when numpy is first imported, so set here, before any test
+# module imports it; test_gymnasium.py checks that it took.
+if "numpy" not in sys.modules and {"avx512f", "avx512cd", "avx512bw", "avx512dq",
+                                   "avx512vl"} <= _cpu_flags():
+    os.environ.setdefault("NPY_DISABLE_CPU_FEATURES", "AVX512_SKX")
+
 import pytest
 
 # CDACN_HIDE_GYMNASIUM=1: gymnasium cannot be imported, as on a machine without it (Debian 12

@@ -4,6 +4,7 @@ envs (SyncVectorEnv, AsyncVectorEnv) against cdacn.vector in every autoreset mod
 cdacn/Pendulum-v1 against Gymnasium's own Pendulum-v1. The last test runs the portable tests
 again without gymnasium (Debian's /usr/bin/python3, gymnasium hidden)."""
 import dataclasses
+import math
 import os
 import pathlib
 import re
@@ -524,6 +525,11 @@ def test_pendulum_v1_equals_gymnasiums_step_for_step(dtype):
     every reward to round-off, actions outside [-2, 2] included (both clip). The reward's
     round-off: Gymnasium adds 0.1 * (thdot**2) and 0.001 * (u**2) where cdacn multiplies left to
     right (a few 1e-16), and squares a float32 torque in float32 (0.001 u^2 2**-24 at most)."""
+    # Gymnasium's sin and cos are numpy's: libm's, as cdacn's are (conftest.py turns numpy's
+    # AVX-512 loops off, whose sin differs from libm's in the last bits).
+    x = np.random.default_rng(0).uniform(-20, 20, 1000)
+    assert all(np.sin(x) == [math.sin(v) for v in x]), \
+        "numpy's sin is not libm's here (AVX-512 loops on? see conftest.py)"
     theirs = gymnasium.make("Pendulum-v1")
     ours = gymnasium.make("cdacn/Pendulum-v1")
     assert ours.action_space == theirs.action_space
