@@ -64,12 +64,11 @@ target_link_libraries(cdacn_engine PRIVATE Eigen3::Eigen ${DNNL_LIBRARY} ${OpenM
 target_include_directories(cdacn_engine PRIVATE ${DNNL_INCLUDE_DIR})
 # The fused state learner's Eigen kernels, for AVX-512; nn::dense::avx512_available() (compiled
 # without these flags) decides at run time whether they may run (src/nn/dense.hpp). No
-# contraction: with -mfma GCC would fuse the elementwise loops' a * b + c into FMAs in the vector
-# lanes and not in the scalar remainder (so Adam gave an element different bits by where it
-# sat), and not as dense_onednn.cpp's loops compute them; Eigen's products call their FMAs
-# explicitly and keep them.
+# contraction: with -mfma GCC would fuse the elementwise loops' a * b + c into FMAs, which
+# dense_onednn.cpp's loops do not (Eigen's products call their FMAs explicitly and keep them);
+# no errno from sqrt, so Adam's loop vectorises.
 set_source_files_properties(src/nn/dense_avx512.cpp PROPERTIES
-  COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-mavx512bw;-mfma;-ffp-contract=off;-Wno-maybe-uninitialized")
+  COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-mavx512bw;-mfma;-ffp-contract=off;-fno-math-errno;-Wno-maybe-uninitialized")
 # The loops beside oneDNN's primitives: vectorised (sqrt needs no errno; with trapping maths
 # GCC keeps leaky ReLU's z * slope behind a branch, since doing it for every lane could raise a
 # flag the branch would not; no flag is read, and no value changes) and split by OpenMP (only

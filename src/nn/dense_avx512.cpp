@@ -5,10 +5,6 @@
 #include "nn/dense.hpp"
 
 #define EIGEN_DONT_PARALLELIZE
-// Eigen's fast maths takes an AVX-512 packet's sqrt from rsqrt14 and one Newton step (1-2 bits
-// off): Adam's vector lanes then disagreed with its scalar remainder and with LibTorch's exact
-// sqrt. Off: every sqrt is the correctly rounded one.
-#define EIGEN_FAST_MATH 0
 #include <Eigen/Core>
 
 namespace cdacn::nn::dense {
@@ -57,18 +53,29 @@ void leaky_relu_backward(const float* z, std::int64_t n, float slope, float* d) 
   D = (ConstVector(z, n) > 0).select(D, D * slope);
 }
 
-void adam(float* p, const float* g, float* m, float* v, std::int64_t n, const AdamStep& s) {
-  Vector P(p, n), M(m, n), V(v, n);
-  const ConstVector G(g, n);
-  if (s.weight_decay != 0) {
-    const auto grad = G + s.weight_decay * P;
-    M = s.beta1 * M + s.one_minus_beta1 * grad;
-    V = s.beta2 * V + s.one_minus_beta2 * grad * grad;
-  } else {
-    M = s.beta1 * M + s.one_minus_beta1 * G;
-    V = s.beta2 * V + s.one_minus_beta2 * G * G;
+// A plain loop, not an Eigen expression: Eigen 3.4's fast maths (its default) takes a float
+// packet's sqrt from rsqrt14 and one Newton step (1-2 bits off LibTorch's correctly rounded
+// one, and its lanes then disagreed with its scalar remainder), and without fast maths it
+// computes float sqrt one element at a time (10x slower). GCC vectorises this loop with a
+// correctly rounded vsqrtps (-fno-math-errno, CMakeLists.txt): dense_onednn.cpp's expression,
+// each operation rounded (-ffp-contract=off: no fused multiply-add), so both sets give the same
+// bits (tests/agent/fused_learner_test.cpp).
+template <bool kDecay>
+void adam_loop(float* __restrict p, const float* __restrict g, float* __restrict m,
+               float* __restrict v, std::int64_t n, const AdamStep s) {
+  for (std::int64_t i = 0; i < n; ++i) {
+    const float grad = kDecay ? g[i] + s.weight_decay * p[i] : g[i];
+    m[i] = s.beta1 * m[i] + s.one_minus_beta1 * grad;
+    v[i] = s.beta2 * v[i] + s.one_minus_beta2 * grad * grad;
+    p[i] += (-s.step_size) * (m[i] / (__builtin_sqrtf(v[i]) / s.sqrt_bias_correction2 + s.eps));
   }
-  P += (-s.step_size) * (M / (V.sqrt() / s.sqrt_bias_correction2 + s.eps));
+}
+
+void adam(float* p, const float* g, float* m, float* v, std::int64_t n, const AdamStep& s) {
+  if (s.weight_decay != 0)
+    adam_loop<true>(p, g, m, v, n, s);
+  else
+    adam_loop<false>(p, g, m, v, n, s);
 }
 
 }  // namespace
