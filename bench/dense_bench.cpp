@@ -1,7 +1,8 @@
 // The fused learner's dense kernels alone (src/nn/dense.hpp; docs/benchmarks.md), each set this
-// CPU runs: DenseAdam/<set>/n:<n> is one Adam step of n parameters (the state C-DACN-G's actor
-// and critic together are ~1.2e5), DenseLeakyRelu/<set>/n:<n> one activation of n values.
-// Single-threaded (the sets' loops split only past 32k elements, and only oneDNN's).
+// CPU runs: DenseAdam/<set>/n:<n> is one Adam step of n parameters (a state C-DACN-G on acrobot
+// has ~6.8e4: torso 6 x 256, heads 256 x 128 x 1 and 257 x 128 x 1), DenseLeakyRelu/<set>/n:<n>
+// one activation of n values. The AVX-512 set is single-threaded; oneDNN's set splits its loops
+// over OpenMP's threads past 32k elements.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
