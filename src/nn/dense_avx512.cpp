@@ -2,6 +2,7 @@
 // avx512_available(). Only Eigen and raw pointers in here: no standard-library template is
 // instantiated with these flags, so the linker cannot hand such an instantiation to code that
 // runs on a CPU without AVX-512.
+#include "nn/adam_element.hpp"
 #include "nn/dense.hpp"
 
 #define EIGEN_DONT_PARALLELIZE
@@ -57,18 +58,13 @@ void leaky_relu_backward(const float* z, std::int64_t n, float slope, float* d) 
 // packet's sqrt from rsqrt14 and one Newton step (1-2 bits off LibTorch's correctly rounded
 // one, and its lanes then disagreed with its scalar remainder), and without fast maths it
 // computes float sqrt one element at a time (10x slower). GCC vectorises this loop with a
-// correctly rounded vsqrtps (-fno-math-errno, CMakeLists.txt): dense_onednn.cpp's expression,
-// each operation rounded (-ffp-contract=off: no fused multiply-add), so both sets give the same
-// bits (tests/agent/fused_learner_test.cpp).
+// correctly rounded vsqrtps (-fno-math-errno, CMakeLists.txt): adam_element.hpp's expression,
+// as in dense_onednn.cpp, each operation rounded (-ffp-contract=off: no fused multiply-add),
+// so both sets give the same bits (tests/agent/fused_learner_test.cpp).
 template <bool kDecay>
 void adam_loop(float* __restrict p, const float* __restrict g, float* __restrict m,
                float* __restrict v, std::int64_t n, const AdamStep s) {
-  for (std::int64_t i = 0; i < n; ++i) {
-    const float grad = kDecay ? g[i] + s.weight_decay * p[i] : g[i];
-    m[i] = s.beta1 * m[i] + s.one_minus_beta1 * grad;
-    v[i] = s.beta2 * v[i] + s.one_minus_beta2 * grad * grad;
-    p[i] += (-s.step_size) * (m[i] / (__builtin_sqrtf(v[i]) / s.sqrt_bias_correction2 + s.eps));
-  }
+  for (std::int64_t i = 0; i < n; ++i) adam_element<kDecay>(p[i], g[i], m[i], v[i], s);
 }
 
 void adam(float* p, const float* g, float* m, float* v, std::int64_t n, const AdamStep& s) {

@@ -7,6 +7,7 @@
 
 #include <dnnl.hpp>
 
+#include "nn/adam_element.hpp"
 #include "nn/dense.hpp"
 #include "nn/onednn.hpp"
 
@@ -104,16 +105,11 @@ template <bool kDecay>
 void adam_loop(float* __restrict p, const float* __restrict g, float* __restrict m,
                float* __restrict v, std::int64_t n, const AdamStep s) {
 #pragma omp parallel for simd if (parallel : n >= kParallelFrom)
-  for (std::int64_t i = 0; i < n; ++i) {
-    const float grad = kDecay ? g[i] + s.weight_decay * p[i] : g[i];
-    m[i] = s.beta1 * m[i] + s.one_minus_beta1 * grad;
-    v[i] = s.beta2 * v[i] + s.one_minus_beta2 * grad * grad;
-    p[i] += (-s.step_size) * (m[i] / (std::sqrt(v[i]) / s.sqrt_bias_correction2 + s.eps));
-  }
+  for (std::int64_t i = 0; i < n; ++i) adam_element<kDecay>(p[i], g[i], m[i], v[i], s);
 }
 
 void adam(float* p, const float* g, float* m, float* v, std::int64_t n, const AdamStep& s) {
-  // The expression of dense_avx512.cpp's, in its order (no fused multiply-add: this file is
+  // adam_element.hpp's expression, as dense_avx512.cpp's (no fused multiply-add: this file is
   // compiled for plain x86-64). The constants are passed by value, so they stay in registers.
   if (s.weight_decay != 0)
     adam_loop<true>(p, g, m, v, n, s);
