@@ -75,6 +75,10 @@ set_source_files_properties(src/nn/dense_avx512.cpp PROPERTIES
 # these files: elsewhere -fopenmp would change what LibTorch's headers compile).
 set_source_files_properties(src/nn/dense_onednn.cpp src/nn/conv_stack.cpp PROPERTIES
   COMPILE_OPTIONS "-O3;-fno-math-errno;-fno-trapping-math;-fopenmp")
+# Reaches every thread of OpenMP's pool with a parallel region (src/nn/openmp_signals.hpp); its
+# test makes a pool the same way (neither includes a LibTorch header).
+set_source_files_properties(src/nn/openmp_signals.cpp tests/nn/openmp_signals_test.cpp PROPERTIES
+  COMPILE_OPTIONS "-fopenmp")
 
 file(GLOB CDACN_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(cdacn ${CDACN_CLI_SOURCES})
@@ -101,7 +105,7 @@ if(CDACN_BUILD_TESTS)
       "(tests/<layer>/<name>_test.cpp), or it is not built")
   endif()
   # Tests of the learning system link LibTorch; the others only the core library.
-  set(CDACN_TORCH_TESTS slurm_test fused_learner_test conv_stack_test bounce_state_test actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
+  set(CDACN_TORCH_TESTS slurm_test fused_learner_test conv_stack_test openmp_signals_test bounce_state_test actor_rules_test algorithm_test baselines_test bench_test checkpoint_test grid_test learner_test
     teacher_training_test
     train_test config_strict_test update_backend_test presets_test)
   # Tests that run the real `cdacn` binary.
@@ -121,6 +125,9 @@ if(CDACN_BUILD_TESTS)
       CDACN_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
     if(name IN_LIST CDACN_CLI_TESTS)
       add_dependencies(${name} cdacn)  # runs the real binary
+    endif()
+    if(name STREQUAL "openmp_signals_test")
+      target_link_libraries(${name} PRIVATE ${OpenMP_CXX_LIBRARIES})  # its own parallel regions
     endif()
     if(name STREQUAL "slurm_test")
       # One cluster for all its tests: one at a time, so each sees the node's CPUs free.

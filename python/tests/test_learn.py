@@ -322,6 +322,49 @@ def test_training_holds_the_stop_signals_and_gives_them_back(tmp_path):
     assert seen[-1] == 0
 
 
+def test_training_blocks_the_stop_signals_in_threads_torch_made_before_it(tmp_path):
+    # A torch operation before cdacn.train makes OpenMP's pool (shared with cdacn's oneDNN)
+    # with SIGINT and SIGTERM unblocked in its threads; those threads then run the run's
+    # products, so a Ctrl-C could land inside oneDNN's gemm there. A fresh interpreter, so the
+    # pool is made here, by torch.
+    script = textwrap.dedent(f"""
+        import json, os, pathlib, sys, threading
+        sys.path.insert(0, {str(pathlib.Path(cdacn.__file__).parents[1])!r})
+        import torch
+        STOPS = {STOPS}
+        def masks():
+            out = {{}}
+            for task in pathlib.Path("/proc/self/task").iterdir():
+                for line in (task / "status").read_text().splitlines():
+                    if line.startswith("SigBlk:"):
+                        out[int(task.name)] = int(line.split()[1], 16) & STOPS
+            return out
+        main = threading.get_native_id()
+        alone = set(masks())
+        torch.set_num_threads(2)
+        a = torch.randn(512, 512)
+        (a @ a).sum()
+        pool = sorted(set(masks()) - alone)
+        made = {{t: m for t, m in masks().items() if t in pool}}
+        import cdacn
+        seen = []
+        cdacn.train("quick", {{**{TINY!r}, "run.threads": 2}}, out={str(tmp_path / "run")!r},
+                    callback=lambda row: seen.append(masks()))
+        print(json.dumps({{"pool": pool, "made": made, "during": seen[-1], "main": main}}))
+    """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert report["pool"], "torch made no thread: the case this test is for did not arise"
+    assert set(report["made"].values()) == {0}, report  # the pool as torch made it
+    during = {int(t): m for t, m in report["during"].items()}
+    for tid in report["pool"]:
+        if tid in during:  # a pool thread still alive while the run trains
+            assert during[tid] == STOPS, f"thread {tid} left them unblocked: {report}"
+    assert any(tid in during for tid in report["pool"]), report
+
+
 def test_a_policy_holds_the_stop_signals_during_its_forward_pass(tiny_run):
     # The GIL is released only inside the forward pass, so the sampler runs there: blocked, and
     # unblocked again once the call returns.

@@ -18,6 +18,7 @@
 #include "cli/failure.hpp"
 #include "core/error.hpp"
 #include "env/registry.hpp"
+#include "nn/openmp_signals.hpp"
 #include "python/convert.hpp"
 #include "train/metrics_columns.hpp"
 #include "train/presets.hpp"
@@ -40,14 +41,18 @@ py::dict row_dict(const train::MetricsRow& r) {
 // while the networks compute, and let through only where none does: at the training loop's
 // checks, around the Python callback, after a policy's forward pass. A signal delivered inside
 // oneDNN's JIT gemm corrupts the heap (its kernels point rsp into the heap: oneDNN issue 4845;
-// docs/training.md, "When a run crashes"); Python's handler sees it once let through.
+// docs/training.md, "When a run crashes"); Python's handler sees it once let through. With
+// `openmp_threads`, OpenMP's threads, which an earlier torch operation may have made with them
+// unblocked, get them blocked for good (nn/openmp_signals.hpp; a parallel region, about 2 us
+// with the pool awake): only this thread lets them through.
 class StopSignalsHeld {
  public:
-  StopSignalsHeld() {
+  explicit StopSignalsHeld(bool openmp_threads) {
     sigemptyset(&stops_);
     sigaddset(&stops_, SIGINT);
     sigaddset(&stops_, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &stops_, &before_);
+    if (openmp_threads) nn::block_in_openmp_threads(stops_);
   }
   ~StopSignalsHeld() { let_through(); }
   StopSignalsHeld(const StopSignalsHeld&) = delete;
@@ -74,7 +79,7 @@ py::dict run_training(const std::string& preset, const std::string& config,
   // A Python exception raised inside the run (the callback's, or KeyboardInterrupt): the run
   // stops at the next iteration with a checkpoint, then the exception goes on to the caller.
   std::optional<py::error_already_set> raised;
-  const StopSignalsHeld held;
+  const StopSignalsHeld held(/*openmp_threads=*/true);
   train::TrainHooks hooks;
   hooks.on_eval = [&](const train::MetricsRow& r) {
     if (callback.is_none() || raised) return;
@@ -121,6 +126,7 @@ class NativePolicy {
   }
   const train::TrainConfig& config() const { return run_.config; }
   bool pixels() const { return run_.config.pixels(); }
+  bool bf16() const { return run_.config.learner.precision == agent::Precision::BF16; }
   int frames() const { return static_cast<int>(run_.config.net.frames); }
 
   // obs: one observation (state (D,) or pixels (k, 84, 84) uint8) or a batch of them.
@@ -164,7 +170,10 @@ class NativePolicy {
     }
     agent::Learner::Evaluation e;
     {
-      const StopSignalsHeld held;  // a Ctrl-C during the forward pass arrives after it
+      // A Ctrl-C during the forward pass arrives after it. Only LibTorch's convolutions (pixels)
+      // and bf16 products run oneDNN's JIT code here; a state fp32 network's forward is
+      // OpenBLAS's and ATen's own kernels, so its calls skip the parallel region.
+      const StopSignalsHeld held(/*openmp_threads=*/pixels() || bf16());
       py::gil_scoped_release released;
       e = run_.learner->act_and_value(input);
     }
