@@ -328,7 +328,7 @@ def test_training_blocks_the_stop_signals_in_threads_torch_made_before_it(tmp_pa
     # products, so a Ctrl-C could land inside oneDNN's gemm there. A fresh interpreter, so the
     # pool is made here, by torch.
     script = textwrap.dedent(f"""
-        import json, os, pathlib, sys, threading
+        import json, pathlib, sys
         sys.path.insert(0, {str(pathlib.Path(cdacn.__file__).parents[1])!r})
         import torch
         STOPS = {STOPS}
@@ -339,7 +339,6 @@ def test_training_blocks_the_stop_signals_in_threads_torch_made_before_it(tmp_pa
                     if line.startswith("SigBlk:"):
                         out[int(task.name)] = int(line.split()[1], 16) & STOPS
             return out
-        main = threading.get_native_id()
         alone = set(masks())
         torch.set_num_threads(2)
         a = torch.randn(512, 512)
@@ -350,7 +349,7 @@ def test_training_blocks_the_stop_signals_in_threads_torch_made_before_it(tmp_pa
         seen = []
         cdacn.train("quick", {{**{TINY!r}, "run.threads": 2}}, out={str(tmp_path / "run")!r},
                     callback=lambda row: seen.append(masks()))
-        print(json.dumps({{"pool": pool, "made": made, "during": seen[-1], "main": main}}))
+        print(json.dumps({{"pool": pool, "made": made, "during": seen[-1]}}))
     """)
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           timeout=300)
