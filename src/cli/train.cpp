@@ -25,6 +25,7 @@
 #include "core/crash_report.hpp"
 #include "core/error.hpp"
 #include "env/registry.hpp"
+#include "nn/openmp_signals.hpp"
 #include "train/config_file.hpp"
 #include "train/evaluation.hpp"
 #include "train/observer.hpp"
@@ -55,18 +56,10 @@ struct TrainOptions {
 volatile std::sig_atomic_t g_stop_signal = 0;
 extern "C" void on_stop_signal(int signo) { g_stop_signal = signo; }
 
-sigset_t stop_signals() {
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  return set;
-}
-
 // True once SIGINT or SIGTERM has come; takes a pending one without waiting.
 bool take_stop_signal() {
   if (g_stop_signal == 0) {
-    const sigset_t set = stop_signals();
+    const sigset_t set = nn::stop_signals();
     const timespec now{0, 0};
     const int signo = sigtimedwait(&set, nullptr, &now);
     if (signo > 0) g_stop_signal = signo;
@@ -145,7 +138,7 @@ train::TrainHooks console_hooks(const train::TrainConfig& cfg) {
   g_stop_signal = 0;
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
-  const sigset_t stops = stop_signals();
+  const sigset_t stops = nn::stop_signals();
   // Blocked from here on (take_stop_signal); the threads started from here inherit it.
   pthread_sigmask(SIG_BLOCK, &stops, nullptr);
   install_crash_report("cdacn train");  // a crash names itself and its iteration in the log

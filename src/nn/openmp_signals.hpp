@@ -10,6 +10,16 @@
 
 namespace cdacn::nn {
 
+// SIGINT and SIGTERM: the signals that ask a run to write a checkpoint and stop
+// (docs/training.md), held blocked while its networks compute (cdacn train, cdacn.train).
+inline sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  return set;
+}
+
 // Adds `signals` to the blocked set of the calling thread and of every thread of OpenMP's pool
 // (a parallel region as wide as the pool may be: max(omp_get_max_threads(), the CPUs)). Threads
 // the pool makes later inherit the mask of the thread that makes them. Not undone: the pool's

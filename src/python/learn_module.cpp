@@ -47,10 +47,7 @@ py::dict row_dict(const train::MetricsRow& r) {
 // with the pool awake): only this thread lets them through.
 class StopSignalsHeld {
  public:
-  explicit StopSignalsHeld(bool openmp_threads) {
-    sigemptyset(&stops_);
-    sigaddset(&stops_, SIGINT);
-    sigaddset(&stops_, SIGTERM);
+  explicit StopSignalsHeld(bool openmp_threads) : stops_(nn::stop_signals()) {
     pthread_sigmask(SIG_BLOCK, &stops_, &before_);
     if (openmp_threads) nn::block_in_openmp_threads(stops_);
   }

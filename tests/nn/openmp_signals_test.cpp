@@ -15,14 +15,6 @@
 namespace cdacn::nn {
 namespace {
 
-sigset_t stop_signals() {
-  sigset_t s;
-  sigemptyset(&s);
-  sigaddset(&s, SIGINT);
-  sigaddset(&s, SIGTERM);
-  return s;
-}
-
 struct PoolThread {
   pthread_t id{};
   bool stops_blocked = false;
