@@ -70,15 +70,20 @@ std::string data_label(const std::string& s) {
   return out;
 }
 
-// Each variant's IQM over all groups (normalised), in the summaries' order. Only groups where
-// two or more thesis variants ran take part: normalised over one variant's own seeds, a group's
-// scores would place its worst seed at 0 and its best at 1 whatever they were, saying nothing
-// between variants. A variant that ran in no such group has no interval.
+// Only groups where two or more thesis variants ran take part in a variant's IQM over all
+// groups: normalised over one variant's own seeds, a group's scores would place its worst seed
+// at 0 and its best at 1 whatever they were, saying nothing between variants.
+bool in_all_groups_iqm(const Scores& s, const std::string& group) {
+  return s.by.at(group).size() >= 2;
+}
+
+// Each variant's IQM over all groups (normalised), in the summaries' order. A variant that ran
+// in no group taking part has no interval.
 std::vector<std::pair<std::string, std::optional<Interval>>> all_groups_iqm(const Scores& s,
                                                                             std::uint64_t seed) {
   std::map<std::string, std::map<std::string, std::vector<double>>> norm;
   for (const auto& g : s.groups)
-    if (s.by.at(g).size() >= 2) norm[g] = normalised(s, g);
+    if (in_all_groups_iqm(s, g)) norm[g] = normalised(s, g);
   std::vector<std::pair<std::string, std::optional<Interval>>> out;
   for (const auto& name : s.variants) {
     TaskScores all;
@@ -247,6 +252,35 @@ namespace {
 std::string aggregate_gnuplot_script(bool with_improvement, const Metric& metric);
 }  // namespace
 
+namespace {
+// How many runs an "all groups" interval rests on, per group taking part, joined by '+' ("3+1":
+// three seeds in one group, one in the other). The figure prints it beside each label, since a
+// group with one seed (or one pair) adds no seed-to-seed spread to the bootstrap: its interval is
+// then narrower than the runs can support.
+std::string counts_field(const std::vector<std::size_t>& per_group) {
+  std::string out;
+  for (const std::size_t n : per_group) out += (out.empty() ? "" : "+") + std::to_string(n);
+  return out;
+}
+
+std::string seeds_per_group(const Scores& s, const std::string& name) {
+  std::vector<std::size_t> n;
+  for (const auto& g : s.groups)
+    if (in_all_groups_iqm(s, g) && s.by.at(g).count(name)) n.push_back(s.by.at(g).at(name).size());
+  return counts_field(n);
+}
+
+std::string pairs_per_group(const Scores& s, const RulePair& p) {
+  std::vector<std::size_t> n;
+  for (const auto& g : s.groups) {
+    const auto& runs = s.by.at(g);
+    if (runs.count(p.consolidated) && runs.count(p.separate))
+      n.push_back(runs.at(p.consolidated).size() * runs.at(p.separate).size());
+  }
+  return counts_field(n);
+}
+}  // namespace
+
 AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, const Metric& metric,
                                  std::uint64_t seed) {
   const Scores s = scores_of(summaries);
@@ -254,19 +288,20 @@ AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, c
   // Nothing to draw where no group holds two thesis variants (then no rule has both sides).
   if (std::none_of(iqm.begin(), iqm.end(), [](const auto& r) { return r.second.has_value(); }))
     return {};
-  const auto line = [](const std::pair<std::string, Interval>& r) {
-    return data_label(r.first) + " " + fixed(r.second.point, 6) + " " + fixed(r.second.lower, 6) +
-           " " + fixed(r.second.upper, 6) + "\n";
+  const auto line = [](const std::string& label, const Interval& i, const std::string& counts) {
+    return data_label(label) + " " + fixed(i.point, 6) + " " + fixed(i.lower, 6) + " " +
+           fixed(i.upper, 6) + " " + counts + "\n";
   };
   std::string t =
       "# cdacn report: aggregate statistics over all groups (docs/report.md)\n"
-      "# block 0: variant iqm lower upper (final scores min-max normalised per group)\n";
+      "# block 0: variant iqm lower upper seeds-per-group (final scores min-max normalised per "
+      "group)\n";
   for (const auto& [name, all] : iqm)
-    if (all) t += line({name, *all});
+    if (all) t += line(name, *all, seeds_per_group(s, name));
   const auto poi = all_groups_improvement(s, seed);
   if (!poi.empty()) {
-    t += "\n\n# block 1: rule P(C-DACN > DACN) lower upper\n";
-    for (const auto& r : poi) t += line({r.rule, r.all});
+    t += "\n\n# block 1: rule P(C-DACN > DACN) lower upper seed-pairs-per-group\n";
+    for (const auto& r : poi) t += line(r.rule, r.all, pairs_per_group(s, r));
   }
   return {t, aggregate_gnuplot_script(!poi.empty(), metric)};
 }
@@ -292,14 +327,20 @@ std::string aggregate_gnuplot_script(bool with_improvement, const Metric& metric
       std::string(metric.name) +
       " (min-max normalised per group)'\n"
       "set xrange [-0.05:1.05]\n"
-      "plot 'data/aggregate.dat' index 0 using 2:0:3:4:ytic(1) with xerrorbars pt 7 ps 1.3 "
-      "lc rgb '#1f77b4' notitle\n";
+      "set label 1 '(seeds 3+1): seeds per group behind an interval; (pairs 9+1): seed pairs per "
+      "group. A group with one seed or one pair adds no spread: its interval is narrower than "
+      "the runs support' at "
+      "screen 0.5, screen 0.03 center font ',10'\n"
+      "set bmargin 5\n"
+      "plot 'data/aggregate.dat' index 0 using 2:0:3:4:ytic(strcol(1).' (seeds '.strcol(5).')') "
+      "with xerrorbars pt 7 ps 1.3 lc rgb '#1f77b4' notitle\n"
+      "unset label 1\n";
   if (with_improvement)
     g += "set title 'P(C-DACN > DACN) per rule: above 0.5 favours consolidation'\n"
          "set xrange [-0.05:1.05]\n"
          "set arrow 1 from 0.5, graph 0 to 0.5, graph 1 nohead dt 2 lc rgb '#7f7f7f'\n"
-         "plot 'data/aggregate.dat' index 1 using 2:0:3:4:ytic(1) with xerrorbars pt 7 ps 1.3 "
-         "lc rgb '#d62728' notitle\n";
+         "plot 'data/aggregate.dat' index 1 using 2:0:3:4:ytic(strcol(1).' (pairs '.strcol(5)."
+         "')') with xerrorbars pt 7 ps 1.3 lc rgb '#d62728' notitle\n";
   g += "unset multiplot\nunset output\n";
   return g;
 }

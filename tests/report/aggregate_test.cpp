@@ -190,7 +190,9 @@ TEST(AggregateMarkdown, GroupsOfOneVariantLeftOutOfAllGroups) {
       << md;
   EXPECT_NE(md.find("groups holding one variant left out"), std::string::npos) << md;
   const AggregateFigure f = aggregate_figure(s);
-  EXPECT_NE(f.data.find("\nC-DACN-S 0.666667 0.333333 1.000000\n"), std::string::npos) << f.data;
+  // The last field: seeds per group taking part (g2's one seed is not in it).
+  EXPECT_NE(f.data.find("\nC-DACN-S 0.666667 0.333333 1.000000 2\n"), std::string::npos) << f.data;
+  EXPECT_NE(f.data.find("\nDACN-S 0.333333 0.000000 0.666667 2\n"), std::string::npos) << f.data;
   EXPECT_EQ(f.data.find("C-DACN-H"), std::string::npos) << f.data;
 
   // The summed and the two-Adam update in two groups, one variant each (results/pendulum-quick):
@@ -205,6 +207,38 @@ TEST(AggregateMarkdown, GroupsOfOneVariantLeftOutOfAllGroups) {
       << md2;
   EXPECT_TRUE(aggregate_figure(apart).data.empty());
   EXPECT_TRUE(aggregate_figure(apart).script.empty());
+}
+
+// The figure says how many runs each "all groups" interval rests on, per group ("3+1"), and how
+// many seed pairs each P(C-DACN > DACN) does ("9+1"): a group with one seed adds no spread to the
+// bootstrap, so a reader must see where an interval is narrower than its runs support.
+TEST(AggregateFigure, LabelsEachIntervalWithItsRunsPerGroup) {
+  const std::vector<VariantSummary> s{
+      summary("acrobot", "C-DACN-S", {0.1, 0.2, 0.3}),
+      summary("acrobot", "DACN-S", {0.0, 0.1, 0.4}), summary("bounce", "C-DACN-S", {1.0}),
+      summary("bounce", "DACN-S", {0.0}), summary("bounce", "C-DACN-G", {0.5, 0.7})};
+  const AggregateFigure f = aggregate_figure(s);
+  const auto line_of = [&](const std::string& head, std::size_t from) {
+    const std::size_t at = f.data.find("\n" + head + " ", from);
+    EXPECT_NE(at, std::string::npos) << head << "\n" << f.data;
+    if (at == std::string::npos) return std::string();
+    return f.data.substr(at + 1, f.data.find('\n', at + 1) - at - 1);
+  };
+  const auto last_field = [](const std::string& l) { return l.substr(l.rfind(' ') + 1); };
+  EXPECT_EQ(last_field(line_of("C-DACN-S", 0)), "3+1");
+  EXPECT_EQ(last_field(line_of("DACN-S", 0)), "3+1");
+  EXPECT_EQ(last_field(line_of("C-DACN-G", 0)), "2");
+  // P(C-DACN-S > DACN-S): 3 x 3 pairs on acrobot, 1 x 1 on bounce; G has no separate side.
+  const std::size_t block1 = f.data.find("# block 1");
+  ASSERT_NE(block1, std::string::npos) << f.data;
+  EXPECT_EQ(last_field(line_of("S", block1)), "9+1");
+  EXPECT_EQ(f.data.find("\nG ", block1), std::string::npos) << f.data;
+  // The script puts them in the tick labels and says what they mean.
+  EXPECT_NE(f.script.find("ytic(strcol(1).' (seeds '.strcol(5).')')"), std::string::npos)
+      << f.script;
+  EXPECT_NE(f.script.find("ytic(strcol(1).' (pairs '.strcol(5).')')"), std::string::npos)
+      << f.script;
+  EXPECT_NE(f.script.find("adds no spread"), std::string::npos) << f.script;
 }
 
 // The same cells from pixels and from state: "<env>-pixels" minus "<env>-state" per variant in

@@ -629,8 +629,8 @@ TEST(MakeReport, WritesPngsScriptsDataAndTableAndRefusesToOverwrite) {
   // one rule here, so no P(improvement) block). Finals 0.3, 0.5 (C-DACN-S) and 0.05 (DACN-G)
   // normalised by [0.05, 0.5]: 5/9, 1 and 0; the mean of two is 7/9, resamples 5/9 to 1.
   const std::string agg = slurp(out / "data/aggregate.dat");
-  EXPECT_NE(agg.find("\nC-DACN-S 0.777778 0.555556 1.000000\n"), std::string::npos) << agg;
-  EXPECT_NE(agg.find("\nDACN-G 0.000000 0.000000 0.000000\n"), std::string::npos) << agg;
+  EXPECT_NE(agg.find("\nC-DACN-S 0.777778 0.555556 1.000000 2\n"), std::string::npos) << agg;
+  EXPECT_NE(agg.find("\nDACN-G 0.000000 0.000000 0.000000 1\n"), std::string::npos) << agg;
   EXPECT_EQ(agg.find("block 1"), std::string::npos) << agg;
   EXPECT_EQ(r.files.size(), 11u);
   for (const auto& f : fs::recursive_directory_iterator(out))
