@@ -116,22 +116,26 @@ std::vector<RulePair> rule_pairs(const Scores& s) {
   return out;
 }
 
-// Each rule's P(C-DACN > DACN) over the groups where both ran.
+// Each rule's P(C-DACN > DACN) over the groups where both ran, and the seed pairs behind it in
+// each of those groups (consolidated seeds x separate seeds, in the summaries' order).
 struct Improvement : RulePair {
   Interval all;
+  std::vector<std::size_t> pairs_per_group;
 };
 
 std::vector<Improvement> all_groups_improvement(const Scores& s, std::uint64_t seed) {
   std::vector<Improvement> out;
   for (const RulePair& p : rule_pairs(s)) {
     TaskScores x, y;
+    std::vector<std::size_t> pairs;
     for (const auto& g : s.groups) {
       const auto& runs = s.by.at(g);
       if (!runs.count(p.consolidated) || !runs.count(p.separate)) continue;
       x.push_back(runs.at(p.consolidated));
       y.push_back(runs.at(p.separate));
+      pairs.push_back(x.back().size() * y.back().size());
     }
-    out.push_back({p, improvement_interval(x, y, seed)});
+    out.push_back({p, improvement_interval(x, y, seed), pairs});
   }
   return out;
 }
@@ -269,16 +273,6 @@ std::string seeds_per_group(const Scores& s, const std::string& name) {
     if (in_all_groups_iqm(s, g) && s.by.at(g).count(name)) n.push_back(s.by.at(g).at(name).size());
   return counts_field(n);
 }
-
-std::string pairs_per_group(const Scores& s, const RulePair& p) {
-  std::vector<std::size_t> n;
-  for (const auto& g : s.groups) {
-    const auto& runs = s.by.at(g);
-    if (runs.count(p.consolidated) && runs.count(p.separate))
-      n.push_back(runs.at(p.consolidated).size() * runs.at(p.separate).size());
-  }
-  return counts_field(n);
-}
 }  // namespace
 
 AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, const Metric& metric,
@@ -301,7 +295,7 @@ AggregateFigure aggregate_figure(const std::vector<VariantSummary>& summaries, c
   const auto poi = all_groups_improvement(s, seed);
   if (!poi.empty()) {
     t += "\n\n# block 1: rule P(C-DACN > DACN) lower upper seed-pairs-per-group\n";
-    for (const auto& r : poi) t += line(r.rule, r.all, pairs_per_group(s, r));
+    for (const auto& r : poi) t += line(r.rule, r.all, counts_field(r.pairs_per_group));
   }
   return {t, aggregate_gnuplot_script(!poi.empty(), metric)};
 }
